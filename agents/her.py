@@ -1,0 +1,69 @@
+"""Hindsight Experience Replay, in-graph: sample a batch from the episode buffer and relabel goals.
+
+Strategies (Andrychowicz et al. 2017; the report's section 3.3):
+  future   goal = achieved goal at a uniformly drawn later step t' in [t+1, L] of the same episode
+  final    goal = achieved goal at the episode's end, index L
+  episode  goal = achieved goal at a uniformly drawn step in [1, L] of the same episode
+  none     no relabeling
+A transition is relabeled with probability ``relabel_prob`` (k / (k + 1) = 0.8 for k = 4).
+Rewards are recomputed with the env's own ``compute_reward``; when the env terminates on success,
+the transition is terminal for the (relabeled) goal it reaches, and a physics fault is terminal
+for every goal.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from agents import buffer as rb
+from agents.types import Transition
+from mjx_push.goals import compute_reward, is_success
+
+STRATEGIES = ("future", "final", "episode", "none")
+
+
+def relabel_prob_for(n_sampled_goal: int) -> float:
+    """Fraction of relabeled transitions for k sampled goals per real one: k / (k + 1)."""
+    return n_sampled_goal / (n_sampled_goal + 1.0)
+
+
+def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: str) -> jax.Array:
+    """Index into the episode's achieved goals (0..L) for relabeling transition t of an episode of length L."""
+    u = jax.random.uniform(key, t.shape)
+    if strategy == "future":
+        idx = t + 1 + jnp.floor(u * (length - t)).astype(jnp.int32)
+        return jnp.minimum(idx, length)
+    if strategy == "final":
+        return length
+    if strategy == "episode":
+        return jnp.minimum(1 + jnp.floor(u * length).astype(jnp.int32), length)
+    raise ValueError(f"her.strategy={strategy!r} has no goal index; choose one of {STRATEGIES}")
+
+
+def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strategy: str, relabel_prob: float):
+    """Draw ``batch_size`` transitions and relabel them. Returns (Transition, info dict)."""
+    if strategy not in STRATEGIES:
+        raise ValueError(f"her.strategy={strategy!r} is not allowed; choose one of {STRATEGIES}")
+    k_idx, k_goal, k_mask = jax.random.split(key, 3)
+    row, t = rb.sample_indices(buf, k_idx, (batch_size,))
+    length = buf.length[row]
+    goal = buf.dg[row]
+    relabeled = jnp.zeros((batch_size,), bool)
+    if strategy != "none":
+        g_idx = her_goal_index(k_goal, t, length, strategy)
+        relabeled = jax.random.uniform(k_mask, (batch_size,)) < relabel_prob
+        goal = jnp.where(relabeled[:, None], buf.ag[row, g_idx], goal)
+    next_ag = buf.ag[row, t + 1]
+    reward = compute_reward(next_ag, goal, env_cfg)
+    terminal = buf.fault[row, t]
+    if env_cfg.terminate_on_success:
+        terminal = terminal | is_success(next_ag, goal, env_cfg)
+    batch = Transition(
+        obs=jnp.concatenate([buf.obs[row, t], goal], axis=-1),
+        action=buf.action[row, t],
+        reward=reward,
+        next_obs=jnp.concatenate([buf.obs[row, t + 1], goal], axis=-1),
+        discount=1.0 - terminal.astype(jnp.float32),
+    )
+    return batch, {"row": row, "t": t, "goal": goal, "relabeled": relabeled}

@@ -1,0 +1,86 @@
+"""Run-directory logging: JSONL and CSV metrics, TensorBoard events, console progress."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+import time
+from typing import Any, Dict, List
+
+
+def _plain(v):
+    if hasattr(v, "tolist"):
+        v = v.tolist()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+class RunLogger:
+    """Writes one record per evaluation to ``metrics.jsonl`` and ``metrics.csv`` and TensorBoard.
+
+    Records hold per-seed lists (``eval_success: [s0, s1, ...]``) plus ``*_mean`` scalars.
+    """
+
+    def __init__(self, run_dir: str, tensorboard: bool = True, stream=None):
+        self.run_dir = run_dir
+        os.makedirs(run_dir, exist_ok=True)
+        self.jsonl_path = os.path.join(run_dir, "metrics.jsonl")
+        self.csv_path = os.path.join(run_dir, "metrics.csv")
+        self.stream = stream or sys.stdout
+        self._csv_fields: List[str] | None = None
+        self._tb = None
+        if tensorboard:
+            from tensorboardX import SummaryWriter
+
+            self._tb = SummaryWriter(os.path.join(run_dir, "tb"))
+
+    def write(self, record: Dict[str, Any]) -> None:
+        rec = {k: _plain(v) for k, v in record.items()}
+        with open(self.jsonl_path, "a") as f:
+            f.write(json.dumps(rec) + "\n")
+        flat = {k: v for k, v in rec.items() if not isinstance(v, list)}
+        if self._csv_fields is None:
+            self._csv_fields = list(flat)
+            new = not os.path.exists(self.csv_path)
+            with open(self.csv_path, "a", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=self._csv_fields, extrasaction="ignore")
+                if new:
+                    w.writeheader()
+        with open(self.csv_path, "a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self._csv_fields, extrasaction="ignore").writerow(flat)
+        if self._tb is not None:
+            step = int(rec.get("env_steps", 0))
+            for k, v in flat.items():
+                if isinstance(v, (int, float)) and v is not None and k != "env_steps":
+                    self._tb.add_scalar(k, v, step)
+            self._tb.flush()
+
+    def progress(self, rec: Dict[str, Any], total: int, start: float) -> None:
+        done = int(rec["env_steps"])
+        frac = min(done / max(total, 1), 1.0)
+        elapsed = time.time() - start
+        eta = elapsed / frac * (1 - frac) if frac > 0 else float("nan")
+        width = 20
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        msg = (
+            f"[{bar}] {done:>9,}/{total:,} env steps | eval success {rec['eval_success_mean']:.3f}"
+            f" | train success {rec['train_success_mean']:.3f} | {rec['env_steps_per_s']:,.0f} env steps/s"
+            f" | {elapsed:6.0f}s elapsed, ETA {_fmt(eta)}"
+        )
+        print(msg, file=self.stream, flush=True)
+
+    def close(self):
+        if self._tb is not None:
+            self._tb.close()
+
+
+def _fmt(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    m, s = divmod(int(seconds), 60)
+    h, m = divmod(m, 60)
+    return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s"

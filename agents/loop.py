@@ -1,0 +1,170 @@
+"""One training loop for every algorithm: rollouts, buffer, HER and gradient steps in one compiled chunk.
+
+``make_train(cfg, env, agent)`` returns pure functions; the caller jits (and vmaps over seeds):
+
+    init(key)              -> TrainState
+    prefill(ts)            -> TrainState        random actions until ``learning_starts`` transitions
+    train_chunk(ts)        -> (TrainState, metrics)   ``chunk_steps`` vector env steps, each followed
+                                                      by ``updates_per_step`` gradient steps
+    evaluate(agent, key)   -> metrics           deterministic policy, ``eval_episodes`` episodes
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from agents import buffer as rb
+from agents import her
+from agents.types import Spec
+from mjx_push.types import EnvState
+from mjx_push.wrappers import VecEnv, select_slots
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopConfig:
+    num_envs: int = 16  # environments stepped in parallel per seed
+    num_seeds: int = 1  # independent agents trained by one program (vmapped)
+    total_env_steps: int = 500_000  # env transitions per seed (report: 5e5)
+    batch_size: int = 512  # transitions per gradient step
+    buffer_size: int = 1_000_000  # replay capacity per seed, transitions
+    learning_starts: int = 1000  # random-action transitions collected before learning
+    updates_per_env_step: float = 1.0  # gradient steps per env transition (update-to-data ratio)
+    eval_every: int = 2000  # env steps per seed between evaluations (one compiled chunk)
+    eval_episodes: int = 100  # deterministic episodes per evaluation
+    her_strategy: str = "future"  # future | final | episode | none
+    n_sampled_goal: int = 4  # HER relabels per real transition (relabel prob k/(k+1))
+
+
+def chunk_steps(cfg: LoopConfig) -> int:
+    """Vector env steps per compiled chunk (>= 1)."""
+    return max(1, round(cfg.eval_every / cfg.num_envs))
+
+
+def updates_per_step(cfg: LoopConfig) -> int:
+    """Gradient steps after each vector env step."""
+    return max(1, round(cfg.updates_per_env_step * cfg.num_envs))
+
+
+def prefill_steps(cfg: LoopConfig, episode_length: int) -> int:
+    """Vector env steps of random actions before learning.
+
+    At least ``learning_starts`` transitions, and at least one episode length, so that every
+    slot has finished an episode (only finished episodes can be sampled).
+    """
+    return max(-(-cfg.learning_starts // cfg.num_envs), episode_length)
+
+
+@struct.dataclass
+class TrainState:
+    env: EnvState
+    buffer: rb.ReplayBuffer
+    agent: Any
+    key: jax.Array
+    env_steps: jax.Array  # int32 transitions collected (this seed)
+    grad_steps: jax.Array  # int32 gradient steps taken
+
+
+class Trainer(NamedTuple):
+    init: Callable
+    prefill: Callable
+    train_chunk: Callable
+    evaluate: Callable
+    venv: Any
+    spec: Spec
+
+
+def _policy_input(obs: dict) -> jax.Array:
+    return jnp.concatenate([obs["observation"], obs["desired_goal"]], axis=-1)
+
+
+def make_train(cfg: LoopConfig, env, agent) -> Trainer:
+    venv = VecEnv(env, cfg.num_envs)
+    spec = Spec(env.observation_size + env.goal_size, env.action_size)
+    n_chunk, n_upd = chunk_steps(cfg), updates_per_step(cfg)
+    relabel_prob = her.relabel_prob_for(cfg.n_sampled_goal)
+
+    def init(key):
+        k_env, k_agent, k_loop = jax.random.split(key, 3)
+        buf = rb.init(cfg.buffer_size, cfg.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size)
+        zero = jnp.zeros((), jnp.int32)
+        return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero)
+
+    def env_step(ts: TrainState, action):
+        nxt = venv.step(ts.env, action)
+        done = nxt.terminated | nxt.truncated
+        buf = rb.add(ts.buffer, ts.env.obs, action, nxt.info["final_obs"], done, nxt.info["nonfinite"])
+        stats = {
+            "episodes": jnp.sum(done).astype(jnp.float32),
+            "successes": jnp.sum(done & nxt.info["is_success"]).astype(jnp.float32),
+            "nonfinite": jnp.sum(nxt.info["nonfinite"]).astype(jnp.float32),
+        }
+        return ts.replace(env=nxt, buffer=buf, env_steps=ts.env_steps + cfg.num_envs), stats
+
+    def prefill(ts: TrainState) -> TrainState:
+        def body(ts, _):
+            key, k_act = jax.random.split(ts.key)
+            action = jax.random.uniform(k_act, (cfg.num_envs, env.action_size), minval=-1.0, maxval=1.0)
+            ts, _ = env_step(ts.replace(key=key), action)
+            return ts, None
+
+        ts, _ = jax.lax.scan(body, ts, None, length=prefill_steps(cfg, env.episode_length))
+        return ts
+
+    def update(agent_state, buf, key):
+        def body(a, k):
+            k_batch, k_upd = jax.random.split(k)
+            batch, _ = her.sample(buf, k_batch, cfg.batch_size, env.cfg, cfg.her_strategy, relabel_prob)
+            a, m = agent.update(a, batch, k_upd)
+            m = {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
+            return a, m
+
+        agent_state, m = jax.lax.scan(body, agent_state, jax.random.split(key, n_upd))
+        return agent_state, jax.tree.map(jnp.mean, m)
+
+    def train_chunk(ts: TrainState):
+        def body(ts, _):
+            key, k_act, k_upd = jax.random.split(ts.key, 3)
+            action = agent.act(ts.agent, _policy_input(ts.env.obs), k_act, False)
+            ts, stats = env_step(ts.replace(key=key), action)
+            agent_state, m = update(ts.agent, ts.buffer, k_upd)
+            ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
+            return ts, {**m, **stats}
+
+        ts, m = jax.lax.scan(body, ts, None, length=n_chunk)
+        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite")}
+        means = {k: jnp.mean(v) for k, v in m.items() if k not in sums}
+        metrics = {
+            **means,
+            "train_episodes": sums["episodes"],
+            "train_success": sums["successes"] / jnp.maximum(sums["episodes"], 1.0),
+            "nonfinite_episodes": sums["nonfinite"],
+            "env_steps": ts.env_steps,
+            "grad_steps": ts.grad_steps,
+            "buffer_size": rb.size(ts.buffer),
+        }
+        return ts, metrics
+
+    def evaluate(agent_state, key):
+        state = jax.vmap(env.reset)(jax.random.split(key, cfg.eval_episodes))
+        n = cfg.eval_episodes
+
+        def body(carry, _):
+            state, done, success = carry
+            action = agent.act(agent_state, _policy_input(state.obs), key, True)
+            nxt = jax.vmap(env.step)(state, action)
+            success = success | (~done & nxt.info["is_success"])
+            state = select_slots(done, state, nxt)  # finished episodes stay frozen
+            done = done | nxt.terminated | nxt.truncated
+            return (state, done, success), None
+
+        init = (state, jnp.zeros((n,), bool), jnp.zeros((n,), bool))
+        (state, _, success), _ = jax.lax.scan(body, init, None, length=env.episode_length)
+        dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
+        return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
+
+    return Trainer(init, prefill, train_chunk, evaluate, venv, spec)

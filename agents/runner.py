@@ -1,0 +1,129 @@
+"""Host loop: compile once, then run chunks; between chunks only evaluate, log and save."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from typing import Any, Dict
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from agents import make_agent
+from agents.logger import RunLogger
+from agents.loop import chunk_steps, make_train, prefill_steps
+from agents.run_config import RunConfig
+from mjx_push import make_env
+
+
+def seed_keys(seed: int, num_seeds: int) -> jax.Array:
+    """One PRNG key per vmapped seed: fold_in(PRNGKey(seed), i)."""
+    base = jax.random.PRNGKey(seed)
+    return jax.vmap(lambda i: jax.random.fold_in(base, i))(jnp.arange(num_seeds))
+
+
+def build(cfg: RunConfig):
+    """The compiled pieces of a run: (trainer, jitted init/prefill/chunk/evaluate)."""
+    env = make_env(cfg.env)
+    agent = make_agent(cfg.agent)
+    trainer = make_train(cfg.train, env, agent)
+    fns = {
+        "init": jax.jit(jax.vmap(trainer.init)),
+        "prefill": jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
+        "chunk": jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
+        "evaluate": jax.jit(jax.vmap(trainer.evaluate)),
+    }
+    return trainer, fns
+
+
+def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:
+    out = {}
+    for k, v in m.items():
+        a = np.asarray(v)
+        out[k] = a.tolist()
+        if a.dtype.kind == "f":
+            out[f"{k}_mean"] = float(a.mean())
+            if k in ("eval_success", "train_success"):
+                out[f"{k}_std"] = float(a.std())
+    return out
+
+
+def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None) -> Dict[str, Any]:
+    """Train ``cfg.train.num_seeds`` agents; write metrics, summary; return the summary."""
+    t_start = time.time()
+    os.makedirs(run_dir, exist_ok=True)
+    with open(os.path.join(run_dir, "config.json"), "w") as f:
+        json.dump(dataclasses.asdict(cfg), f, indent=2)
+    tc = cfg.train
+    trainer, fns = build(cfg)
+    log = RunLogger(run_dir, tensorboard=tensorboard, stream=stream)
+    steps_per_chunk = chunk_steps(tc) * tc.num_envs
+    prefill_env = prefill_steps(tc, trainer.venv.episode_length) * tc.num_envs
+    n_chunks = max(1, math.ceil((tc.total_env_steps - prefill_env) / steps_per_chunk))
+    eval_base = jax.random.PRNGKey(cfg.seed + 1_000_003)
+
+    t0 = time.time()
+    ts = fns["init"](seed_keys(cfg.seed, tc.num_seeds))
+    ts = fns["prefill"](ts)
+    chunk = fns["chunk"].lower(ts).compile()
+    jax.block_until_ready(ts)
+    compile_s = time.time() - t0
+    print(
+        f"[{cfg.agent.algo}] {cfg.env.task}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
+        f"{steps_per_chunk} env steps; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}",
+        file=log.stream,
+        flush=True,
+    )
+    first = {}
+    t_train = time.time()
+    rec: Dict[str, Any] = {}
+    for i in range(n_chunks):
+        tc0 = time.time()
+        ts, m = chunk(ts)
+        eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
+        ev = fns["evaluate"](ts.agent, eval_keys)
+        m = jax.device_get({**m, **ev})
+        now = time.time()
+        rec = {"chunk": i + 1, **_summarise(m)}
+        rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
+        rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
+        rec["wall_s"] = now - t_start
+        rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
+        for thr in (0.5, 0.9, 0.95):
+            key = f"first_{int(thr * 100)}"
+            if key not in first and rec["eval_success_mean"] >= thr:
+                first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
+        if not all(math.isfinite(float(np.mean(np.asarray(m[k])))) for k in m if np.asarray(m[k]).dtype.kind == "f"):
+            log.write(rec)
+            raise FloatingPointError(
+                f"non-finite training metrics at chunk {i + 1} (env step {rec['env_steps']}): "
+                f"{ {k: v for k, v in rec.items() if k.endswith('_mean')} }"
+            )
+        log.write(rec)
+        log.progress(rec, tc.total_env_steps, t_train)
+    log.close()
+    summary = {
+        "algo": cfg.agent.algo,
+        "task": cfg.env.task,
+        "num_seeds": tc.num_seeds,
+        "num_envs": tc.num_envs,
+        "env_steps": rec.get("env_steps"),
+        "grad_steps": rec.get("grad_steps"),
+        "final_eval_success": rec.get("eval_success"),
+        "final_eval_success_mean": rec.get("eval_success_mean"),
+        "final_eval_success_std": rec.get("eval_success_std"),
+        "eval_episodes": tc.eval_episodes,
+        "first_reached": first,
+        "compile_s": compile_s,
+        "train_s": time.time() - t_train,
+        "wall_s": time.time() - t_start,
+        "device": str(jax.devices()[0]),
+        "jax": jax.__version__,
+    }
+    with open(os.path.join(run_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    return summary

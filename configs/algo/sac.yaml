@@ -1,0 +1,12 @@
+# @package agent
+# Soft Actor-Critic (report eqs. 9-11), Table 1 settings.
+algo: sac
+hidden_sizes: [256, 256, 256]  # MLP units, actor and critics
+actor_lr: 0.001                # Adam learning rate, actor
+critic_lr: 0.001               # Adam learning rate, critics
+alpha_lr: 0.001                # Adam learning rate, entropy coefficient
+gamma: 0.95                    # discount
+tau: 0.05                      # Polyak coefficient for target networks
+n_critics: 2                   # twin critics (clipped double Q)
+init_alpha: 1.0                # initial entropy coefficient (auto-tuned)
+target_entropy: null           # null -> -action_dim

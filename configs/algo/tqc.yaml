@@ -1,0 +1,14 @@
+# @package agent
+# Truncated Quantile Critics (report eqs. 12-14), Table 1 settings.
+algo: tqc
+hidden_sizes: [256, 256, 256]  # MLP units, actor and critics
+actor_lr: 0.001                # Adam learning rate, actor
+critic_lr: 0.001               # Adam learning rate, critics
+alpha_lr: 0.001                # Adam learning rate, entropy coefficient
+gamma: 0.95                    # discount
+tau: 0.05                      # Polyak coefficient for target networks
+n_critics: 2                   # N distributional critics
+n_quantiles: 25                # M quantiles per critic
+top_quantiles_to_drop: 2       # dropped per critic from the pooled target atoms
+init_alpha: 1.0                # initial entropy coefficient (auto-tuned)
+target_entropy: null           # null -> -action_dim

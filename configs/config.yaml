@@ -1,0 +1,33 @@
+# Defaults reproduce the report's Table 1. Override on the command line: python train.py algo=tqc train.num_envs=64
+defaults:
+  - _self_
+  - algo: sac          # ddpg | sac | tqc (configs/algo/)
+  - env: push          # push | point (configs/env/)
+  - preset: none       # none | cpu_smoke | gpu_fast (configs/preset/)
+
+seed: 0                # base PRNG seed; vmapped seed i uses fold_in(PRNGKey(seed), i)
+run_name: ""           # free-form label stored with the run
+out_dir: runs          # where run directories go
+tensorboard: true      # write TensorBoard event files under <run dir>/tb
+
+train:
+  num_envs: 16                 # environments stepped in parallel per seed
+  num_seeds: 1                 # independent agents trained in one program (vmapped)
+  total_env_steps: 500000      # env transitions per seed (Table 1: 5e5)
+  batch_size: 512              # transitions per gradient step (Table 1)
+  buffer_size: 1000000         # replay capacity per seed, transitions (Table 1: 1e6)
+  learning_starts: 1000        # random-action transitions before learning
+  updates_per_env_step: 1.0    # gradient steps per env transition (Table 1: 1)
+  eval_every: 2000             # env steps per seed between evaluations (Table 1: 2000)
+  eval_episodes: 100           # deterministic evaluation episodes
+  her_strategy: future         # future | final | episode | none
+  n_sampled_goal: 4            # HER relabels per real transition (Table 1: 4; relabel prob 0.8)
+
+hydra:
+  run:
+    dir: ${out_dir}/${now:%Y-%m-%d_%H-%M-%S}_${agent.algo}_${env.task}_s${seed}
+  sweep:
+    dir: ${out_dir}/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${agent.algo}_s${seed}
+  job:
+    chdir: false

@@ -1,0 +1,2 @@
+# @package _global_
+# No preset: the defaults of config.yaml and the algo/env groups.

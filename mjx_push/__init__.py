@@ -1,0 +1,21 @@
+"""mjx_push: goal-conditioned manipulation tasks on MJX, batched and jitted."""
+
+from mjx_push.config import EnvConfig
+from mjx_push.goals import compute_reward, goal_distance, is_success
+from mjx_push.types import EnvState
+
+
+def make_env(cfg: EnvConfig):
+    """Build the single-instance pure env for ``cfg.task``."""
+    if cfg.task == "push":
+        from mjx_push.push import PushEnv
+
+        return PushEnv(cfg)
+    if cfg.task == "point":
+        from mjx_push.point import PointReach
+
+        return PointReach(cfg)
+    raise ValueError(f"env.task={cfg.task!r} is not allowed; choose one of ('push', 'point')")
+
+
+__all__ = ["EnvConfig", "EnvState", "compute_reward", "goal_distance", "is_success", "make_env"]

@@ -1,0 +1,109 @@
+"""Env throughput: physics steps/s and control steps/s per batch size, compile time apart.
+
+    python -m mjx_push.benchmark --batch-sizes 1 16 64 --steps 50 [--impl warp]
+
+Times ``jit(vmap(env.step))`` inside a ``lax.scan`` of ``--steps`` control steps (random
+actions, no auto-reset), on JAX's default device.
+"""
+
+from __future__ import annotations
+
+import mjx_push.xla_flags
+
+mjx_push.xla_flags.configure()  # before JAX initialises its backends
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import mujoco  # noqa: E402
+
+from mjx_push.config import EnvConfig  # noqa: E402
+
+
+def _parse(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16, 64], help="envs stepped together")
+    p.add_argument("--steps", type=int, default=50, help="control steps timed per batch size")
+    p.add_argument("--repeats", type=int, default=3, help="timed runs per batch size; the best is reported")
+    p.add_argument("--impl", choices=("jax", "warp"), default="jax", help="MJX implementation")
+    p.add_argument("--n-substeps", type=int, default=None, help="override EnvConfig.n_substeps")
+    p.add_argument("--solver-iterations", type=int, default=None, help="override EnvConfig.solver_iterations")
+    p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
+    return p.parse_args(argv)
+
+
+def make_rollout(env, batch: int, steps: int):
+    """jit: (key) -> final obs, stepping ``batch`` envs ``steps`` control steps with random actions."""
+
+    def rollout(key):
+        k_reset, k_act = jax.random.split(key)
+        state = jax.vmap(env.reset)(jax.random.split(k_reset, batch))
+        actions = jax.random.uniform(k_act, (steps, batch, env.action_size), minval=-1.0, maxval=1.0)
+
+        def body(s, a):
+            return jax.vmap(env.step)(s, a), None
+
+        state, _ = jax.lax.scan(body, state, actions)
+        return state.obs["observation"]
+
+    return jax.jit(rollout)
+
+
+def main(argv=None) -> None:
+    args = _parse(argv)
+    if args.impl == "warp":
+        try:
+            import warp  # noqa: F401
+        except ImportError:
+            raise SystemExit("--impl warp needs the warp-lang package (pip install warp-lang) and an NVIDIA GPU")
+    overrides = {
+        k: v
+        for k, v in dict(
+            impl=args.impl,
+            n_substeps=args.n_substeps,
+            solver_iterations=args.solver_iterations,
+            ls_iterations=args.ls_iterations,
+        ).items()
+        if v is not None
+    }
+    cfg = dataclasses.replace(EnvConfig(task="push"), **overrides)
+    from mjx_push.push import PushEnv
+
+    env = PushEnv(cfg)
+    dev = jax.devices()[0]
+    print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
+    print(f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  XLA_FLAGS={mjx_push.xla_flags.configure()!r}")
+    print(
+        f"impl={cfg.impl} timestep={cfg.timestep} s  n_substeps={cfg.n_substeps}  control period={env.dt} s  "
+        f"iterations={cfg.solver_iterations}  ls_iterations={cfg.ls_iterations}  steps={args.steps}"
+    )
+    print()
+    print(f"| batch | compile (s) | control steps/s | physics steps/s | ms / control step |")
+    print(f"| --- | --- | --- | --- | --- |")
+    for batch in args.batch_sizes:
+        fn = make_rollout(env, batch, args.steps)
+        key = jax.random.PRNGKey(0)
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(key))  # compile + first run
+        compile_s = time.perf_counter() - t0
+        best = float("inf")
+        for r in range(args.repeats):
+            t0 = time.perf_counter()
+            out = jax.block_until_ready(fn(jax.random.PRNGKey(r + 1)))
+            best = min(best, time.perf_counter() - t0)
+        if not bool(jnp.all(jnp.isfinite(out))):
+            print(f"warning: non-finite observations at batch {batch}")
+        ctrl = batch * args.steps / best
+        print(
+            f"| {batch} | {compile_s:.1f} | {ctrl:,.0f} | {ctrl * cfg.n_substeps:,.0f} | "
+            f"{1e3 * best / args.steps:.2f} |",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

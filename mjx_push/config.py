@@ -1,0 +1,59 @@
+"""Environment configuration: one frozen dataclass, validated at construction."""
+
+from __future__ import annotations
+
+import dataclasses
+
+TASKS = ("push", "point")
+REWARD_TYPES = ("sparse", "dense")
+IMPLS = ("jax", "warp")
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    task: str = "push"  # which task: push (FrankaPush) | point (2-D point reach, for tests)
+    reward_type: str = "sparse"  # sparse (0 / -1) | dense (-distance)
+    distance_threshold: float = 0.05  # success radius, m
+    episode_length: int = 50  # control steps per episode
+    terminate_on_success: bool = True  # end the episode when the goal is reached
+    action_scale: float = 0.05  # m of mocap displacement per unit action (push)
+    # Physics (push). Defaults are measured in docs/ENV.md: 4 substeps of 0.01 s track a 5 cm
+    # mocap jump to 0.2 cm. The ee weld's time constant is set to 2 * timestep (MuJoCo's floor).
+    timestep: float = 0.01  # physics step, s (push)
+    n_substeps: int = 4  # physics steps per control step; control period = timestep * n_substeps, s
+    solver_iterations: int = 4  # Newton solver iterations per physics step (push)
+    ls_iterations: int = 6  # line-search iterations per Newton iteration (push)
+    impl: str = "jax"  # MJX implementation: jax | warp (warp needs warp-lang and an NVIDIA GPU)
+
+    def __post_init__(self):
+        validate_env_config(self)
+
+
+def _fail(field: str, value, allowed: str):
+    raise ValueError(f"env.{field}={value!r} is not allowed; {allowed}")
+
+
+def validate_env_config(cfg: EnvConfig) -> None:
+    """Raise ValueError naming the field, its value and what is allowed."""
+    if cfg.task not in TASKS:
+        _fail("task", cfg.task, f"choose one of {TASKS}")
+    if cfg.reward_type not in REWARD_TYPES:
+        _fail("reward_type", cfg.reward_type, f"choose one of {REWARD_TYPES}")
+    if not (isinstance(cfg.distance_threshold, (int, float)) and cfg.distance_threshold > 0):
+        _fail("distance_threshold", cfg.distance_threshold, "it must be a number > 0 (metres)")
+    if not (isinstance(cfg.episode_length, int) and cfg.episode_length >= 1):
+        _fail("episode_length", cfg.episode_length, "it must be an integer >= 1")
+    if not isinstance(cfg.terminate_on_success, bool):
+        _fail("terminate_on_success", cfg.terminate_on_success, "it must be true or false")
+    if not (isinstance(cfg.action_scale, (int, float)) and cfg.action_scale > 0):
+        _fail("action_scale", cfg.action_scale, "it must be a number > 0 (metres)")
+    if not (isinstance(cfg.timestep, (int, float)) and 0 < cfg.timestep <= 0.02):
+        _fail("timestep", cfg.timestep, "it must be a number in (0, 0.02] (seconds)")
+    if not (isinstance(cfg.n_substeps, int) and cfg.n_substeps >= 1):
+        _fail("n_substeps", cfg.n_substeps, "it must be an integer >= 1")
+    if not (isinstance(cfg.solver_iterations, int) and cfg.solver_iterations >= 1):
+        _fail("solver_iterations", cfg.solver_iterations, "it must be an integer >= 1")
+    if not (isinstance(cfg.ls_iterations, int) and cfg.ls_iterations >= 1):
+        _fail("ls_iterations", cfg.ls_iterations, "it must be an integer >= 1")
+    if cfg.impl not in IMPLS:
+        _fail("impl", cfg.impl, f"choose one of {IMPLS}")

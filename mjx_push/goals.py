@@ -1,0 +1,31 @@
+"""Goal-conditioned reward and success: the one implementation the env and HER both call."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+REWARD_TYPES = ("sparse", "dense")
+
+
+def goal_distance(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray) -> jnp.ndarray:
+    """Euclidean distance over the last axis: (..., G), (..., G) -> (...,)."""
+    return jnp.linalg.norm(achieved_goal - desired_goal, axis=-1)
+
+
+def is_success(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray, cfg) -> jnp.ndarray:
+    """True where the goal is reached: distance <= cfg.distance_threshold (report eq. 3)."""
+    return goal_distance(achieved_goal, desired_goal) <= cfg.distance_threshold
+
+
+def compute_reward(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray, cfg) -> jnp.ndarray:
+    """Reward for reaching ``desired_goal`` when the object is at ``achieved_goal``.
+
+    sparse (report eq. 3): 0 if distance <= threshold else -1. dense (eq. 4): -distance.
+    Broadcasts over leading dims; returns float32 of shape (...,).
+    """
+    d = goal_distance(achieved_goal, desired_goal)
+    if cfg.reward_type == "sparse":
+        return -(d > cfg.distance_threshold).astype(jnp.float32)
+    if cfg.reward_type == "dense":
+        return -d.astype(jnp.float32)
+    raise ValueError(f"reward_type={cfg.reward_type!r} is not allowed; choose one of {REWARD_TYPES}")

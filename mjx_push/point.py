@@ -1,0 +1,67 @@
+"""PointReach: a 2-D point that must reach a goal under a sparse reward.
+
+A tiny goal-conditioned task with the same contract as FrankaPush (see docs/ARCHITECTURE.md).
+It exists so that CI can check, in seconds, that the agents + HER + loop actually learn a
+sparse-reward goal task, and that they fail without HER.
+
+Dynamics: position p in [-1, 1]^2, p' = clip(p + action_scale * clip(a, -1, 1), -1, 1).
+Start and goal are uniform in the square.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from mjx_push.config import EnvConfig
+from mjx_push.goals import goal_distance, compute_reward, is_success
+from mjx_push.types import EnvState
+
+
+class PointReach:
+    observation_size = 2
+    goal_size = 2
+    action_size = 2
+
+    def __init__(self, cfg: EnvConfig):
+        self.cfg = cfg
+        self.episode_length = cfg.episode_length
+
+    def _obs(self, pos, goal):
+        return {"observation": pos, "achieved_goal": pos, "desired_goal": goal}
+
+    def reset(self, key: jax.Array) -> EnvState:
+        key, k_pos, k_goal = jax.random.split(key, 3)
+        pos = jax.random.uniform(k_pos, (2,), minval=-1.0, maxval=1.0)
+        goal = jax.random.uniform(k_goal, (2,), minval=-1.0, maxval=1.0)
+        zero = jnp.zeros((), jnp.float32)
+        return EnvState(
+            data=pos,
+            obs=self._obs(pos, goal),
+            reward=zero,
+            terminated=jnp.zeros((), bool),
+            truncated=jnp.zeros((), bool),
+            step=jnp.zeros((), jnp.int32),
+            key=key,
+            info={"is_success": is_success(pos, goal, self.cfg), "nonfinite": jnp.zeros((), bool)},
+            metrics={"distance": goal_distance(pos, goal), "nonfinite": zero},
+        )
+
+    def step(self, state: EnvState, action: jax.Array) -> EnvState:
+        if action.shape != (self.action_size,):
+            raise ValueError(f"action has shape {action.shape}; expected ({self.action_size},)")
+        goal = state.obs["desired_goal"]
+        pos = jnp.clip(state.data + self.cfg.action_scale * jnp.clip(action, -1.0, 1.0), -1.0, 1.0)
+        success = is_success(pos, goal, self.cfg)
+        step = state.step + 1
+        terminated = success & self.cfg.terminate_on_success
+        return state.replace(
+            data=pos,
+            obs=self._obs(pos, goal),
+            reward=compute_reward(pos, goal, self.cfg),
+            terminated=terminated,
+            truncated=(step >= self.episode_length) & ~terminated,
+            step=step,
+            info={"is_success": success, "nonfinite": jnp.zeros((), bool)},
+            metrics={"distance": goal_distance(pos, goal), "nonfinite": jnp.zeros((), jnp.float32)},
+        )

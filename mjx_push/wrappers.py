@@ -1,0 +1,62 @@
+"""Batching: vmap a single-instance env over ``num_envs`` slots, with auto-reset."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from mjx_push.types import EnvState
+
+
+def select_slots(mask, a, b):
+    """Select per slot: mask (N,) broadcast over each leaf's trailing dims."""
+    return jax.tree.map(lambda x, y: jnp.where(mask.reshape(mask.shape + (1,) * (x.ndim - 1)), x, y), a, b)
+
+
+class VecEnv:
+    """``num_envs`` copies of ``env`` stepped together.
+
+    ``step`` resets every slot whose episode ended (terminated or truncated) with a fresh
+    sample from that slot's own key, so no two slots restart at the same cube and goal.
+    The observation the step reached (before the reset) is kept in ``info["final_obs"]``
+    for the replay buffer; ``reward``/``terminated``/``truncated``/``is_success`` describe
+    the step that was taken.
+    """
+
+    def __init__(self, env, num_envs: int):
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs={num_envs!r} is not allowed; it must be an integer >= 1")
+        self.env = env
+        self.num_envs = num_envs
+        self.observation_size = env.observation_size
+        self.goal_size = env.goal_size
+        self.action_size = env.action_size
+        self.episode_length = env.episode_length
+        self.cfg = env.cfg
+
+    def reset(self, key: jax.Array) -> EnvState:
+        state = jax.vmap(self.env.reset)(jax.random.split(key, self.num_envs))
+        return state.replace(info={**state.info, "final_obs": state.obs})
+
+    def step(self, state: EnvState, action: jax.Array) -> EnvState:
+        if action.shape != (self.num_envs, self.action_size):
+            raise ValueError(
+                f"action has shape {action.shape}; expected (num_envs, action_size) = "
+                f"({self.num_envs}, {self.action_size})"
+            )
+        info = {k: v for k, v in state.info.items() if k != "final_obs"}
+        stepped = jax.vmap(self.env.step)(state.replace(info=info), action)
+        done = stepped.terminated | stepped.truncated
+        # Each slot's key is advanced by its own step/reset; split off a reset key per slot.
+        keys = jax.vmap(jax.random.split)(stepped.key)  # (N, 2, ...)
+        fresh = jax.vmap(self.env.reset)(keys[:, 1])
+        fresh = fresh.replace(
+            reward=stepped.reward,
+            terminated=stepped.terminated,
+            truncated=stepped.truncated,
+            info={**fresh.info, **{k: stepped.info[k] for k in ("is_success", "nonfinite")}},
+            metrics=stepped.metrics,
+        )
+        stepped = stepped.replace(key=keys[:, 0])
+        out = select_slots(done, fresh, stepped)
+        return out.replace(info={**out.info, "final_obs": stepped.obs})

@@ -1,0 +1,56 @@
+"""XLA flags the product needs, set before JAX initialises its backends.
+
+MJX's kinematics hit a pathology in XLA's CPU fusion emitters: a depth-8 hinge
+chain goes from 0.55 ms to 10 ms per step at batch 1 and from 0.7 ms to 1.1 s at
+batch 16 (measured, see docs/BENCHMARKS.md). `--xla_cpu_use_fusion_emitters=false`
+removes the cliff. The flag only concerns the CPU backend, so it is harmless on GPU.
+
+Call :func:`configure` before the first JAX computation (``train.py``, the
+benchmark scripts and ``tests/conftest.py`` do). It appends to whatever the user
+already put into ``XLA_FLAGS`` and never overrides a value the user set.
+"""
+
+from __future__ import annotations
+
+import os
+
+CPU_FLAGS = ("--xla_cpu_use_fusion_emitters=false",)
+
+
+def configure() -> str:
+    """Append the product's XLA flags to ``XLA_FLAGS``; return the new value.
+
+    A flag whose name the user already set (with any value) is left alone.
+    Raises RuntimeError if a JAX backend is already initialised, because then
+    the flag would silently have no effect.
+    """
+    current = os.environ.get("XLA_FLAGS", "")
+    names = {f.split("=")[0] for f in current.split()}
+    extra = [f for f in CPU_FLAGS if f.split("=")[0] not in names]
+    if extra:
+        if _backends_initialised():
+            raise RuntimeError(
+                "mjx_push.xla_flags.configure() must run before JAX initialises its "
+                f"backends; add {' '.join(extra)} to XLA_FLAGS yourself or call it earlier."
+            )
+        os.environ["XLA_FLAGS"] = " ".join([current, *extra]).strip()
+    return os.environ.get("XLA_FLAGS", "")
+
+
+def in_effect() -> bool:
+    """True if every product flag is present in ``XLA_FLAGS``."""
+    names = set(os.environ.get("XLA_FLAGS", "").split())
+    return all(f in names for f in CPU_FLAGS)
+
+
+def _backends_initialised() -> bool:
+    import sys
+
+    if "jax" not in sys.modules:
+        return False
+    try:
+        from jax._src import xla_bridge
+
+        return bool(getattr(xla_bridge, "_backends", {}))
+    except Exception:  # pragma: no cover - private API moved
+        return False

@@ -1,0 +1,48 @@
+"""Shared test configuration. The XLA flag must be set before JAX is imported (see xla_flags)."""
+
+import mjx_push.xla_flags
+
+mjx_push.xla_flags.configure()
+
+import dataclasses  # noqa: E402
+from typing import Any, Callable  # noqa: E402
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+import mjx_push  # noqa: E402
+from mjx_push.wrappers import VecEnv  # noqa: E402
+
+PUSH_VEC_ENVS = 4  # slots in the shared batched push env
+
+
+@dataclasses.dataclass(frozen=True)
+class Compiled:
+    """An env with its jitted reset/step, built once per session and shared by every test."""
+
+    env: Any
+    reset: Callable
+    step: Callable
+
+
+@pytest.fixture(scope="session")
+def push_env():
+    """FrankaPush with the default EnvConfig (single instance)."""
+    return mjx_push.make_env(mjx_push.EnvConfig(task="push"))
+
+
+@pytest.fixture(scope="session")
+def push_reset(push_env):
+    return jax.jit(push_env.reset)
+
+
+@pytest.fixture(scope="session")
+def push_step(push_env):
+    return jax.jit(push_env.step)
+
+
+@pytest.fixture(scope="session")
+def push_vec(push_env):
+    """VecEnv over PUSH_VEC_ENVS push slots with jitted reset/step (auto-reset)."""
+    vec = VecEnv(push_env, PUSH_VEC_ENVS)
+    return Compiled(env=vec, reset=jax.jit(vec.reset), step=jax.jit(vec.step))

@@ -1,0 +1,133 @@
+"""The training loop: it learns a sparse goal task with HER (and not without), compiles once,
+vmaps seeds, and the entry point runs end to end."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from agents import make_agent
+from agents.loop import make_train
+from agents.run_config import build_config
+from agents.runner import run, seed_keys
+from mjx_push import make_env
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
+POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
+                   updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
+
+
+def _point_cfg(algo, her_strategy="future", **train):
+    return build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[64, 64]),
+                         "train": {**POINT_TRAIN, "her_strategy": her_strategy, **train}})
+
+
+@pytest.mark.parametrize("algo", ["sac", "tqc"])
+def test_learns_sparse_point_task_with_her(algo, tmp_path):
+    summary = run(_point_cfg(algo), str(tmp_path), tensorboard=False)
+    assert summary["final_eval_success_mean"] > 0.9, summary
+
+
+def test_fails_without_her(tmp_path):
+    summary = run(_point_cfg("sac", her_strategy="none"), str(tmp_path), tensorboard=False)
+    assert summary["final_eval_success_mean"] < 0.5, summary
+
+
+def _tiny_trainer(algo="sac", **train):
+    cfg = build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[8]),
+                        "train": {**POINT_TRAIN, "eval_every": 16, "batch_size": 16, **train}})
+    return make_train(cfg.train, make_env(cfg.env), make_agent(cfg.agent)), cfg
+
+
+def test_chunk_compiles_once_and_key_advances():
+    trainer, _ = _tiny_trainer()
+    traces = []
+
+    def counted(ts):
+        traces.append(1)
+        return trainer.train_chunk(ts)
+
+    chunk = jax.jit(counted, donate_argnums=0)
+    ts = jax.jit(trainer.prefill)(jax.jit(trainer.init)(jax.random.PRNGKey(0)))
+    keys, steps = [], []
+    for _ in range(3):
+        keys.append(np.asarray(ts.key))
+        ts, m = chunk(ts)
+        steps.append(int(m["env_steps"]))
+    assert len(traces) == 1
+    assert len({k.tobytes() for k in keys}) == 3
+    assert steps[1] - steps[0] == steps[2] - steps[1] == 16
+
+
+def test_vmapped_seeds_equal_separate_runs_and_differ():
+    trainer, _ = _tiny_trainer()
+
+    def one(key):
+        ts = trainer.prefill(trainer.init(key))
+        ts, m = trainer.train_chunk(ts)
+        return m["critic_loss"]
+
+    keys = seed_keys(3, 2)
+    vm = np.asarray(jax.jit(jax.vmap(one))(keys))
+    single = np.array([jax.jit(one)(keys[i]) for i in range(2)])
+    np.testing.assert_allclose(vm, single, rtol=1e-4, atol=1e-6)
+    assert vm[0] != vm[1]
+
+
+def test_updates_per_env_step_must_be_whole_per_vector_step():
+    with pytest.raises(ValueError, match="train.updates_per_env_step"):
+        _tiny_trainer(updates_per_env_step=0.3)
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ({"agent": {"algo": "ppo"}}, "agent.algo"),
+        ({"train": {"batch_size": -1}}, "train.batch_size"),
+        ({"train": {"buffer_size": 100, "batch_size": 512}}, "train.buffer_size"),
+        ({"train": {"her_strategy": "later"}}, "train.her_strategy"),
+        ({"train": {"num_envs": 0}}, "train.num_envs"),
+        ({"env": {"reward_type": "shaped"}}, "env.reward_type"),
+        ({"train": {"bogus": 1}}, "train.bogus"),
+    ],
+)
+def test_bad_config_names_the_key(override, key):
+    d = {"env": dict(POINT_ENV), "agent": {"algo": "sac"}, "train": dict(POINT_TRAIN)}
+    for section, vals in override.items():
+        d[section] = {**d[section], **vals}
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        build_config(d)
+
+
+def _train_py(*args, timeout=900):
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    return subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_train_py_rejects_bad_value_before_compiling(tmp_path):
+    p = _train_py("algo=sac", "train.batch_size=-1", f"out_dir={tmp_path}")
+    assert p.returncode == 2, p.stderr
+    assert "train.batch_size=-1" in p.stderr
+    p = _train_py("algo=ppo", f"out_dir={tmp_path}")
+    assert p.returncode != 0 and "ppo" in p.stderr
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
+def test_train_py_point_run_writes_run_directory(algo, tmp_path):
+    p = _train_py(f"algo={algo}", "env=point", "preset=cpu_smoke", f"out_dir={tmp_path}")
+    assert p.returncode == 0, p.stdout + p.stderr
+    (run_dir,) = [os.path.join(tmp_path, d) for d in os.listdir(tmp_path)]
+    files = set(os.listdir(run_dir))
+    assert {"config.json", "metrics.jsonl", "metrics.csv", "summary.json", "tb", ".hydra"} <= files
+    lines = [json.loads(l) for l in open(os.path.join(run_dir, "metrics.jsonl"))]
+    assert len(lines) >= 2 and lines[-1]["env_steps"] >= 800
+    assert json.load(open(os.path.join(run_dir, "summary.json")))["algo"] == algo
+    assert "env steps/s" in p.stdout

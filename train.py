@@ -1,0 +1,52 @@
+"""Train DDPG / SAC / TQC with in-graph HER on FrankaPush.
+
+    python train.py algo=sac
+    python train.py algo=tqc preset=cpu_smoke
+    python train.py -m algo=ddpg,sac,tqc seed=0,1,2
+"""
+
+from __future__ import annotations
+
+import sys
+
+from mjx_push import xla_flags
+
+xla_flags.configure()  # before JAX starts its backends (see mjx_push/xla_flags.py)
+
+import hydra  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+
+def _to_plain(cfg: DictConfig) -> dict:
+    d = OmegaConf.to_container(cfg, resolve=True)
+    d.pop("hydra", None)
+    for k in ("preset", "out_dir", "tensorboard"):
+        d.pop(k, None)
+    return d
+
+
+@hydra.main(config_path="configs", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from agents.run_config import build_config
+
+    try:
+        run_cfg = build_config(_to_plain(cfg))
+    except ValueError as e:  # before any compile
+        print(f"config error: {e}", file=sys.stderr)
+        sys.exit(2)
+    from agents.runner import run
+
+    run_dir = HydraConfig.get().runtime.output_dir
+    print(f"run directory: {run_dir}", flush=True)
+    summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)))
+    print(
+        f"done: final eval success {summary['final_eval_success_mean']:.3f} "
+        f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "
+        f"after {summary['env_steps']:,} env steps in {summary['wall_s']:.0f}s; summary in {run_dir}/summary.json",
+        flush=True,
+    )
+
+
+if __name__ == "__main__":
+    main()
