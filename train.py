@@ -3,6 +3,7 @@
     python train.py algo=sac
     python train.py algo=tqc preset=cpu_smoke
     python train.py -m algo=ddpg,sac,tqc seed=0,1,2
+    python train.py resume=runs/<run dir>      # continue from its last checkpoint
 """
 
 from __future__ import annotations
@@ -21,25 +22,28 @@ from omegaconf import DictConfig, OmegaConf  # noqa: E402
 def _to_plain(cfg: DictConfig) -> dict:
     d = OmegaConf.to_container(cfg, resolve=True)
     d.pop("hydra", None)
-    for k in ("preset", "out_dir", "tensorboard"):
+    for k in ("preset", "out_dir", "tensorboard", "resume"):
         d.pop(k, None)
     return d
 
 
 @hydra.main(config_path="configs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from agents.run_config import build_config
+    from agents.run_config import build_config, load_run_config
 
+    resume = cfg.get("resume")
     try:
-        run_cfg = build_config(_to_plain(cfg))
+        if resume:  # continue that run with the config it was started with
+            run_cfg, run_dir = load_run_config(resume), resume
+        else:
+            run_cfg, run_dir = build_config(_to_plain(cfg)), HydraConfig.get().runtime.output_dir
     except ValueError as e:  # before any compile
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)
     from agents.runner import run
 
-    run_dir = HydraConfig.get().runtime.output_dir
     print(f"run directory: {run_dir}", flush=True)
-    summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)))
+    summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=bool(resume))
     print(
         f"done: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "

@@ -38,6 +38,24 @@ class RunLogger:
 
             self._tb = SummaryWriter(os.path.join(run_dir, "tb"))
 
+    def truncate(self, chunk: int) -> None:
+        """Drop records after ``chunk`` (those of a crashed run past its last checkpoint)."""
+        if os.path.exists(self.jsonl_path):
+            keep = [l for l in open(self.jsonl_path) if l.strip() and json.loads(l).get("chunk", 0) <= chunk]
+            with open(self.jsonl_path + ".tmp", "w") as f:
+                f.writelines(keep)
+            os.replace(self.jsonl_path + ".tmp", self.jsonl_path)
+        if os.path.exists(self.csv_path):
+            with open(self.csv_path, newline="") as f:
+                rows = list(csv.DictReader(f))
+            if rows:
+                self._csv_fields = list(rows[0].keys())
+                with open(self.csv_path + ".tmp", "w", newline="") as f:
+                    w = csv.DictWriter(f, fieldnames=self._csv_fields)
+                    w.writeheader()
+                    w.writerows(r for r in rows if int(r.get("chunk", 0)) <= chunk)
+                os.replace(self.csv_path + ".tmp", self.csv_path)
+
     def write(self, record: Dict[str, Any]) -> None:
         rec = {k: _plain(v) for k, v in record.items()}
         with open(self.jsonl_path, "a") as f:

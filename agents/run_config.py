@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
+from agents.checkpoint import CheckpointConfig, validate_checkpoint_config
 from agents.loop import LoopConfig
 from agents.types import AgentConfig
 from mjx_push.config import EnvConfig
@@ -17,6 +18,7 @@ class RunConfig:
     env: EnvConfig
     agent: AgentConfig
     train: LoopConfig
+    checkpoint: CheckpointConfig = CheckpointConfig()
     seed: int = 0  # base PRNG seed; seed s of num_seeds uses fold_in(PRNGKey(seed), s)
     run_name: str = ""  # label for logs
 
@@ -75,7 +77,7 @@ def _build(cls, section: str, values: Mapping[str, Any]):
 
 def build_config(d: Mapping[str, Any]) -> RunConfig:
     """Turn a plain dict (from Hydra) into a validated, frozen RunConfig."""
-    allowed = {"env", "agent", "train", "seed", "run_name"}
+    allowed = {"env", "agent", "train", "checkpoint", "seed", "run_name"}
     unknown = sorted(set(d) - allowed)
     if unknown:
         raise ValueError(f"unknown top-level key(s) {unknown}; allowed: {sorted(allowed)}")
@@ -86,6 +88,20 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
     agent_cfg = _build(AgentConfig, "agent", agent)
     train = _build(LoopConfig, "train", d.get("train", {}))
     validate_loop_config(train, env.episode_length)
+    ckpt = _build(CheckpointConfig, "checkpoint", d.get("checkpoint", {}))
+    validate_checkpoint_config(ckpt)
     seed = d.get("seed", 0)
     _int("seed", seed, 0)
-    return RunConfig(env=env, agent=agent_cfg, train=train, seed=seed, run_name=str(d.get("run_name", "") or ""))
+    return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed, run_name=str(d.get("run_name", "") or ""))
+
+
+def load_run_config(run_dir: str) -> RunConfig:
+    """The validated config a run directory was started with (its config.json)."""
+    import json
+    import os
+
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(path):
+        raise ValueError(f"resume={run_dir!r} is not allowed; it must be a run directory holding config.json")
+    with open(path) as f:
+        return build_config(json.load(f))

@@ -14,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from agents import make_agent
+from agents.checkpoint import Checkpointer
 from agents.logger import RunLogger
 from agents.loop import chunk_steps, make_train, prefill_steps
 from agents.run_config import RunConfig
@@ -52,15 +53,25 @@ def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:
     return out
 
 
-def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None) -> Dict[str, Any]:
-    """Train ``cfg.train.num_seeds`` agents; write metrics, summary; return the summary."""
+def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, resume: bool = False,
+        stop_after_chunks: int | None = None) -> Dict[str, Any]:
+    """Train ``cfg.train.num_seeds`` agents; write metrics, checkpoints, summary; return the summary.
+
+    resume: continue from the latest checkpoint in ``run_dir`` (metrics past it are dropped).
+    stop_after_chunks: stop (after saving) once this many chunks are done in total; for tests
+    and for runs split across time-limited jobs.
+    """
     t_start = time.time()
     os.makedirs(run_dir, exist_ok=True)
-    with open(os.path.join(run_dir, "config.json"), "w") as f:
-        json.dump(dataclasses.asdict(cfg), f, indent=2)
+    cfg_path = os.path.join(run_dir, "config.json")
+    if not resume or not os.path.exists(cfg_path):
+        with open(cfg_path + ".tmp", "w") as f:
+            json.dump(dataclasses.asdict(cfg), f, indent=2)
+        os.replace(cfg_path + ".tmp", cfg_path)
     tc = cfg.train
     trainer, fns = build(cfg)
     log = RunLogger(run_dir, tensorboard=tensorboard, stream=stream)
+    ckpt = Checkpointer(run_dir, cfg.checkpoint)
     steps_per_chunk = chunk_steps(tc) * tc.num_envs
     prefill_env = prefill_steps(tc, trainer.venv.episode_length) * tc.num_envs
     n_chunks = max(1, math.ceil((tc.total_env_steps - prefill_env) / steps_per_chunk))
@@ -69,6 +80,15 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None) -> 
     t0 = time.time()
     ts = fns["init"](seed_keys(cfg.seed, tc.num_seeds))
     ts = fns["prefill"](ts)
+    start_chunk, first, wall_offset = 0, {}, 0.0
+    if resume and ckpt.latest() is not None:
+        ts, meta = ckpt.restore(ts)
+        start_chunk, first, wall_offset = int(meta["chunk"]), dict(meta["first"]), float(meta["wall_s"])
+        log.truncate(start_chunk)
+        print(f"resumed {run_dir} from the checkpoint after chunk {start_chunk}", file=log.stream, flush=True)
+    elif resume:
+        log.truncate(0)
+        print(f"no checkpoint in {run_dir}: starting from scratch", file=log.stream, flush=True)
     chunk = fns["chunk"].lower(ts).compile()
     jax.block_until_ready(ts)
     compile_s = time.time() - t0
@@ -78,39 +98,50 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None) -> 
         file=log.stream,
         flush=True,
     )
-    first = {}
     t_train = time.time()
     rec: Dict[str, Any] = {}
-    for i in range(n_chunks):
-        tc0 = time.time()
-        ts, m = chunk(ts)
-        eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
-        ev = fns["evaluate"](ts.agent, eval_keys)
-        m = jax.device_get({**m, **ev})
-        now = time.time()
-        rec = {"chunk": i + 1, **_summarise(m)}
-        rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
-        rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
-        rec["wall_s"] = now - t_start
-        rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
-        for thr in (0.5, 0.9, 0.95):
-            key = f"first_{int(thr * 100)}"
-            if key not in first and rec["eval_success_mean"] >= thr:
-                first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
-        if not all(math.isfinite(float(np.mean(np.asarray(m[k])))) for k in m if np.asarray(m[k]).dtype.kind == "f"):
+    last = start_chunk
+    try:
+        for i in range(start_chunk, n_chunks):
+            tc0 = time.time()
+            ts, m = chunk(ts)
+            eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
+            ev = fns["evaluate"](ts.agent, eval_keys)
+            m = jax.device_get({**m, **ev})
+            now = time.time()
+            rec = {"chunk": i + 1, **_summarise(m)}
+            rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
+            rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
+            rec["wall_s"] = wall_offset + now - t_start
+            rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
+            for thr in (0.5, 0.9, 0.95):
+                key = f"first_{int(thr * 100)}"
+                if key not in first and rec["eval_success_mean"] >= thr:
+                    first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
+            bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
             log.write(rec)
-            raise FloatingPointError(
-                f"non-finite training metrics at chunk {i + 1} (env step {rec['env_steps']}): "
-                f"{ {k: v for k, v in rec.items() if k.endswith('_mean')} }"
-            )
-        log.write(rec)
-        log.progress(rec, tc.total_env_steps, t_train)
-    log.close()
+            if bad:
+                raise FloatingPointError(
+                    f"non-finite training metrics {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
+                    f"the last good checkpoint in {ckpt.dir} is kept (chunk {ckpt.latest()})"
+                )
+            log.progress(rec, tc.total_env_steps, t_train)
+            last = i + 1
+            stop = stop_after_chunks is not None and last >= stop_after_chunks
+            if ckpt.should_save(last, last == n_chunks or stop):
+                ckpt.save(last, ts, {"chunk": last, "first": first, "wall_s": rec["wall_s"]})
+            if stop:
+                break
+    finally:
+        ckpt.close()
+        log.close()
     summary = {
         "algo": cfg.agent.algo,
         "task": cfg.env.task,
         "num_seeds": tc.num_seeds,
         "num_envs": tc.num_envs,
+        "complete": last >= n_chunks,
+        "chunks": last,
         "env_steps": rec.get("env_steps"),
         "grad_steps": rec.get("grad_steps"),
         "final_eval_success": rec.get("eval_success"),
@@ -120,7 +151,7 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None) -> 
         "first_reached": first,
         "compile_s": compile_s,
         "train_s": time.time() - t_train,
-        "wall_s": time.time() - t_start,
+        "wall_s": wall_offset + time.time() - t_start,
         "device": str(jax.devices()[0]),
         "jax": jax.__version__,
     }

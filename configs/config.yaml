@@ -9,6 +9,12 @@ seed: 0                # base PRNG seed; vmapped seed i uses fold_in(PRNGKey(see
 run_name: ""           # free-form label stored with the run
 out_dir: runs          # where run directories go
 tensorboard: true      # write TensorBoard event files under <run dir>/tb
+resume: null           # a run directory to continue from its last checkpoint (uses that run's config)
+
+checkpoint:
+  every_chunks: 10     # save after every N chunks (evaluations) and at the end; 0 = only at the end
+  keep: 3              # checkpoints kept
+  save_buffer: true    # include replay buffer and env states (exact resume; larger files)
 
 train:
   num_envs: 16                 # environments stepped in parallel per seed

@@ -1,0 +1,130 @@
+"""Training-throughput benchmark (not a test).
+
+    python -m agents.benchmark algo=sac env=push train.num_envs=64 --chunks 3
+
+Reports, for one config: compile time, env steps/s of pure rollouts (policy + env + buffer insert),
+gradient steps/s of pure updates (HER sampling + update), and env steps/s of the full training chunk.
+Overrides use the same keys as train.py (dotted, YAML values).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+from mjx_push import xla_flags
+
+xla_flags.configure()
+
+import jax  # noqa: E402
+from hydra import compose, initialize_config_dir  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from agents import her, make_agent  # noqa: E402
+from agents.loop import _policy_input, chunk_steps, make_train, updates_per_step  # noqa: E402
+from agents.run_config import build_config  # noqa: E402
+from agents.runner import seed_keys  # noqa: E402
+from mjx_push import make_env  # noqa: E402
+
+CONFIGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
+
+
+def load_config(overrides):
+    with initialize_config_dir(config_dir=CONFIGS, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=list(overrides))
+    d = OmegaConf.to_container(cfg, resolve=False)
+    for k in ("hydra", "preset", "out_dir", "tensorboard"):
+        d.pop(k, None)
+    return build_config(d)
+
+
+def _time(f, *args, reps):
+    out = f(*args)
+    jax.block_until_ready(out)
+    t = time.perf_counter()
+    for _ in range(reps):
+        out = f(*args)
+    jax.block_until_ready(out)
+    return (time.perf_counter() - t) / reps, out
+
+
+def bench(cfg, chunks: int):
+    tc = cfg.train
+    env, agent = make_env(cfg.env), make_agent(cfg.agent)
+    trainer = make_train(tc, env, agent)
+    S, N = tc.num_seeds, tc.num_envs
+    n_chunk, n_upd = chunk_steps(tc), updates_per_step(tc)
+    res = {"algo": cfg.agent.algo, "task": cfg.env.task, "num_seeds": S, "num_envs": N,
+           "batch_size": tc.batch_size, "updates_per_vector_step": n_upd, "chunk_vector_steps": n_chunk}
+
+    t = time.perf_counter()
+    ts = jax.jit(jax.vmap(trainer.init))(seed_keys(0, S))
+    ts = jax.jit(jax.vmap(trainer.prefill))(ts)
+    jax.block_until_ready(ts)
+    res["init_prefill_s"] = time.perf_counter() - t
+
+    def rollout(ts):
+        def body(ts, _):
+            key, k = jax.random.split(ts.key)
+            a = agent.act(ts.agent, _policy_input(ts.env.obs), k, False)
+            nxt = trainer.venv.step(ts.env, a)
+            return ts.replace(env=nxt, key=key), None
+        return jax.lax.scan(body, ts, None, length=n_chunk)[0]
+
+    def updates(ts):
+        def body(a, k):
+            k1, k2 = jax.random.split(k)
+            batch, _ = her.sample(ts.buffer, k1, tc.batch_size, env.cfg, tc.her_strategy, 0.8)
+            return agent.update(a, batch, k2)[0], None
+        return jax.lax.scan(body, ts.agent, jax.random.split(ts.key, n_chunk * n_upd))[0]
+
+    for name, fn in (("rollout", rollout), ("update", updates)):
+        f = jax.jit(jax.vmap(fn))
+        t = time.perf_counter()
+        f = f.lower(ts).compile()
+        res[f"{name}_compile_s"] = time.perf_counter() - t
+        dt, _ = _time(f, ts, reps=chunks)
+        if name == "rollout":
+            res["rollout_env_steps_per_s"] = S * N * n_chunk / dt
+        else:
+            res["update_grad_steps_per_s"] = S * n_chunk * n_upd / dt
+
+    f = jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0)
+    t = time.perf_counter()
+    f = f.lower(ts).compile()
+    res["chunk_compile_s"] = time.perf_counter() - t
+    ts, _ = f(ts)
+    jax.block_until_ready(ts)
+    t = time.perf_counter()
+    for _ in range(chunks):
+        ts, m = f(ts)
+    jax.block_until_ready(m)
+    dt = (time.perf_counter() - t) / chunks
+    res["train_env_steps_per_s"] = S * N * n_chunk / dt
+    res["train_grad_steps_per_s"] = S * n_chunk * n_upd / dt
+    res["device"] = str(jax.devices()[0])
+    res["jax"] = jax.__version__
+    return res
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("overrides", nargs="*", help="Hydra-style overrides, as for train.py")
+    p.add_argument("--chunks", type=int, default=3, help="timed repetitions")
+    p.add_argument("--json", default=None, help="append the result as one JSON line to this file")
+    a = p.parse_args(argv)
+    res = bench(load_config(a.overrides), a.chunks)
+    import mujoco
+
+    res["mujoco"] = mujoco.__version__
+    print(json.dumps(res, indent=1))
+    if a.json:
+        with open(a.json, "a") as f:
+            f.write(json.dumps({"overrides": a.overrides, **res}) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

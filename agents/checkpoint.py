@@ -1,0 +1,73 @@
+"""Checkpoints of the whole training state with orbax: atomic, the last K kept, resumable.
+
+A checkpoint at chunk ``c`` holds the TrainState (env states, replay buffer, agent params,
+target params, optimizer states, entropy coefficient, normalizer statistics, counters, PRNG
+keys), for every vmapped seed, plus a small JSON of host-loop state (chunk index, first times
+to reach success levels, elapsed wall-clock). Orbax writes each step to a temporary directory
+and renames it when complete, so a crash mid-write leaves the previous checkpoint intact.
+With ``save_buffer=false`` the replay buffer and env states are left out (much smaller files);
+a resumed run then refills its buffer with random actions and restarts its episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Any, Dict, Optional, Tuple
+
+import jax
+import orbax.checkpoint as ocp
+
+
+@dataclasses.dataclass(frozen=True)
+class CheckpointConfig:
+    every_chunks: int = 10  # save after every N chunks (and after the last one); 0 = only at the end
+    keep: int = 3  # checkpoints kept (oldest deleted)
+    save_buffer: bool = True  # include replay buffer and env states (exact resume)
+
+
+def validate_checkpoint_config(c: CheckpointConfig) -> None:
+    if isinstance(c.every_chunks, bool) or not isinstance(c.every_chunks, int) or c.every_chunks < 0:
+        raise ValueError(f"checkpoint.every_chunks={c.every_chunks!r} is not allowed; it must be an integer >= 0")
+    if isinstance(c.keep, bool) or not isinstance(c.keep, int) or c.keep < 1:
+        raise ValueError(f"checkpoint.keep={c.keep!r} is not allowed; it must be an integer >= 1")
+    if not isinstance(c.save_buffer, bool):
+        raise ValueError(f"checkpoint.save_buffer={c.save_buffer!r} is not allowed; it must be true or false")
+
+
+def _saved_part(ts, save_buffer: bool):
+    return ts if save_buffer else {"agent": ts.agent, "key": ts.key, "env_steps": ts.env_steps, "grad_steps": ts.grad_steps}
+
+
+class Checkpointer:
+    def __init__(self, run_dir: str, cfg: CheckpointConfig):
+        self.cfg = cfg
+        self.dir = os.path.join(os.path.abspath(run_dir), "checkpoints")
+        self.mgr = ocp.CheckpointManager(
+            self.dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep, create=True)
+        )
+
+    def latest(self) -> Optional[int]:
+        return self.mgr.latest_step()
+
+    def should_save(self, chunk: int, last: bool) -> bool:
+        return last or (self.cfg.every_chunks > 0 and chunk % self.cfg.every_chunks == 0)
+
+    def save(self, chunk: int, ts, meta: Dict[str, Any]) -> None:
+        part = _saved_part(ts, self.cfg.save_buffer)
+        self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta)))
+
+    def restore(self, ts_template) -> Tuple[Any, Dict[str, Any]]:
+        """Restore the latest checkpoint into the structure of ``ts_template`` (arrays or ShapeDtypeStructs)."""
+        step = self.latest()
+        part = _saved_part(ts_template, self.cfg.save_buffer)
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, part)
+        out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract), meta=ocp.args.JsonRestore()))
+        state, meta = out.state, out.meta
+        if not self.cfg.save_buffer:
+            state = ts_template.replace(**state)
+        return state, meta
+
+    def close(self) -> None:
+        self.mgr.wait_until_finished()
+        self.mgr.close()

@@ -1,0 +1,64 @@
+"""Checkpoint and resume: 2 chunks == 1 chunk + resume + 1 chunk, exactly (on CPU)."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from agents.checkpoint import Checkpointer
+from agents.run_config import build_config, load_run_config
+from agents.runner import run
+
+CFG = {
+    "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
+    "agent": dict(algo="tqc", hidden_sizes=[16], n_quantiles=5, top_quantiles_to_drop=1),
+    "train": dict(num_envs=4, num_seeds=2, total_env_steps=80 + 3 * 40, batch_size=16, buffer_size=400,
+                  learning_starts=80, eval_every=40, eval_episodes=4),
+    "checkpoint": dict(every_chunks=1, keep=2),
+}
+
+
+def _records(d):
+    return [json.loads(l) for l in open(os.path.join(d, "metrics.jsonl"))]
+
+
+@pytest.mark.parametrize("save_buffer", [True])
+def test_resume_is_exact(tmp_path, save_buffer):
+    cfg = build_config({**CFG, "checkpoint": {**CFG["checkpoint"], "save_buffer": save_buffer}})
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    full = run(cfg, a, tensorboard=False)
+    part = run(cfg, b, tensorboard=False, stop_after_chunks=1)
+    assert part["chunks"] == 1 and not part["complete"]
+    # a crash after chunk 1's checkpoint may have logged more: resume must drop it
+    with open(os.path.join(b, "metrics.jsonl"), "a") as f:
+        f.write(json.dumps({"chunk": 2, "bogus": True}) + "\n")
+    assert load_run_config(b) == cfg
+    resumed = run(load_run_config(b), b, tensorboard=False, resume=True)
+    assert resumed["complete"] and full["complete"]
+    ra, rb_ = _records(a), _records(b)
+    assert [r["chunk"] for r in rb_] == [1, 2, 3]
+    for x, y in zip(ra, rb_):
+        for k in ("env_steps", "grad_steps", "eval_success", "critic_loss", "actor_loss", "alpha", "train_success"):
+            assert x[k] == y[k], (k, x[k], y[k])
+    # and the saved parameters are bit-identical
+    ta = Checkpointer(a, cfg.checkpoint)
+    tb = Checkpointer(b, cfg.checkpoint)
+    assert ta.latest() == tb.latest() == 3
+    import jax
+    from agents.runner import build, seed_keys
+
+    _, fns = build(cfg)
+    template = fns["prefill"](fns["init"](seed_keys(cfg.seed, 2)))
+    sa, _ = ta.restore(template)
+    sb, _ = tb.restore(jax.tree.map(np.asarray, template))
+    ta.close(), tb.close()
+    la, lb = jax.tree.leaves(sa.agent), jax.tree.leaves(sb.agent)
+    assert all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(la, lb))
+    # keep=2: only the last two checkpoints remain
+    assert sorted(os.listdir(os.path.join(a, "checkpoints"))) == ["2", "3"]
+
+
+def test_bad_checkpoint_config():
+    with pytest.raises(ValueError, match="checkpoint.keep"):
+        build_config({**CFG, "checkpoint": {"keep": 0}})
