@@ -1,0 +1,67 @@
+"""Evaluation CLI, policy export and plots on a tiny point-task run."""
+
+import json
+import os
+
+import jax
+import numpy as np
+import pytest
+
+from agents.evaluate import evaluate_run, load_latest
+from agents.export import export_policy, load_policy
+from agents.plot import main as plot_main
+from agents.run_config import build_config
+from agents.runner import run
+from agents import make_agent
+
+CFG = {
+    "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
+    "agent": dict(algo="sac", hidden_sizes=[16]),
+    "train": dict(num_envs=4, num_seeds=2, total_env_steps=160, batch_size=16, buffer_size=400,
+                  learning_starts=80, eval_every=40, eval_episodes=4),
+}
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = str(tmp_path_factory.mktemp("run"))
+    run(build_config(CFG), d, tensorboard=False)
+    return d
+
+
+def test_evaluate_cli_writes_eval_json(run_dir):
+    out = evaluate_run(run_dir, episodes=8)
+    assert len(out["success"]) == 2 and 0.0 <= out["success_mean"] <= 1.0
+    assert out["env_steps"] == 160
+    assert json.load(open(os.path.join(run_dir, "eval.json")))["episodes_per_seed"] == 8
+
+
+def test_exported_policy_gives_the_same_actions(run_dir, tmp_path):
+    cfg, ts = load_latest(run_dir)
+    path = str(tmp_path / "p.msgpack")
+    export_policy(ts.agent, cfg.agent, path, seed_index=1)
+    policy, spec = load_policy(path)
+    obs = jax.random.normal(jax.random.PRNGKey(3), (5, spec.obs_size)) * 0.5
+    agent = make_agent(cfg.agent)
+    seed1 = jax.tree.map(lambda x: x[1], ts.agent)
+    ref = agent.act(seed1, obs, jax.random.PRNGKey(0), True)
+    np.testing.assert_allclose(np.asarray(policy(obs)), np.asarray(ref), rtol=1e-6, atol=1e-6)
+    # and it is seed 1's policy, not seed 0's
+    seed0 = jax.tree.map(lambda x: x[0], ts.agent)
+    assert not np.allclose(np.asarray(agent.act(seed0, obs, jax.random.PRNGKey(0), True)), np.asarray(ref))
+
+
+def test_load_policy_rejects_other_files(tmp_path):
+    p = tmp_path / "x.msgpack"
+    from flax import serialization
+    p.write_bytes(serialization.msgpack_serialize({"format": "other"}))
+    with pytest.raises(ValueError, match="not an exported"):
+        load_policy(str(p))
+
+
+def test_plot_writes_png_and_table(run_dir, tmp_path, capsys):
+    out = str(tmp_path / "c.png")
+    plot_main([run_dir, "--out", out])
+    assert os.path.getsize(out) > 1000
+    text = capsys.readouterr().out
+    assert "| SAC | 2 |" in text
