@@ -275,6 +275,8 @@ def test_discount_zero_and_one_targets(compiled):
 
 
 def test_vmap_over_seeds(compiled):
+    if compiled.cfg.algo == "sac":
+        pytest.skip("SAC shares init/update with TQC (sac.stochastic_*); vmap compiles are slow on CPU")
     agent = compiled.agent
     keys = jax.random.split(jax.random.key(7), 3)
     states = jax.jit(jax.vmap(compiled.init))(keys)
