@@ -209,8 +209,8 @@ def test_scripted_push_succeeds(push_vec):
     assert rate >= 0.6, rate
 
 
-def test_random_actions_do_nothing_useful():
-    """The scripted success above is not chance: the same cube/goal pairs rarely start solved."""
+def test_chance_success_rate_matches_source():
+    """The scripted success above is not chance: cube/goal pairs from the sampler rarely start solved."""
     # chance success = goal already within 5 cm of the cube at reset (~7-9% in the source)
     cfg = EnvConfig()
     k1, k2 = jax.random.split(jax.random.PRNGKey(0))
@@ -310,3 +310,28 @@ def test_success_terminates(push_env, push_reset, push_step):
     out = push_step(s, jnp.array([0.0, 0.0, 1.0]))
     assert bool(out.info["is_success"]) and bool(out.terminated) and not bool(out.truncated)
     assert float(out.reward) == 0.0
+
+
+# ---------------------------------------------------------------- Brax adapter
+def test_brax_adapter_steps_under_jit(push_env):
+    from brax.envs.wrappers import training
+
+    from mjx_push.brax_env import BraxPushEnv
+
+    benv = BraxPushEnv(push_env)
+    assert (benv.observation_size, benv.action_size, benv.backend) == (21, 3, "mjx")
+    env = training.wrap(benv, episode_length=2)  # EpisodeWrapper + VmapWrapper + AutoResetWrapper
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    s = reset(jax.random.split(jax.random.PRNGKey(0), 2))
+    assert s.obs.shape == (2, 21)
+    first = np.asarray(s.obs)
+    np.testing.assert_allclose(first[:, 18:], np.asarray(s.pipeline_state.obs["desired_goal"]))
+    a = jnp.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    s = step(s, a)
+    assert s.obs.shape == (2, 21) and s.reward.shape == (2,)
+    moved = np.asarray(s.obs[:, :3]) - first[:, :3]
+    np.testing.assert_allclose(moved, 0.05 * np.asarray(a), atol=0.01)
+    assert np.all(np.asarray(s.done) == 0.0)
+    s = step(s, a)  # episode_length=2: the time limit ends and auto-resets both slots
+    assert np.all(np.asarray(s.done) == 1.0) and np.all(np.asarray(s.info["truncation"]) == 1.0)
+    np.testing.assert_allclose(np.asarray(s.obs), first, atol=1e-6)
