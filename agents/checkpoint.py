@@ -12,10 +12,12 @@ a resumed run then refills its buffer with random actions and restarts its episo
 from __future__ import annotations
 
 import dataclasses
+import logging
 import os
 from typing import Any, Dict, Optional, Tuple
 
 import jax
+import numpy as np
 import orbax.checkpoint as ocp
 
 
@@ -39,8 +41,21 @@ def _saved_part(ts, save_buffer: bool):
     return ts if save_buffer else {"agent": ts.agent, "key": ts.key, "env_steps": ts.env_steps, "grad_steps": ts.grad_steps}
 
 
+def _flat(tree) -> Dict[str, Any]:
+    """Leaves by path, without zero-size arrays (orbax refuses them; mjx.Data has some)."""
+    leaves, _ = jax.tree_util.tree_flatten_with_path(tree)
+    return {jax.tree_util.keystr(p): x for p, x in leaves if int(np.prod(x.shape)) > 0}
+
+
+def _unflat(template, flat: Dict[str, Any]):
+    leaves, treedef = jax.tree_util.tree_flatten_with_path(template)
+    out = [flat[jax.tree_util.keystr(p)] if jax.tree_util.keystr(p) in flat else np.zeros(x.shape, x.dtype) for p, x in leaves]
+    return jax.tree_util.tree_unflatten(treedef, out)
+
+
 class Checkpointer:
     def __init__(self, run_dir: str, cfg: CheckpointConfig):
+        logging.getLogger("absl").setLevel(logging.WARNING)  # orbax logs every save step at INFO
         self.cfg = cfg
         self.dir = os.path.join(os.path.abspath(run_dir), "checkpoints")
         self.mgr = ocp.CheckpointManager(
@@ -54,16 +69,16 @@ class Checkpointer:
         return last or (self.cfg.every_chunks > 0 and chunk % self.cfg.every_chunks == 0)
 
     def save(self, chunk: int, ts, meta: Dict[str, Any]) -> None:
-        part = _saved_part(ts, self.cfg.save_buffer)
+        part = _flat(_saved_part(ts, self.cfg.save_buffer))
         self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta)))
 
     def restore(self, ts_template) -> Tuple[Any, Dict[str, Any]]:
         """Restore the latest checkpoint into the structure of ``ts_template`` (arrays or ShapeDtypeStructs)."""
         step = self.latest()
         part = _saved_part(ts_template, self.cfg.save_buffer)
-        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, part)
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _flat(part))
         out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract), meta=ocp.args.JsonRestore()))
-        state, meta = out.state, out.meta
+        state, meta = _unflat(part, dict(out.state)), out.meta
         if not self.cfg.save_buffer:
             state = ts_template.replace(**state)
         return state, meta
