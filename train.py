@@ -19,24 +19,16 @@ from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
 
-def _to_plain(cfg: DictConfig) -> dict:
-    d = OmegaConf.to_container(cfg, resolve=True)
-    d.pop("hydra", None)
-    for k in ("preset", "out_dir", "tensorboard", "resume"):
-        d.pop(k, None)
-    return d
-
-
 @hydra.main(config_path="configs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from agents.run_config import build_config, load_run_config
+    from agents.run_config import config_from_hydra, load_run_config
 
     resume = cfg.get("resume")
     try:
         if resume:  # continue that run with the config it was started with
             run_cfg, run_dir = load_run_config(resume), resume
         else:
-            run_cfg, run_dir = build_config(_to_plain(cfg)), HydraConfig.get().runtime.output_dir
+            run_cfg, run_dir = config_from_hydra(OmegaConf.to_container(cfg, resolve=True)), HydraConfig.get().runtime.output_dir
     except ValueError as e:  # before any compile
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)

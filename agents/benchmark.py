@@ -25,7 +25,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from agents import her, make_agent  # noqa: E402
 from agents.loop import _policy_input, chunk_steps, make_train, updates_per_step  # noqa: E402
-from agents.run_config import build_config  # noqa: E402
+from agents.run_config import config_from_hydra  # noqa: E402
 from agents.runner import seed_keys  # noqa: E402
 from mjx_push import make_env  # noqa: E402
 
@@ -35,10 +35,7 @@ CONFIGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 def load_config(overrides):
     with initialize_config_dir(config_dir=CONFIGS, version_base="1.3"):
         cfg = compose(config_name="config", overrides=list(overrides))
-    d = OmegaConf.to_container(cfg, resolve=False)
-    for k in ("hydra", "preset", "out_dir", "tensorboard"):
-        d.pop(k, None)
-    return build_config(d)
+    return config_from_hydra(OmegaConf.to_container(cfg, resolve=False))
 
 
 def _time(f, *args, reps):

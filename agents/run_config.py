@@ -95,6 +95,14 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
     return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed, run_name=str(d.get("run_name", "") or ""))
 
 
+HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume")  # read by train.py, not part of a run
+
+
+def config_from_hydra(d: Mapping[str, Any]) -> RunConfig:
+    """build_config of a composed Hydra config (a plain dict), without the host-only keys."""
+    return build_config({k: v for k, v in d.items() if k not in HOST_KEYS})
+
+
 def load_run_config(run_dir: str) -> RunConfig:
     """The validated config a run directory was started with (its config.json)."""
     import json

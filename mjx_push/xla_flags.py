@@ -3,7 +3,8 @@
 MJX's kinematics hit a pathology in XLA's CPU fusion emitters: a depth-8 hinge
 chain goes from 0.55 ms to 10 ms per step at batch 1 and from 0.7 ms to 1.1 s at
 batch 16 (measured, see docs/BENCHMARKS.md). `--xla_cpu_use_fusion_emitters=false`
-removes the cliff. The flag only concerns the CPU backend, so it is harmless on GPU.
+removes the cliff. The flag only concerns the CPU backend. XLA aborts on flags it does not know,
+and jaxlib 0.11 no longer has this one, so it is added only for jaxlib < 0.11 (see ``supported``).
 
 Call :func:`configure` before the first JAX computation (``train.py``, the
 benchmark scripts and ``tests/conftest.py`` do). It appends to whatever the user
@@ -15,6 +16,20 @@ from __future__ import annotations
 import os
 
 CPU_FLAGS = ("--xla_cpu_use_fusion_emitters=false",)
+# XLA aborts the process on a flag it does not know. jaxlib 0.11 (the GPU image's) has dropped
+# this one, so it is only added for the jaxlib versions known to have it (and the pathology).
+FLAG_JAXLIB_MAX = (0, 11)
+
+
+def supported() -> bool:
+    """True if the installed jaxlib knows the product's CPU flags (jaxlib < 0.11)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        v = tuple(int(p) for p in version("jaxlib").split(".")[:2])
+    except (PackageNotFoundError, ValueError):
+        return False
+    return v < FLAG_JAXLIB_MAX
 
 
 def configure() -> str:
@@ -25,6 +40,8 @@ def configure() -> str:
     the flag would silently have no effect.
     """
     current = os.environ.get("XLA_FLAGS", "")
+    if not supported():
+        return current
     names = {f.split("=")[0] for f in current.split()}
     extra = [f for f in CPU_FLAGS if f.split("=")[0] not in names]
     if extra:
@@ -38,7 +55,7 @@ def configure() -> str:
 
 
 def in_effect() -> bool:
-    """True if every product flag is present in ``XLA_FLAGS``."""
+    """True if every product flag is present in ``XLA_FLAGS`` (always False where unsupported)."""
     names = set(os.environ.get("XLA_FLAGS", "").split())
     return all(f in names for f in CPU_FLAGS)
 

@@ -20,8 +20,15 @@ def _keys(n, seed=0):
 
 # ---------------------------------------------------------------- config / flags
 def test_xla_flag_in_effect():
+    # CI runs jaxlib 0.10.x, where the flag exists and must be set before JAX started
+    assert mjx_push.xla_flags.supported()
     assert mjx_push.xla_flags.in_effect()
-    assert "--xla_cpu_use_fusion_emitters=false" in os.environ["XLA_FLAGS"].split()
+
+
+def test_xla_flag_skipped_where_jaxlib_lacks_it(monkeypatch):
+    monkeypatch.setattr(mjx_push.xla_flags, "supported", lambda: False)
+    monkeypatch.setenv("XLA_FLAGS", "--xla_foo=1")
+    assert mjx_push.xla_flags.configure() == "--xla_foo=1"
 
 
 @pytest.mark.parametrize(
