@@ -1,12 +1,14 @@
 # @package _global_
-# GPU scale: thousands of envs, big batches, several seeds in one program.
+# GPU scale: 1024 envs, batch 4096, 16 gradient steps per vector env step (update-to-data 1/64).
+# Measured on one H100 (docs/RESULTS.md): SAC reaches 95% eval success in about 2 minutes,
+# compile included (1.1M env steps per seed, 3 seeds vmapped).
 train:
   num_envs: 1024
   num_seeds: 1
-  total_env_steps: 2000000
+  total_env_steps: 1638400
   batch_size: 4096
   buffer_size: 2000000
   learning_starts: 51200
-  updates_per_env_step: 0.0625
+  updates_per_env_step: 0.015625
   eval_every: 51200
   eval_episodes: 256
