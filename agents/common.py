@@ -24,8 +24,14 @@ def make_optimizer(lr: float, max_grad_norm) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.adam(lr))
 
 
-def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads):
-    """One optimizer step: returns (params, opt_state)."""
+def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):
+    """One optimizer step: returns (params, opt_state).
+
+    axis_name: under data parallelism (agents.parallel), gradients are averaged over that mesh
+    axis first, so every device applies the same step and parameters stay identical.
+    """
+    if axis_name is not None:
+        grads = jax.lax.pmean(grads, axis_name)
     updates, opt_state = optimizer.update(grads, opt_state, params)
     return optax.apply_updates(params, updates), opt_state
 
@@ -53,7 +59,10 @@ def preprocess(state: AgentState, batch: Transition, cfg: AgentConfig
     obs and next_obs with the updated statistics. Returns (stats, obs, next_obs)."""
     if not cfg.normalize_obs:
         return state.normalizer, batch.obs, batch.next_obs
-    stats = normalizer.update(state.normalizer, jnp.clip(batch.obs, -cfg.obs_clip, cfg.obs_clip))
+    seen = batch.obs
+    if cfg.axis_name is not None:  # every device merges the whole global batch: stats stay identical
+        seen = jax.lax.all_gather(seen, cfg.axis_name, tiled=True)
+    stats = normalizer.update(state.normalizer, jnp.clip(seen, -cfg.obs_clip, cfg.obs_clip))
     return stats, normalize_input(stats, batch.obs, cfg), normalize_input(stats, batch.next_obs, cfg)
 
 

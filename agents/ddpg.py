@@ -96,7 +96,7 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
     (c_loss, q), c_grads = jax.value_and_grad(critic_loss_fn, has_aux=True)(state.critic_params)
     critic_opt = common.make_optimizer(cfg.critic_lr, cfg.max_grad_norm)
     critic_params, critic_opt_state = common.apply_gradients(
-        critic_opt, state.critic_params, state.critic_opt_state, c_grads)
+        critic_opt, state.critic_params, state.critic_opt_state, c_grads, cfg.axis_name)
 
     # actor step, eq. (7), against the updated critic
     def actor_loss_fn(params):
@@ -105,7 +105,7 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
     a_loss, a_grads = jax.value_and_grad(actor_loss_fn)(state.actor_params)
     actor_opt = common.make_optimizer(cfg.actor_lr, cfg.max_grad_norm)
     actor_params, actor_opt_state = common.apply_gradients(
-        actor_opt, state.actor_params, state.actor_opt_state, a_grads)
+        actor_opt, state.actor_params, state.actor_opt_state, a_grads, cfg.axis_name)
     if cfg.policy_delay > 1:
         do_actor = state.step % cfg.policy_delay == 0
         actor_params, actor_opt_state = common.select_tree(

@@ -127,7 +127,7 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
     (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
     critic_opt = common.make_optimizer(cfg.critic_lr, cfg.max_grad_norm)
     critic_params, critic_opt_state = common.apply_gradients(
-        critic_opt, state.critic_params, state.critic_opt_state, c_grads)
+        critic_opt, state.critic_params, state.critic_opt_state, c_grads, cfg.axis_name)
 
     # actor step against the updated critic (reparameterised sample)
     def a_loss_fn(params):
@@ -138,13 +138,13 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
     actor_opt = common.make_optimizer(cfg.actor_lr, cfg.max_grad_norm)
     actor_params, actor_opt_state = common.apply_gradients(
-        actor_opt, state.actor_params, state.actor_opt_state, a_grads)
+        actor_opt, state.actor_params, state.actor_opt_state, a_grads, cfg.axis_name)
 
     # alpha step, with the log-probs of the actor step's samples
     ent_target = target_entropy(cfg, state.spec.action_size)
     al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
     log_alpha, alpha_opt_state = common.apply_gradients(
-        optax.adam(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad)
+        optax.adam(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, cfg.axis_name)
 
     if cfg.policy_delay > 1:
         do_actor = state.step % cfg.policy_delay == 0

@@ -77,6 +77,7 @@ class AgentConfig:
     policy_delay: int = 1  # critic updates per actor (and alpha) update
     log_std_min: float = -20.0  # lower clip of the SAC/TQC actor log std (SB3 convention)
     log_std_max: float = 2.0  # upper clip of the SAC/TQC actor log std
+    axis_name: Optional[str] = None  # data-parallel mesh axis for gradient averaging (set by agents.parallel)
 
     def __post_init__(self):
         if isinstance(self.hidden_sizes, list):  # YAML/Hydra lists -> tuple (hashable, frozen)
@@ -129,6 +130,8 @@ def validate_agent_config(cfg: AgentConfig) -> None:
         _fail("max_grad_norm", cfg.max_grad_norm, "it must be null (off) or a finite number > 0")
     if not (_is_int(cfg.policy_delay) and cfg.policy_delay >= 1):
         _fail("policy_delay", cfg.policy_delay, "it must be an integer >= 1")
+    if cfg.axis_name is not None and not isinstance(cfg.axis_name, str):
+        _fail("axis_name", cfg.axis_name, "it must be null or a mesh axis name")
     if not _is_num(cfg.log_std_min):
         _fail("log_std_min", cfg.log_std_min, "it must be a finite number")
     if not (_is_num(cfg.log_std_max) and cfg.log_std_max > cfg.log_std_min):

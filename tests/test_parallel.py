@@ -1,0 +1,96 @@
+"""Data parallelism over 4 fake CPU devices (XLA_FLAGS=--xla_force_host_platform_device_count=4),
+in a subprocess because the device count must be set before JAX starts."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+SCRIPT = textwrap.dedent(
+    """
+    import dataclasses, os
+    os.environ["XLA_FLAGS"] = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
+    from mjx_push import xla_flags; xla_flags.configure()
+    import jax, jax.numpy as jnp, numpy as np
+    from jax.sharding import Mesh, PartitionSpec as P
+    from agents import AgentConfig, Spec, Transition, make_agent
+    from agents.parallel import AXIS, combine_metrics, make_parallel_train
+    from agents.loop import make_train
+    from agents.run_config import build_config
+    from agents.runner import seed_keys
+    from mjx_push import make_env
+    assert len(jax.devices()) == 4
+
+    # 1. one DDPG update on a global batch split over 4 devices == the same update on one device
+    cfg = AgentConfig(algo="ddpg", hidden_sizes=(16, 16))
+    spec = Spec(6, 2)
+    one, dp = make_agent(cfg), make_agent(dataclasses.replace(cfg, axis_name=AXIS))
+    state = one.init(jax.random.PRNGKey(0), spec)
+    ks = jax.random.split(jax.random.PRNGKey(1), 4)
+    B = 64
+    batch = Transition(obs=jax.random.normal(ks[0], (B, 6)), action=jnp.tanh(jax.random.normal(ks[1], (B, 2))),
+                       reward=-jnp.ones((B,)), next_obs=jax.random.normal(ks[2], (B, 6)),
+                       discount=(jax.random.uniform(ks[3], (B,)) > 0.2).astype(jnp.float32))
+    ref = state
+    for _ in range(3):
+        ref, _ = one.update(ref, batch, jax.random.PRNGKey(2))
+    mesh = Mesh(jax.devices(), (AXIS,))
+    def three(s, b):
+        for _ in range(3):
+            s, _ = dp.update(s, b, jax.random.PRNGKey(2))
+        return s
+    f = jax.jit(jax.shard_map(three, mesh=mesh, in_specs=(P(), P(AXIS)), out_specs=P(), check_vma=False))
+    got = f(state, batch)
+    for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(got)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=2e-5, atol=1e-6)
+    print("update-equivalence ok")
+
+    # 2. full data-parallel training (SAC, 2 vmapped seeds x 4 devices): parameters stay identical
+    #    on every device, seeds differ, and step accounting equals the one-device run's
+    rc = build_config({"env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
+        "agent": dict(algo="sac", hidden_sizes=[16]),
+        "train": dict(num_envs=8, num_seeds=2, total_env_steps=400, batch_size=32, buffer_size=1600,
+                      learning_starts=80, eval_every=64, eval_episodes=8)})
+    env = make_env(rc.env)
+    pt = make_parallel_train(rc.train, env, rc.agent)
+    ts = jax.jit(pt.prefill)(jax.jit(pt.init)(seed_keys(0, 2)))
+    chunk = jax.jit(pt.train_chunk)
+    for _ in range(2):
+        ts, m = chunk(ts)
+    m = combine_metrics(m)
+    single = make_train(rc.train, env, make_agent(rc.agent))
+    s1 = jax.jit(jax.vmap(single.prefill))(jax.jit(jax.vmap(single.init))(seed_keys(0, 2)))
+    for _ in range(2):
+        s1, m1 = jax.jit(jax.vmap(single.train_chunk))(s1)
+    assert np.array_equal(np.asarray(m["env_steps"]), np.asarray(m1["env_steps"])), (m["env_steps"], m1["env_steps"])
+    assert np.array_equal(np.asarray(m["grad_steps"]), np.asarray(m1["grad_steps"]))
+    leaves = jax.tree.leaves((ts.agent.actor_params, ts.agent.critic_params, ts.agent.normalizer, ts.agent.log_alpha))
+    assert all(bool(jnp.all(l == l[0:1])) for l in leaves), "parameters diverged across devices"
+    assert not bool(jnp.all(leaves[0][:, 0] == leaves[0][:, 1])), "seeds should differ"
+    assert ts.env.obs["observation"].sharding.spec == P(AXIS)
+    ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))
+    assert ev["eval_success"].shape == (4, 2)
+    print("parallel-training ok")
+    """
+)
+
+
+def test_data_parallel_on_four_fake_devices():
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    p = subprocess.run([sys.executable, "-c", SCRIPT], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stdout + p.stderr[-4000:]
+    assert "update-equivalence ok" in p.stdout and "parallel-training ok" in p.stdout
+
+
+def test_local_config_rejects_indivisible_settings():
+    import pytest
+
+    from agents.loop import LoopConfig
+    from agents.parallel import local_config
+
+    with pytest.raises(ValueError, match="train.num_envs=6"):
+        local_config(LoopConfig(num_envs=6), 4)
+    lc = local_config(LoopConfig(num_envs=16, batch_size=512, updates_per_env_step=1.0), 4)
+    assert (lc.num_envs, lc.batch_size, lc.updates_per_env_step) == (4, 128, 4.0)
