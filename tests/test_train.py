@@ -131,3 +131,13 @@ def test_train_py_point_run_writes_run_directory(algo, tmp_path):
     assert len(lines) >= 2 and lines[-1]["env_steps"] >= 800
     assert json.load(open(os.path.join(run_dir, "summary.json")))["algo"] == algo
     assert "env steps/s" in p.stdout
+
+
+def test_train_py_push_cpu_smoke(tmp_path):
+    """The main job on FrankaPush itself, with the CPU smoke preset."""
+    p = _train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path}")
+    assert p.returncode == 0, p.stdout + p.stderr
+    (run_dir,) = [os.path.join(tmp_path, d) for d in os.listdir(tmp_path)]
+    summary = json.load(open(os.path.join(run_dir, "summary.json")))
+    assert summary["task"] == "push" and summary["complete"] and summary["env_steps"] >= 800
+    assert os.listdir(os.path.join(run_dir, "checkpoints"))
