@@ -1,0 +1,139 @@
+"""Offscreen rendering (mjx_push.render, OSMesa on the CPU) and video writing (agents.video)."""
+
+import os
+
+import numpy as np
+import pytest
+
+from mjx_push import render  # noqa: E402  (chooses MUJOCO_GL before mujoco makes a context)
+
+import mujoco  # noqa: E402
+
+W, H = 160, 120
+
+
+def _names(m, objtype, n):
+    return [mujoco.mj_id2name(m, objtype, i) for i in range(n)]
+
+
+@pytest.fixture(scope="module")
+def scene(push_env):
+    """(physics model, render model, settled neutral qpos, a goal away from the cube)."""
+    qpos = np.array(push_env.mj_data0.qpos)  # arm settled at the neutral pose, cube at (0.6, 0, 0.02)
+    goal = np.array([0.68, 0.08, 0.02])
+    return push_env.mj_model, render.load_render_model(push_env.cfg.distance_threshold), qpos, goal
+
+
+@pytest.fixture(scope="module")
+def renderer(scene):
+    r = render.SceneRenderer(W, H, model=scene[1])
+    yield r
+    r.close()
+
+
+def test_backend_chosen():
+    assert render.GL_BACKEND == os.environ["MUJOCO_GL"]
+    assert render.GL_BACKEND in ("egl", "osmesa", "glfw", "glx")
+
+
+def test_render_model_matches_physics(scene):
+    phys, vis, qpos, goal = scene
+    assert (vis.nq, vis.nv, vis.nbody, vis.njnt, vis.nmocap) == (phys.nq, phys.nv, phys.nbody, phys.njnt, phys.nmocap)
+    J, B = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY
+    assert _names(vis, J, vis.njnt) == _names(phys, J, phys.njnt)
+    assert _names(vis, B, vis.nbody) == _names(phys, B, phys.nbody)
+    np.testing.assert_array_equal(vis.jnt_type, phys.jnt_type)
+    np.testing.assert_array_equal(vis.jnt_qposadr, phys.jnt_qposadr)
+    np.testing.assert_array_equal(vis.body_parentid, phys.body_parentid)
+    np.testing.assert_array_equal(vis.body_mocapid, phys.body_mocapid)
+    np.testing.assert_allclose(vis.body_pos, phys.body_pos, atol=1e-12)
+    np.testing.assert_allclose(vis.body_quat, phys.body_quat, atol=1e-12)
+    assert np.all(vis.geom_contype == 0) and np.all(vis.geom_conaffinity == 0)
+    assert vis.npair == 0 and vis.neq == 0
+    # Same qpos -> same body poses and ee site (the frames show the physics state).
+    dp, dv = mujoco.MjData(phys), mujoco.MjData(vis)
+    dp.qpos[:] = dv.qpos[:] = qpos + 0.1 * np.r_[np.ones(7), np.zeros(7)]
+    mujoco.mj_kinematics(phys, dp)
+    mujoco.mj_kinematics(vis, dv)
+    np.testing.assert_allclose(dv.xpos, dp.xpos, atol=1e-9)
+    np.testing.assert_allclose(dv.site_xpos[vis.site("ee").id], dp.site_xpos[phys.site("ee").id], atol=1e-9)
+    assert vis.geom_size[vis.geom("goal_marker").id, 0] == pytest.approx(0.05)
+
+
+def _red(img):
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (r > 110) & (g < 70) & (b < 70)
+
+
+def _green(img):
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (g > r + 40) & (g > b + 40)
+
+
+@pytest.mark.parametrize("camera", ["front", "workspace"])
+def test_neutral_frame_shows_arm_cube_goal(scene, renderer, camera):
+    _, _, qpos, goal = scene
+    img = renderer.frame(qpos, goal, camera)
+    assert img.shape == (H, W, 3) and img.dtype == np.uint8
+    assert img.std() > 20  # not blank
+    assert _red(img).sum() >= 4, "the red cube is not visible"
+    assert _green(img).sum() >= 8, "the green goal marker is not visible"
+    # The goal marker follows the goal: moving it away changes where the green pixels are.
+    moved = renderer.frame(qpos, goal + np.array([-0.2, -0.2, 0.0]), camera)
+    assert not np.array_equal(np.argwhere(_green(moved)).mean(0).round(), np.argwhere(_green(img)).mean(0).round())
+
+
+def test_render_frames_and_errors(scene):
+    _, _, qpos, goal = scene
+    qs = np.stack([qpos, qpos])
+    qs[1, 7] += 0.05  # cube moves 5 cm in x
+    frames = render.render_frames(qs, np.stack([goal, goal]), W, H, camera="top")
+    assert frames.shape == (2, H, W, 3)
+    assert not np.array_equal(frames[0], frames[1])
+    with pytest.raises(ValueError, match="camera"):
+        render.render_frames(qs, np.stack([goal, goal]), W, H, camera="nope")
+    with pytest.raises(ValueError, match="qpos"):
+        render.render_frames(qs[:, :5], np.stack([goal, goal]), W, H)
+
+
+def test_render_tiled_shape(scene):
+    _, _, qpos, goal = scene
+    trajs = [(np.stack([qpos] * n), np.stack([goal] * n)) for n in (3, 2, 1)]
+    frames = render.render_tiled(trajs, cols=2, width=64, height=48, pad=2)
+    assert frames.shape == (3, 2 * 48 + 2, 2 * 64 + 2, 3)
+    assert np.all(frames[:, 50:, 66:] == 255)  # the empty fourth tile is white
+    assert frames[:, :48, :64].std() > 10
+    np.testing.assert_array_equal(frames[2, 50:, :64], frames[0, 50:, :64])  # a short episode holds
+
+
+def test_write_mp4_and_gif(tmp_path):
+    import imageio.v3 as iio
+
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 255, (5, 49, 65, 3), dtype=np.uint8)  # odd sizes: the MP4 writer pads
+    mp4 = render.write_video(frames, str(tmp_path / "v.mp4"), fps=10)
+    gif = render.write_video(frames, str(tmp_path / "v.gif"), fps=10)
+    assert os.path.getsize(mp4) > 0 and os.path.getsize(gif) > 0
+    back = iio.imread(mp4)
+    assert back.shape == (5, 50, 66, 3)
+    g = iio.imread(gif)
+    assert g.shape[0] == 5 and g.shape[1:3] == (49, 65)
+    with pytest.raises(ValueError, match="extension"):
+        render.write_video(frames, str(tmp_path / "v.avi"))
+
+
+def test_rollout_records_episodes(push_env):
+    """agents.video.rollout: deterministic episodes with qpos per step (a fixed-action policy)."""
+    import jax.numpy as jnp
+
+    from agents.video import rollout
+
+    policy = lambda obs: jnp.zeros(obs.shape[:-1] + (3,)).at[..., 2].set(-1.0)  # noqa: E731  push down
+    trajs = rollout(push_env, policy, episodes=2, seed=0)
+    assert len(trajs) == 2
+    for q, g in trajs:
+        assert q.shape[1] == push_env.mj_model.nq and g.shape == (q.shape[0], 3)
+        assert 2 <= q.shape[0] <= push_env.episode_length + 1
+        assert np.abs(q[-1, :7] - q[0, :7]).max() > 1e-3  # the arm moved
+    again = rollout(push_env, policy, episodes=2, seed=0)
+    np.testing.assert_array_equal(trajs[0][0], again[0][0])
