@@ -12,6 +12,25 @@ import mujoco  # noqa: E402
 W, H = 160, 120
 
 
+def _can_render() -> str:
+    """'' if an offscreen GL context can be made, else why not."""
+    try:
+        r = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
+        r.close()
+        return ""
+    except Exception as e:  # missing libOSMesa / EGL
+        return f"{type(e).__name__}: {e}"
+
+
+_WHY = _can_render()
+if _WHY:
+    msg = (f"no offscreen OpenGL ({render.GL_BACKEND}): {_WHY}. On Debian/Ubuntu: apt-get install libosmesa6 "
+           "(CPU) or use MUJOCO_GL=egl on an NVIDIA host")
+    if os.environ.get("MJX_PUSH_REQUIRE_RENDER") == "1":  # CI: a broken render stack must fail, not skip
+        raise RuntimeError(msg)
+    pytest.skip(msg, allow_module_level=True)
+
+
 def _names(m, objtype, n):
     return [mujoco.mj_id2name(m, objtype, i) for i in range(n)]
 
