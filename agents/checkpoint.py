@@ -59,7 +59,13 @@ class Checkpointer:
         self.cfg = cfg
         self.dir = os.path.join(os.path.abspath(run_dir), "checkpoints")
         self.mgr = ocp.CheckpointManager(
-            self.dir, options=ocp.CheckpointManagerOptions(max_to_keep=cfg.keep, create=True)
+            self.dir, options=ocp.CheckpointManagerOptions(
+                max_to_keep=cfg.keep,
+                create=True,
+                # a run killed mid-save leaves <step>.orbax-checkpoint-tmp*; never listed as a step,
+                # removed when the run is resumed
+                cleanup_tmp_directories=True,
+            ),
         )
 
     def latest(self) -> Optional[int]:

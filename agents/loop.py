@@ -82,6 +82,21 @@ def _policy_input(obs: dict) -> jax.Array:
     return jnp.concatenate([obs["observation"], obs["desired_goal"]], axis=-1)
 
 
+def param_health(agent_state) -> dict:
+    """Cheap end-of-chunk checks of the learned state, read by the runner before it saves.
+
+    param_norm: global L2 norm of the online and target network parameters (inf/NaN if any is).
+    nonfinite_params: number of non-finite entries in any float leaf of the agent state
+    (parameters, optimizer moments, entropy coefficient, normalizer statistics).
+    """
+    nets = [agent_state.actor_params, agent_state.critic_params, agent_state.target_actor_params,
+            agent_state.target_critic_params]
+    sq = [jnp.sum(jnp.square(x.astype(jnp.float32))) for x in jax.tree.leaves(nets)]
+    floats = [x for x in jax.tree.leaves(agent_state) if jnp.issubdtype(x.dtype, jnp.floating)]
+    bad = sum(jnp.sum(~jnp.isfinite(x)).astype(jnp.float32) for x in floats)
+    return {"param_norm": jnp.sqrt(sum(sq)), "nonfinite_params": jnp.asarray(bad, jnp.float32)}
+
+
 def make_train(cfg: LoopConfig, env, agent) -> Trainer:
     venv = VecEnv(env, cfg.num_envs)
     spec = Spec(env.observation_size + env.goal_size, env.action_size)
@@ -102,6 +117,7 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
             "episodes": jnp.sum(done).astype(jnp.float32),
             "successes": jnp.sum(done & nxt.info["is_success"]).astype(jnp.float32),
             "nonfinite": jnp.sum(nxt.info["nonfinite"]).astype(jnp.float32),
+            "nonfinite_actions": jnp.sum(nxt.metrics["nonfinite_action"]).astype(jnp.float32),
         }
         return ts.replace(env=nxt, buffer=buf, env_steps=ts.env_steps + cfg.num_envs), stats
 
@@ -136,13 +152,15 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
             return ts, {**m, **stats}
 
         ts, m = jax.lax.scan(body, ts, None, length=n_chunk)
-        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite")}
+        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions")}
         means = {k: jnp.mean(v) for k, v in m.items() if k not in sums}
         metrics = {
             **means,
             "train_episodes": sums["episodes"],
             "train_success": sums["successes"] / jnp.maximum(sums["episodes"], 1.0),
             "nonfinite_episodes": sums["nonfinite"],
+            "nonfinite_actions": sums["nonfinite_actions"],
+            **param_health(ts.agent),
             "env_steps": ts.env_steps,
             "grad_steps": ts.grad_steps,
             "buffer_size": rb.size(ts.buffer),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Mapping
 
 from agents.checkpoint import CheckpointConfig, validate_checkpoint_config
@@ -11,6 +12,7 @@ from agents.types import AgentConfig
 from mjx_push.config import EnvConfig
 
 HER_STRATEGIES = ("future", "final", "episode", "none")
+MAX_SEED = 2**32 - 1 - 1_000_003
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,8 +48,8 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
     if c.her_strategy not in HER_STRATEGIES:
         _fail("train.her_strategy", c.her_strategy, f"choose one of {HER_STRATEGIES}")
     u = c.updates_per_env_step
-    if isinstance(u, bool) or not isinstance(u, (int, float)) or u <= 0:
-        _fail("train.updates_per_env_step", u, "it must be a number > 0")
+    if isinstance(u, bool) or not isinstance(u, (int, float)) or not math.isfinite(u) or u <= 0:
+        _fail("train.updates_per_env_step", u, "it must be a finite number > 0")
     per_step = u * c.num_envs
     if abs(per_step - round(per_step)) > 1e-6 or round(per_step) < 1:
         _fail(
@@ -56,6 +58,9 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
             f"updates_per_env_step * num_envs ({per_step:g}) must be a whole number >= 1 "
             f"(gradient steps after each step of the {c.num_envs} envs)",
         )
+    if c.eval_every < c.num_envs:
+        _fail("train.eval_every", c.eval_every,
+              f"it must be >= train.num_envs ({c.num_envs}): a chunk is at least one step of every env")
     if c.buffer_size < c.batch_size:
         _fail("train.buffer_size", c.buffer_size, f"it must be >= train.batch_size ({c.batch_size})")
     need = 2 * c.num_envs * episode_length
@@ -68,11 +73,25 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
 
 
 def _build(cls, section: str, values: Mapping[str, Any]):
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{section}={values!r} is not allowed; it must be a mapping of {section}.* keys")
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - names)
     if unknown:
-        raise ValueError(f"unknown key(s) {[f'{section}.{k}' for k in unknown]}; allowed: {sorted(names)}")
+        raise ValueError(f"unknown key(s) {', '.join(f'{section}.{k}={values[k]!r}' for k in unknown)} are not "
+                         f"allowed; the {section}.* keys are {sorted(names)}")
     return cls(**values)
+
+
+def _precheck_env(values: Mapping[str, Any]) -> None:
+    """Checks EnvConfig's own validation leaves out: inf/NaN numbers, booleans given as integers."""
+    for k in ("distance_threshold", "action_scale", "timestep"):
+        v = values.get(k)
+        if isinstance(v, float) and not math.isfinite(v):
+            _fail(f"env.{k}", v, "it must be a finite number > 0")
+    for k in ("episode_length", "n_substeps", "solver_iterations", "ls_iterations"):
+        if isinstance(values.get(k), bool):
+            _fail(f"env.{k}", values[k], "it must be an integer >= 1")
 
 
 def build_config(d: Mapping[str, Any]) -> RunConfig:
@@ -80,11 +99,15 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
     allowed = {"env", "agent", "train", "checkpoint", "seed", "run_name"}
     unknown = sorted(set(d) - allowed)
     if unknown:
-        raise ValueError(f"unknown top-level key(s) {unknown}; allowed: {sorted(allowed)}")
+        raise ValueError(f"unknown top-level key(s) {', '.join(f'{k}={d[k]!r}' for k in unknown)} are not allowed; "
+                         f"the top-level keys are {sorted(allowed)}")
     agent = dict(d.get("agent", {}))
     if "hidden_sizes" in agent and agent["hidden_sizes"] is not None:
         agent["hidden_sizes"] = tuple(agent["hidden_sizes"])
-    env = _build(EnvConfig, "env", d.get("env", {}))
+    env_values = d.get("env", {})
+    if isinstance(env_values, Mapping):
+        _precheck_env(env_values)
+    env = _build(EnvConfig, "env", env_values)
     agent_cfg = _build(AgentConfig, "agent", agent)
     train = _build(LoopConfig, "train", d.get("train", {}))
     validate_loop_config(train, env.episode_length)
@@ -92,7 +115,12 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
     validate_checkpoint_config(ckpt)
     seed = d.get("seed", 0)
     _int("seed", seed, 0)
-    return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed, run_name=str(d.get("run_name", "") or ""))
+    if seed > MAX_SEED:  # jax.random.PRNGKey wraps seeds >= 2**32 (2**32 gives seed 0's key)
+        _fail("seed", seed, f"it must be an integer in [0, {MAX_SEED}] (evaluation uses seed + 1000003 < 2**32)")
+    run_name = d.get("run_name", "")
+    if run_name is not None and not isinstance(run_name, (str, int, float)):
+        _fail("run_name", run_name, "it must be a string")
+    return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed, run_name=str(run_name or ""))
 
 
 HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume")  # read by train.py, not part of a run

@@ -17,6 +17,7 @@ from agents import make_agent
 from agents.checkpoint import Checkpointer
 from agents.logger import RunLogger
 from agents.loop import chunk_steps, make_train, prefill_steps
+from agents.memory import check_fits
 from agents.run_config import RunConfig
 from mjx_push import make_env
 
@@ -62,14 +63,15 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     and for runs split across time-limited jobs.
     """
     t_start = time.time()
+    tc = cfg.train
+    trainer, fns = build(cfg)
+    check_fits(cfg, trainer.venv, trainer.spec)  # before anything is allocated or written
     os.makedirs(run_dir, exist_ok=True)
     cfg_path = os.path.join(run_dir, "config.json")
     if not resume or not os.path.exists(cfg_path):
         with open(cfg_path + ".tmp", "w") as f:
             json.dump(dataclasses.asdict(cfg), f, indent=2)
         os.replace(cfg_path + ".tmp", cfg_path)
-    tc = cfg.train
-    trainer, fns = build(cfg)
     log = RunLogger(run_dir, tensorboard=tensorboard, stream=stream)
     ckpt = Checkpointer(run_dir, cfg.checkpoint)
     steps_per_chunk = chunk_steps(tc) * tc.num_envs
@@ -118,12 +120,18 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
                 key = f"first_{int(thr * 100)}"
                 if key not in first and rec["eval_success_mean"] >= thr:
                     first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
+            # Checked before this chunk's checkpoint is written: a diverged state is never saved.
             bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
+            if "nonfinite_params" in m and np.any(np.asarray(m["nonfinite_params"]) > 0) and "nonfinite_params" not in bad:
+                bad.append("nonfinite_params")
             log.write(rec)
             if bad:
+                ckpt.mgr.wait_until_finished()  # an earlier chunk's async save completes first
                 raise FloatingPointError(
-                    f"non-finite training metrics {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
-                    f"the last good checkpoint in {ckpt.dir} is kept (chunk {ckpt.latest()})"
+                    f"non-finite training metrics or parameters {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
+                    f"the run stops here and this chunk is not saved; the last good checkpoint in {ckpt.dir} is kept "
+                    f"(chunk {ckpt.latest()}). Lower the learning rates or set agent.max_grad_norm, then resume "
+                    f"from it with resume=<run dir>."
                 )
             log.progress(rec, tc.total_env_steps, t_train)
             last = i + 1

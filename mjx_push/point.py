@@ -44,24 +44,36 @@ class PointReach:
             step=jnp.zeros((), jnp.int32),
             key=key,
             info={"is_success": is_success(pos, goal, self.cfg), "nonfinite": jnp.zeros((), bool)},
-            metrics={"distance": goal_distance(pos, goal), "nonfinite": zero},
+            metrics={"distance": goal_distance(pos, goal), "nonfinite": zero, "nonfinite_action": zero},
         )
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
         if action.shape != (self.action_size,):
             raise ValueError(f"action has shape {action.shape}; expected ({self.action_size},)")
         goal = state.obs["desired_goal"]
-        pos = jnp.clip(state.data + self.cfg.action_scale * jnp.clip(action, -1.0, 1.0), -1.0, 1.0)
+        # jnp.clip(NaN) is NaN: non-finite action entries become 0 (no move) before clipping.
+        bad_action = ~jnp.all(jnp.isfinite(action))
+        action = jnp.clip(jnp.where(jnp.isfinite(action), action, 0.0), -1.0, 1.0)
+        pos = jnp.clip(state.data + self.cfg.action_scale * action, -1.0, 1.0)
+        # A non-finite state (never produced by these dynamics; a corrupted state) ends the episode
+        # with a finite observation, like FrankaPush's physics-fault guard.
+        finite = jnp.all(jnp.isfinite(pos))
+        nonfinite = ~finite
+        pos = jnp.where(finite, pos, jnp.where(jnp.isfinite(state.data), state.data, 0.0))
         success = is_success(pos, goal, self.cfg)
         step = state.step + 1
-        terminated = success & self.cfg.terminate_on_success
+        terminated = nonfinite | (success & self.cfg.terminate_on_success)
         return state.replace(
             data=pos,
             obs=self._obs(pos, goal),
-            reward=compute_reward(pos, goal, self.cfg),
+            reward=jnp.where(nonfinite, 0.0, compute_reward(pos, goal, self.cfg)).astype(jnp.float32),
             terminated=terminated,
             truncated=(step >= self.episode_length) & ~terminated,
             step=step,
-            info={"is_success": success, "nonfinite": jnp.zeros((), bool)},
-            metrics={"distance": goal_distance(pos, goal), "nonfinite": jnp.zeros((), jnp.float32)},
+            info={"is_success": success, "nonfinite": nonfinite},
+            metrics={
+                "distance": goal_distance(pos, goal),
+                "nonfinite": nonfinite.astype(jnp.float32),
+                "nonfinite_action": bad_action.astype(jnp.float32),
+            },
         )

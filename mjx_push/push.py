@@ -209,7 +209,7 @@ class PushEnv:
             step=jnp.int32(0),
             key=key,
             info={"is_success": is_success(obs["achieved_goal"], goal, self.cfg), "nonfinite": jnp.bool_(False)},
-            metrics={"distance": dist.astype(jnp.float32), "nonfinite": jnp.float32(0.0)},
+            metrics={"distance": dist.astype(jnp.float32), "nonfinite": jnp.float32(0.0), "nonfinite_action": jnp.float32(0.0)},
         )
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
@@ -218,7 +218,10 @@ class PushEnv:
             raise ValueError(
                 f"action has shape {tuple(action.shape)}; expected (action_size,) = ({self.action_size},)"
             )
-        action = jnp.clip(action, -1.0, 1.0)
+        # jnp.clip(NaN) is NaN: non-finite action entries become 0 (hold still) before clipping,
+        # so a NaN policy output never reaches the simulator.
+        bad_action = ~jnp.all(jnp.isfinite(action))
+        action = jnp.clip(jnp.where(jnp.isfinite(action), action, 0.0), -1.0, 1.0)
         goal = state.obs["desired_goal"]
         ee = state.obs["observation"][:3]
         target = ee + self.cfg.action_scale * action
@@ -250,5 +253,6 @@ class PushEnv:
             metrics={
                 "distance": goal_distance(obs["achieved_goal"], goal).astype(jnp.float32),
                 "nonfinite": nonfinite.astype(jnp.float32),
+                "nonfinite_action": bad_action.astype(jnp.float32),
             },
         )

@@ -1,0 +1,159 @@
+"""How much device memory a run needs, checked before anything is allocated.
+
+``estimate_bytes`` reads the real array shapes of the replay buffer, the env states and the
+agent state (parameters, target copies, optimizer moments, normalizer) with ``jax.eval_shape``,
+so nothing is allocated; only the per-gradient-step working set (the sampled batch and the
+network activations and their gradients) is a formula. ``check_fits`` compares the total over
+``train.num_seeds`` vmapped seeds with the device's memory and raises ``MemoryBudgetError``
+naming ``train.buffer_size`` / ``train.num_seeds`` with a value that would fit.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from agents import buffer as rb
+
+# Share of the device's memory a run may plan to use: XLA needs scratch space for the compiled
+# chunk (scan carries, sorting in HER sampling), and orbax copies the state to the host to save it.
+HEADROOM = 0.8
+
+
+class MemoryBudgetError(ValueError, MemoryError):
+    """The run's estimated memory exceeds what the device has (a config error: exit before compile)."""
+
+
+def _nbytes(tree) -> int:
+    return int(sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in jax.tree.leaves(tree)))
+
+
+def _sizes(env):
+    return env.observation_size, env.goal_size, env.action_size, env.episode_length
+
+
+def buffer_shapes(cfg, env):
+    """ShapeDtypeStructs of one seed's replay buffer, exactly as ``agents.buffer.init`` makes it."""
+    o, g, a, t = _sizes(env)
+    tc = cfg.train
+    return jax.eval_shape(lambda: rb.init(tc.buffer_size, tc.num_envs, t, o, g, a))
+
+
+def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
+    """Bytes one seed needs, by part, and the total over ``cfg.train.num_seeds``.
+
+    env: the single-instance env or a ``VecEnv``; spec: ``agents.Spec`` of the agent input.
+    Keys: buffer, env_state, agent_state, working_set (batch + activations + gradients, an
+    estimate), per_seed, num_seeds, total, bytes_per_buffer_row, buffer_rows.
+    """
+    from agents import make_agent
+
+    tc = cfg.train
+    buf = buffer_shapes(cfg, env)
+    buffer_bytes = _nbytes(buf)
+    rows = int(buf.length.shape[0])
+    base_env = getattr(env, "env", env)  # VecEnv -> its single env
+    keys = jax.ShapeDtypeStruct((tc.num_envs, 2), jnp.uint32)
+    env_bytes = _nbytes(jax.eval_shape(jax.vmap(base_env.reset), keys))
+    agent = make_agent(cfg.agent)
+    agent_bytes = _nbytes(jax.eval_shape(lambda k: agent.init(k, spec), jax.ShapeDtypeStruct((2,), jnp.uint32)))
+    # Working set of one gradient step: the HER batch (obs, next_obs, action, reward, discount and
+    # the sampled indices/goals), and per network layer the activations kept for the backward pass
+    # plus their gradients, for the actor and every critic (current, target and next-action passes).
+    b = tc.batch_size
+    batch = b * (2 * spec.obs_size + spec.action_size + 8) * 4
+    width = sum(cfg.agent.hidden_sizes) + spec.obs_size + spec.action_size
+    n_nets = 1 + 2 * max(1, cfg.agent.n_critics)
+    quant = cfg.agent.n_quantiles if cfg.agent.algo == "tqc" else 1
+    activations = 3 * b * width * 4 * n_nets + 4 * b * quant * max(1, cfg.agent.n_critics) * 4 * 4
+    work = batch + activations
+    per_seed = buffer_bytes + env_bytes + agent_bytes + work
+    return {
+        "buffer": buffer_bytes,
+        "env_state": env_bytes,
+        "agent_state": agent_bytes,
+        "working_set": work,
+        "per_seed": per_seed,
+        "num_seeds": tc.num_seeds,
+        "total": per_seed * tc.num_seeds,
+        "bytes_per_buffer_row": buffer_bytes // max(rows, 1),
+        "buffer_rows": rows,
+    }
+
+
+def device_memory_bytes(device=None) -> Optional[int]:
+    """Memory a run may use on ``device``: its allocator limit (GPU), else the host's available RAM."""
+    device = device or jax.devices()[0]
+    try:
+        stats = device.memory_stats()
+    except Exception:  # some backends do not implement it
+        stats = None
+    if stats and stats.get("bytes_limit"):
+        return int(stats["bytes_limit"]) - int(stats.get("bytes_in_use", 0))
+    try:
+        with open("/proc/meminfo") as f:
+            info = {l.split(":")[0]: int(l.split()[1]) * 1024 for l in f if ":" in l}
+        if "MemAvailable" in info:
+            return info["MemAvailable"]
+        if "MemTotal" in info:
+            return info["MemTotal"]
+    except OSError:
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.2f} GiB"
+
+
+def check_fits(cfg, env, spec, limit_bytes: Optional[int] = None) -> Dict[str, Any]:
+    """Raise MemoryBudgetError unless the run's estimate fits ``HEADROOM`` of the device memory.
+
+    limit_bytes: the memory to compare against; default ``device_memory_bytes()``. Unknown
+    memory (None) skips the check. Returns the estimate (with ``limit`` and ``budget`` added).
+    """
+    est = estimate_bytes(cfg, env, spec)
+    limit = device_memory_bytes() if limit_bytes is None else int(limit_bytes)
+    est["limit"] = limit
+    if limit is None:
+        return est
+    budget = int(limit * HEADROOM)
+    est["budget"] = budget
+    if est["total"] <= budget:
+        return est
+    tc = cfg.train
+    n, s = tc.num_seeds, est["num_seeds"]
+    t = env.episode_length
+    other = est["per_seed"] - est["buffer"]
+    # Largest buffer (whole episodes per env slot) that fits with this many seeds.
+    rows_fit = (budget // n - other) // max(est["bytes_per_buffer_row"], 1)
+    per_slot = int(rows_fit // tc.num_envs)
+    fit_buffer = per_slot * tc.num_envs * t
+    min_buffer = max(tc.batch_size, 2 * tc.num_envs * t)
+    seeds_fit = int(budget // est["per_seed"])
+    where = f"{jax.devices()[0].platform} device" if limit_bytes is None else "given limit"
+    lines = [
+        f"the run needs about {_gib(est['total'])} ({s} seed(s) x {_gib(est['per_seed'])}: replay buffer "
+        f"{_gib(est['buffer'])}, agent {_gib(est['agent_state'])}, env states {_gib(est['env_state'])}, "
+        f"batch/activations {_gib(est['working_set'])}) but {int(HEADROOM * 100)}% of the {where}'s "
+        f"{_gib(limit)} is {_gib(budget)}."
+    ]
+    if fit_buffer >= min_buffer:
+        lines.append(f"train.buffer_size={tc.buffer_size} is too large: train.buffer_size={fit_buffer} or less fits "
+                     f"with train.num_seeds={n}")
+    else:
+        lines.append(f"train.buffer_size={tc.buffer_size} cannot shrink enough with train.num_seeds={n} "
+                     f"(its minimum here is {min_buffer})")
+    if n > 1 or seeds_fit < 1:
+        if seeds_fit >= 1:
+            lines.append(f"or train.num_seeds={n} is too many: train.num_seeds={seeds_fit} fits with this buffer")
+        else:
+            lines.append(f"train.num_seeds={n}: not even one seed fits with train.buffer_size={tc.buffer_size}")
+    raise MemoryBudgetError("; ".join(lines))
