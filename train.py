@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
 @hydra.main(config_path="configs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from agents.run_config import config_from_hydra, load_run_config
+    from agents.run_config import config_from_hydra, load_run_config, resolve_devices
 
     resume = cfg.get("resume")
     try:
@@ -29,6 +29,7 @@ def main(cfg: DictConfig) -> None:
             run_cfg, run_dir = load_run_config(resume), resume
         else:
             run_cfg, run_dir = config_from_hydra(OmegaConf.to_container(cfg, resolve=True)), HydraConfig.get().runtime.output_dir
+        resolve_devices(run_cfg.train)  # device count and divisibility, before any compile
     except ValueError as e:  # before any compile
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)

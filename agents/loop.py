@@ -38,6 +38,7 @@ class LoopConfig:
     eval_episodes: int = 100  # deterministic episodes per evaluation
     her_strategy: str = "future"  # future | final | episode | none
     n_sampled_goal: int = 4  # HER relabels per real transition (relabel prob k/(k+1))
+    num_devices: int = 1  # devices to train data-parallel over (agents.parallel); 0 = all local devices
 
 
 def chunk_steps(cfg: LoopConfig) -> int:
@@ -70,6 +71,7 @@ class TrainState:
 
 
 class Trainer(NamedTuple):
+    cfg: LoopConfig
     init: Callable
     prefill: Callable
     train_chunk: Callable
@@ -185,4 +187,4 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
         return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
 
-    return Trainer(init, prefill, train_chunk, evaluate, venv, spec)
+    return Trainer(cfg, init, prefill, train_chunk, evaluate, venv, spec)

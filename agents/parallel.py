@@ -36,6 +36,7 @@ class ParallelTrainer(NamedTuple):
     mesh: Mesh
     local_cfg: LoopConfig
     num_devices: int
+    trainer: Any  # the per-device agents.loop.Trainer (its venv and spec)
 
 
 def init_distributed(**kwargs) -> None:
@@ -105,7 +106,7 @@ def make_parallel_train(cfg: LoopConfig, env, agent_cfg: AgentConfig, devices: S
             return trainer.evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
         return sharded(jax.vmap(one), nargs=2)(agent_state, jnp.broadcast_to(keys, (n,) + keys.shape))
 
-    return ParallelTrainer(init, prefill, train_chunk, evaluate, mesh, local, n)
+    return ParallelTrainer(init, prefill, train_chunk, evaluate, mesh, local, n, trainer)
 
 
 def combine_metrics(m: dict) -> dict:

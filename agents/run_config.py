@@ -38,6 +38,7 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
     """Range and cross checks of the loop settings; each error names the key and what is allowed."""
     _int("train.num_envs", c.num_envs, 1)
     _int("train.num_seeds", c.num_seeds, 1)
+    _int("train.num_devices", c.num_devices, 0)
     _int("train.total_env_steps", c.total_env_steps, 1)
     _int("train.batch_size", c.batch_size, 1)
     _int("train.buffer_size", c.buffer_size, 1)
@@ -141,3 +142,19 @@ def load_run_config(run_dir: str) -> RunConfig:
         raise ValueError(f"resume={run_dir!r} is not allowed; it must be a run directory holding config.json")
     with open(path) as f:
         return build_config(json.load(f))
+
+
+def resolve_devices(c: LoopConfig):
+    """The devices a run trains on; raises ValueError naming train.num_devices or the setting
+    that cannot be split over them (call before compiling)."""
+    import jax
+
+    available = jax.devices()
+    n = len(available) if c.num_devices == 0 else c.num_devices
+    if n > len(available):
+        _fail("train.num_devices", c.num_devices, f"only {len(available)} device(s) are visible: use 0 (all) or 1..{len(available)}")
+    if n > 1:
+        from agents.parallel import local_config
+
+        local_config(c, n)  # divisibility checks
+    return available[:n]

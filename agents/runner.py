@@ -18,7 +18,8 @@ from agents.checkpoint import Checkpointer
 from agents.logger import RunLogger
 from agents.loop import chunk_steps, make_train, prefill_steps
 from agents.memory import check_fits
-from agents.run_config import RunConfig
+from agents.parallel import combine_metrics, make_parallel_train
+from agents.run_config import RunConfig, resolve_devices
 from mjx_push import make_env
 
 
@@ -29,17 +30,37 @@ def seed_keys(seed: int, num_seeds: int) -> jax.Array:
 
 
 def build(cfg: RunConfig):
-    """The compiled pieces of a run: (trainer, jitted init/prefill/chunk/evaluate)."""
+    """The compiled pieces of a run: (trainer, jitted init/prefill/chunk/evaluate).
+
+    On one device the trainer is vmapped over seeds; with ``train.num_devices != 1`` it is
+    data-parallel over the devices (agents.parallel) and vmapped over seeds on each, and the
+    chunk/evaluate metrics are combined over devices, so the runner sees (num_seeds,) metrics
+    either way. ``trainer`` is the per-device one (its venv, spec and loop config).
+    """
     env = make_env(cfg.env)
-    agent = make_agent(cfg.agent)
-    trainer = make_train(cfg.train, env, agent)
+    devices = resolve_devices(cfg.train)
+    if len(devices) == 1:
+        trainer = make_train(cfg.train, env, make_agent(cfg.agent))
+        fns = {
+            "init": jax.jit(jax.vmap(trainer.init)),
+            "prefill": jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
+            "chunk": jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
+            "evaluate": jax.jit(jax.vmap(trainer.evaluate)),
+        }
+        return trainer, fns
+    pt = make_parallel_train(cfg.train, env, cfg.agent, devices)
+
+    def chunk(ts):
+        ts, m = pt.train_chunk(ts)
+        return ts, combine_metrics(m)
+
     fns = {
-        "init": jax.jit(jax.vmap(trainer.init)),
-        "prefill": jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
-        "chunk": jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
-        "evaluate": jax.jit(jax.vmap(trainer.evaluate)),
+        "init": jax.jit(pt.init),
+        "prefill": jax.jit(pt.prefill, donate_argnums=0),
+        "chunk": jax.jit(chunk, donate_argnums=0),
+        "evaluate": jax.jit(lambda a, k: combine_metrics(pt.evaluate(a, k))),
     }
-    return trainer, fns
+    return pt.trainer, fns
 
 
 def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:
@@ -65,7 +86,8 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     t_start = time.time()
     tc = cfg.train
     trainer, fns = build(cfg)
-    check_fits(cfg, trainer.venv, trainer.spec)  # before anything is allocated or written
+    local = trainer.cfg  # per device (the whole run's on one device)
+    check_fits(dataclasses.replace(cfg, train=local), trainer.venv, trainer.spec)  # before anything is allocated
     os.makedirs(run_dir, exist_ok=True)
     cfg_path = os.path.join(run_dir, "config.json")
     if not resume or not os.path.exists(cfg_path):
@@ -74,8 +96,8 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
         os.replace(cfg_path + ".tmp", cfg_path)
     log = RunLogger(run_dir, tensorboard=tensorboard, stream=stream)
     ckpt = Checkpointer(run_dir, cfg.checkpoint)
-    steps_per_chunk = chunk_steps(tc) * tc.num_envs
-    prefill_env = prefill_steps(tc, trainer.venv.episode_length) * tc.num_envs
+    steps_per_chunk = chunk_steps(local) * tc.num_envs
+    prefill_env = prefill_steps(local, trainer.venv.episode_length) * tc.num_envs
     n_chunks = max(1, math.ceil((tc.total_env_steps - prefill_env) / steps_per_chunk))
     eval_base = jax.random.PRNGKey(cfg.seed + 1_000_003)
 

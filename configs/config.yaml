@@ -28,6 +28,7 @@ train:
   eval_episodes: 100           # deterministic evaluation episodes
   her_strategy: future         # future | final | episode | none
   n_sampled_goal: 4            # HER relabels per real transition (Table 1: 4; relabel prob 0.8)
+  num_devices: 1               # devices to train data-parallel over; 0 = all local devices
 
 hydra:
   run:

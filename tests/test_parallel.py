@@ -73,6 +73,23 @@ SCRIPT = textwrap.dedent(
     ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))
     assert ev["eval_success"].shape == (4, 2)
     print("parallel-training ok")
+
+    # 3. the runner with train.num_devices=4: runs, checkpoints sharded state, resumes
+    import tempfile
+    from agents.runner import run
+    d = tempfile.mkdtemp()
+    rc4 = dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=4, total_env_steps=160 + 3 * 64))
+    first = run(rc4, d, tensorboard=False, stop_after_chunks=2)
+    assert first["chunks"] == 2 and first["env_steps"] == 160 + 2 * 64, first
+    done = run(rc4, d, tensorboard=False, resume=True)
+    assert done["complete"] and done["chunks"] == 3 and done["env_steps"] == 160 + 3 * 64, done
+    assert len(done["final_eval_success"]) == 2
+    try:
+        run(dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=3)), d)
+        raise AssertionError("8 envs over 3 devices must be refused")
+    except ValueError as e:
+        assert "train.num_envs=8" in str(e), e
+    print("parallel-runner ok")
     """
 )
 
@@ -82,6 +99,7 @@ def test_data_parallel_on_four_fake_devices():
     p = subprocess.run([sys.executable, "-c", SCRIPT], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stdout + p.stderr[-4000:]
     assert "update-equivalence ok" in p.stdout and "parallel-training ok" in p.stdout
+    assert "parallel-runner ok" in p.stdout
 
 
 def test_local_config_rejects_indivisible_settings():
