@@ -120,17 +120,22 @@ def test_train_py_rejects_bad_value_before_compiling(tmp_path):
     assert p.returncode != 0 and "ppo" in p.stderr
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
-def test_train_py_point_run_writes_run_directory(algo, tmp_path):
-    p = _train_py(f"algo={algo}", "env=point", "preset=cpu_smoke", f"out_dir={tmp_path}")
+def test_train_py_sweep_of_each_algo_writes_run_directories(tmp_path):
+    """`python train.py -m algo=ddpg,sac,tqc` (a Hydra multirun: one process, three runs)."""
+    p = _train_py("-m", "algo=ddpg,sac,tqc", "env=point", "preset=cpu_smoke", f"out_dir={tmp_path}")
     assert p.returncode == 0, p.stdout + p.stderr
-    (run_dir,) = [os.path.join(tmp_path, d) for d in os.listdir(tmp_path)]
-    files = set(os.listdir(run_dir))
-    assert {"config.json", "metrics.jsonl", "metrics.csv", "summary.json", "tb", ".hydra"} <= files
-    lines = [json.loads(l) for l in open(os.path.join(run_dir, "metrics.jsonl"))]
-    assert len(lines) >= 2 and lines[-1]["env_steps"] >= 800
-    assert json.load(open(os.path.join(run_dir, "summary.json")))["algo"] == algo
-    assert "env steps/s" in p.stdout
+    (sweep,) = os.listdir(os.path.join(tmp_path, "multirun"))
+    sweep = os.path.join(tmp_path, "multirun", sweep)
+    runs = sorted(d for d in os.listdir(sweep) if os.path.isdir(os.path.join(sweep, d)))
+    assert [r.split("_")[1] for r in runs] == ["ddpg", "sac", "tqc"], runs
+    for algo, r in zip(["ddpg", "sac", "tqc"], runs):
+        run_dir = os.path.join(sweep, r)
+        files = set(os.listdir(run_dir))
+        assert {"config.json", "metrics.jsonl", "metrics.csv", "summary.json", "tb", ".hydra", "checkpoints"} <= files
+        lines = [json.loads(l) for l in open(os.path.join(run_dir, "metrics.jsonl"))]
+        assert len(lines) >= 2 and lines[-1]["env_steps"] >= 800
+        assert json.load(open(os.path.join(run_dir, "summary.json")))["algo"] == algo
+    assert p.stdout.count("env steps/s") >= 6
 
 
 def test_train_py_push_cpu_smoke(tmp_path):
