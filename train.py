@@ -36,7 +36,8 @@ def main(cfg: DictConfig) -> None:
     from agents.runner import run
 
     print(f"run directory: {run_dir}", flush=True)
-    summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=bool(resume))
+    summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=bool(resume),
+                  wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)
     print(
         f"done: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "

@@ -8,6 +8,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from typing import Any, Dict, List
 
 
@@ -25,7 +26,8 @@ class RunLogger:
     Records hold per-seed lists (``eval_success: [s0, s1, ...]``) plus ``*_mean`` scalars.
     """
 
-    def __init__(self, run_dir: str, tensorboard: bool = True, stream=None):
+    def __init__(self, run_dir: str, tensorboard: bool = True, stream=None, wandb: dict | None = None,
+                 config: dict | None = None):
         self.run_dir = run_dir
         os.makedirs(run_dir, exist_ok=True)
         self.jsonl_path = os.path.join(run_dir, "metrics.jsonl")
@@ -37,6 +39,7 @@ class RunLogger:
             from tensorboardX import SummaryWriter
 
             self._tb = SummaryWriter(os.path.join(run_dir, "tb"))
+        self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
         """Drop records after ``chunk`` (those of a crashed run past its last checkpoint)."""
@@ -76,6 +79,9 @@ class RunLogger:
                 if isinstance(v, (int, float)) and v is not None and k != "env_steps":
                     self._tb.add_scalar(k, v, step)
             self._tb.flush()
+        if self._wandb is not None:
+            scalars = {k: v for k, v in flat.items() if isinstance(v, (int, float)) and v is not None}
+            self._wandb.log(scalars, step=int(rec.get("env_steps", 0)))
 
     def progress(self, rec: Dict[str, Any], total: int, start: float) -> None:
         done = int(rec["env_steps"])
@@ -94,6 +100,32 @@ class RunLogger:
     def close(self):
         if self._tb is not None:
             self._tb.close()
+        if self._wandb is not None:
+            self._wandb.finish()
+
+
+WANDB_MODES = ("offline", "online", "disabled")
+
+
+def _start_wandb(run_dir: str, opts: dict, config: dict | None):
+    """A Weights & Biases run in ``run_dir`` (offline by default: nothing leaves the machine;
+    ``wandb sync <run dir>/wandb`` uploads later). A resumed run continues the same W&B run."""
+    mode = opts.get("mode", "offline")
+    if mode not in WANDB_MODES:
+        raise ValueError(f"wandb.mode={mode!r} is not allowed; choose one of {WANDB_MODES}")
+    try:
+        import wandb
+    except ImportError as e:
+        raise ValueError("wandb.enabled=true needs the wandb package: pip install wandb") from e
+    id_path = os.path.join(run_dir, "wandb_id")
+    if os.path.exists(id_path):
+        run_id = open(id_path).read().strip()
+    else:
+        run_id = uuid.uuid4().hex[:8]
+        with open(id_path, "w") as f:
+            f.write(run_id)
+    return wandb.init(project=opts.get("project", "mjx-push"), dir=run_dir, mode=mode, id=run_id,
+                      resume="allow", name=os.path.basename(os.path.normpath(run_dir)), config=config or {})
 
 
 def _fmt(seconds: float) -> str:

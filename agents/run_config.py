@@ -124,7 +124,7 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
     return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed, run_name=str(run_name or ""))
 
 
-HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume")  # read by train.py, not part of a run
+HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume", "wandb")  # read by train.py, not part of a run
 
 
 def config_from_hydra(d: Mapping[str, Any]) -> RunConfig:

@@ -76,7 +76,7 @@ def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:
 
 
 def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, resume: bool = False,
-        stop_after_chunks: int | None = None) -> Dict[str, Any]:
+        stop_after_chunks: int | None = None, wandb: dict | None = None) -> Dict[str, Any]:
     """Train ``cfg.train.num_seeds`` agents; write metrics, checkpoints, summary; return the summary.
 
     resume: continue from the latest checkpoint in ``run_dir`` (metrics past it are dropped).
@@ -94,7 +94,7 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
         with open(cfg_path + ".tmp", "w") as f:
             json.dump(dataclasses.asdict(cfg), f, indent=2)
         os.replace(cfg_path + ".tmp", cfg_path)
-    log = RunLogger(run_dir, tensorboard=tensorboard, stream=stream)
+    log = RunLogger(run_dir, tensorboard=tensorboard, stream=stream, wandb=wandb, config=dataclasses.asdict(cfg))
     ckpt = Checkpointer(run_dir, cfg.checkpoint)
     steps_per_chunk = chunk_steps(local) * tc.num_envs
     prefill_env = prefill_steps(local, trainer.venv.episode_length) * tc.num_envs

@@ -9,6 +9,10 @@ seed: 0                # base PRNG seed; vmapped seed i uses fold_in(PRNGKey(see
 run_name: ""           # free-form label stored with the run
 out_dir: runs          # where run directories go
 tensorboard: true      # write TensorBoard event files under <run dir>/tb
+wandb:
+  enabled: false       # log to Weights & Biases too (needs `pip install wandb`)
+  mode: offline        # offline (files under <run dir>/wandb; `wandb sync` later) | online | disabled
+  project: mjx-push    # W&B project name
 resume: null           # a run directory to continue from its last checkpoint (uses that run's config)
 
 checkpoint:

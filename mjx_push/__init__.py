@@ -11,11 +11,17 @@ def make_env(cfg: EnvConfig):
         from mjx_push.push import PushEnv
 
         return PushEnv(cfg)
+    if cfg.task == "slide":
+        from mjx_push.push import SlideEnv
+
+        return SlideEnv(cfg)
     if cfg.task == "point":
         from mjx_push.point import PointReach
 
         return PointReach(cfg)
-    raise ValueError(f"env.task={cfg.task!r} is not allowed; choose one of ('push', 'point')")
+    from mjx_push.config import TASKS
+
+    raise ValueError(f"env.task={cfg.task!r} is not allowed; choose one of {TASKS}")
 
 
 __all__ = ["EnvConfig", "EnvState", "compute_reward", "goal_distance", "is_success", "make_env"]

@@ -1,11 +1,15 @@
-"""FrankaPush on MJX: push a 4 cm cube to a goal on the floor with a mocap-driven Panda.
+"""FrankaPush, FrankaSlide and FrankaPickAndPlace on MJX: one mocap-driven Panda, one env class.
 
-Task semantics follow DESIGN.md section 1 (the source's ``FrankaPushSparse-v0``); the
-physics choices (timestep, substeps, weld) and their measurements are in docs/ENV.md.
+Task semantics follow DESIGN.md section 1 (the source's ``FrankaPushSparse-v0``) and issue 9
+(slide, pick-and-place); the physics choices (timestep, substeps, weld, fingers) and their
+measurements are in docs/ENV.md. The three tasks share ``FrankaEnv``: a small ``TaskSpec`` says
+what the object is, where objects and goals are sampled and whether the gripper is active, and
+``build_spec`` derives each task's model from ``assets/push.xml`` by editing its ``MjSpec``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import jax
@@ -24,17 +28,131 @@ XML_PATH = os.path.join(ASSETS, "push.xml")
 
 NEUTRAL_QPOS = np.array([0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79])  # arm joints, rad
 DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # hand z axis pointing down, hand x along world x
-OBJECT_HALF_SIZE = 0.02  # m
+OBJECT_HALF_SIZE = 0.02  # m (push / pick-and-place cube)
 OBJECT_Z = OBJECT_HALF_SIZE  # resting cube-centre height, m
 XY_LOW = np.array([0.45, -0.15])  # object / goal sampling box, m
 XY_HIGH = np.array([0.75, 0.15])
 TARGET_Z_MIN = 0.0  # m; the fingers' lowest point is the ee centre, so z >= 0 keeps them on the floor
 SETTLE_TIME = 2.0  # s of MuJoCo C simulation that settles the arm onto the weld at construction
 
+# Gripper (pick-and-place): two slide fingers, each 0 (closed) .. FINGER_MAX (open), m.
+FINGER_MAX = 0.04  # per finger, m; the finger width (gap between the pads) is 0 .. 2 * FINGER_MAX
+FINGER_WIDTH_STEP = 0.2  # m of target-width change per unit action (panda-gym's rule)
+FINGER_KP = 1000.0  # N/m position gain of each finger actuator
+FINGER_KV = 10.0  # N s/m velocity gain
+FINGER_FORCE = 40.0  # N, actuator force limit per finger
+FINGER_MASS = 0.02  # kg
+FINGER_ARMATURE = 0.1  # kg; with kp 1000 and explicit Euler at dt 0.01 a lighter finger oscillates (omega dt ~ 1.8)
+PAD_SHAPE = "box"  # finger pads: "box" | "capsule"
+PAD_HALF = (0.01, 0.005, 0.015)  # box pad half-sizes (along x, across the grip, z), m
+PAD_RADIUS = 0.01  # m, capsule pads
+PAD_HALF_LENGTH = 0.01  # m, capsule pads
+PAD_FRICTION = 1.0
 
-def load_mj_model(cfg: EnvConfig) -> mujoco.MjModel:
-    """The physics model with ``cfg``'s timestep, solver iterations and weld time constant."""
+
+@dataclasses.dataclass(frozen=True)
+class TaskSpec:
+    """What differs between the Franka tasks; everything else (arm, weld, step, reward) is shared."""
+
+    name: str
+    object_type: str  # MuJoCo geom type of the object: "box" | "cylinder"
+    object_size: tuple  # MuJoCo geom size of the object, m
+    object_z: float  # resting object-centre height, m
+    floor_friction: float  # object-floor pair sliding friction
+    finger_friction: float  # locked-finger / hand - object pairs' sliding friction
+    goal_xy_low: tuple  # goal sampling box, m
+    goal_xy_high: tuple
+    goal_z_max: float = 0.0  # air goals: centre height object_z + U(0, goal_z_max), m
+    goal_surface_prob: float = 1.0  # fraction of goals on the surface
+    gripper: bool = False  # two actuated fingers and a 4th action entry (else one locked finger capsule)
+    elliptic_cone: bool = False  # elliptic friction cone (a sliding object's friction opposes its velocity)
+    reach_r_max: float | None = None  # mocap target kept within this horizontal distance of the base, m
+    reach_z_max: float = 1.0  # and at most this high, m (only with reach_r_max)
+
+
+PUSH = TaskSpec("push", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH))
+# The arm reaches about 0.80-0.82 m horizontally (ee at z = 0-0.3 m, MuJoCo C); a mocap target
+# beyond that makes the weld fight a stretched arm until the simulation blows up (docs/ENV.md).
+REACH_R_MAX = 0.78  # m
+REACH_Z_MAX = 0.35  # m
+SLIDE = TaskSpec(
+    "slide", "cylinder", (0.03, 0.03), 0.03, 0.04, 1.0, (0.85, -0.15), (1.15, 0.15),
+    elliptic_cone=True, reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
+)
+PICK_AND_PLACE = TaskSpec(
+    "pick_and_place", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
+    goal_z_max=0.2, goal_surface_prob=0.3, gripper=True, reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
+)
+TASK_SPECS = {t.name: t for t in (PUSH, SLIDE, PICK_AND_PLACE)}
+
+
+def task_spec(task: str) -> TaskSpec:
+    if task not in TASK_SPECS:
+        raise ValueError(f"env.task={task!r} is not allowed for a Franka env; choose one of {tuple(TASK_SPECS)}")
+    return TASK_SPECS[task]
+
+
+def _pair(spec: mujoco.MjSpec, name: str):
+    (p,) = [p for p in spec.pairs if p.name == name]
+    return p
+
+
+def build_spec(task: TaskSpec) -> mujoco.MjSpec:
+    """``push.xml`` edited for ``task``: object geometry, floor friction, and (gripper) two fingers."""
     spec = mujoco.MjSpec.from_file(XML_PATH)
+    obj = spec.geom("object")
+    obj.type = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}[task.object_type]
+    size = list(task.object_size) + [0.0] * (3 - len(task.object_size))
+    obj.size = size
+    spec.body("object").pos = [0.6, 0.0, task.object_z]
+    spec.body("goal").pos = [0.6, 0.1, task.object_z]
+    fl = _pair(spec, "object_floor")
+    fl.friction = [task.floor_friction, task.floor_friction, 0.005, 0.0001, 0.0001]
+    for name in ("fingers_object", "hand_object"):
+        _pair(spec, name).friction = [task.finger_friction, task.finger_friction, 0.005, 0.0001, 0.0001]
+    if task.elliptic_cone:
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    if task.gripper:
+        spec.delete(_pair(spec, "fingers_object"))
+        spec.delete(spec.geom("fingers_col"))
+        hand = spec.body("hand")
+        # pads: vertical capsules whose lowest points are at the ee centre (0.105 m past the flange)
+        zc = 0.105 - (PAD_HALF[2] if PAD_SHAPE == "box" else PAD_RADIUS + PAD_HALF_LENGTH)
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            f = hand.add_body(name=f"finger_{side}", pos=[0.0, 0.0, zc], gravcomp=1.0)
+            f.add_joint(
+                name=f"finger_{side}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, sign, 0.0],
+                range=[0.0, FINGER_MAX], armature=FINGER_ARMATURE,
+            )
+            if PAD_SHAPE == "box":
+                f.add_geom(
+                    name=f"pad_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PAD_HALF),
+                    pos=[0.0, sign * PAD_HALF[1], 0.0], mass=FINGER_MASS, contype=0, conaffinity=0,
+                    rgba=[0.2, 0.2, 0.2, 1.0],
+                )
+            else:
+                f.add_geom(
+                    name=f"pad_{side}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[PAD_RADIUS, 0, 0],
+                    fromto=[0.0, sign * PAD_RADIUS, -PAD_HALF_LENGTH, 0.0, sign * PAD_RADIUS, PAD_HALF_LENGTH],
+                    mass=FINGER_MASS, contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1.0],
+                )
+            a = spec.add_actuator(name=f"finger_{side}", target=f"finger_{side}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            a.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
+            a.ctrlrange = [0.0, FINGER_MAX]
+            a.forcerange = [-FINGER_FORCE, FINGER_FORCE]
+            spec.add_pair(
+                name=f"pad_{side}_object", geomname1=f"pad_{side}", geomname2="object", condim=3,
+                friction=[PAD_FRICTION, PAD_FRICTION, 0.005, 0.0001, 0.0001],
+            )
+    return spec
+
+
+def load_mj_model(cfg: EnvConfig, task: TaskSpec | None = None) -> mujoco.MjModel:
+    """The physics model of ``task`` (default: ``cfg.task``, push for non-Franka tasks) with ``cfg``'s
+    timestep, solver iterations and weld time constant."""
+    if task is None:
+        task = TASK_SPECS.get(cfg.task, PUSH)
+    spec = build_spec(task)
     spec.option.timestep = cfg.timestep
     spec.option.iterations = cfg.solver_iterations
     spec.option.ls_iterations = cfg.ls_iterations
@@ -67,25 +185,30 @@ def mat_to_euler(mat: jax.Array) -> jax.Array:
     return jnp.stack([ex, ey, ez])
 
 
-class PushEnv:
-    """Single-instance, pure FrankaPush env (batch it with ``mjx_push.wrappers.VecEnv``).
+class FrankaEnv:
+    """Single-instance, pure Franka goal task (batch it with ``mjx_push.wrappers.VecEnv``).
 
-    observation (18,): ee pos (3), ee linvel * dt (3), object pos (3), object xyz Euler (3),
-    object linvel * dt (3), object angvel (world frame) * dt (3); dt = control period.
-    achieved_goal = object pos (3); desired_goal = goal (3).
+    One code path for push, slide and pick-and-place; ``task`` (a ``TaskSpec``) says what differs.
+    observation: ee pos (3), ee linvel * dt (3), [finger width (1), gripper tasks only], object pos (3),
+    object xyz Euler (3), object linvel * dt (3), object angvel (world frame) * dt (3); dt = control
+    period. achieved_goal = object pos (3); desired_goal = goal (3).
+    action: ee displacement (3) [, finger-width change (1), gripper tasks only], in [-1, 1].
     """
 
-    observation_size = 18
     goal_size = 3
-    action_size = 3
 
-    def __init__(self, cfg: EnvConfig):
+    def __init__(self, cfg: EnvConfig, task: TaskSpec | None = None):
+        self.task = task if task is not None else task_spec(cfg.task)
+        if self.task.gripper and cfg.impl == "warp":
+            raise ValueError("env.impl='warp' is not allowed for the gripper task yet; use 'jax'")
+        self.observation_size = 19 if self.task.gripper else 18
+        self.action_size = 4 if self.task.gripper else 3
         self.cfg = cfg
         self.episode_length = cfg.episode_length
         self.n_substeps = cfg.n_substeps
         self.dt = cfg.timestep * cfg.n_substeps  # control period, s
 
-        m = load_mj_model(cfg)
+        m = load_mj_model(cfg, self.task)
         self.mj_model = m
         # ids, computed once as numpy ints
         self._ee_site = int(m.site("ee").id)
@@ -100,6 +223,9 @@ class PushEnv:
         self._obj_qadr = int(m.jnt_qposadr[jnt.id])
         self._obj_vadr = int(m.jnt_dofadr[jnt.id])
         self._hand_root = int(m.body_rootid[self._hand_body])
+        if self.task.gripper:
+            self._finger_qadr = np.array([int(m.jnt_qposadr[m.joint(f"finger_{s}").id]) for s in ("left", "right")])
+            self._finger_act = np.array([int(m.actuator(f"finger_{s}").id) for s in ("left", "right")])
 
         d = self._settled_data(m)
         self.mj_data0 = d
@@ -123,16 +249,17 @@ class PushEnv:
     # ------------------------------------------------------------------ construction
     def _settled_data(self, m: mujoco.MjModel) -> mujoco.MjData:
         """Neutral pose, settled onto the downward weld with MuJoCo C, velocities zeroed."""
+        obj0 = [0.6, 0.0, self.task.object_z, 1, 0, 0, 0]
         d = mujoco.MjData(m)
         d.qpos[:7] = NEUTRAL_QPOS
-        d.qpos[self._obj_qadr : self._obj_qadr + 7] = [0.6, 0.0, OBJECT_Z, 1, 0, 0, 0]
+        d.qpos[self._obj_qadr : self._obj_qadr + 7] = obj0
         mujoco.mj_forward(m, d)
         d.mocap_pos[self._target_mocap] = d.site_xpos[self._ee_site]
         d.mocap_quat[self._target_mocap] = DOWN_QUAT
         for _ in range(int(round(SETTLE_TIME / m.opt.timestep))):
             mujoco.mj_step(m, d)
         d.qvel[:] = 0.0
-        d.qpos[self._obj_qadr : self._obj_qadr + 7] = [0.6, 0.0, OBJECT_Z, 1, 0, 0, 0]
+        d.qpos[self._obj_qadr : self._obj_qadr + 7] = obj0
         d.time = 0.0
         mujoco.mj_forward(m, d)
         d.mocap_pos[self._target_mocap] = d.site_xpos[self._ee_site]
@@ -146,21 +273,21 @@ class PushEnv:
         offset = data.site_xpos[self._ee_site] - data.subtree_com[self._hand_root]
         return cvel[3:] + jnp.cross(cvel[:3], offset)
 
+    def finger_width(self, data) -> jax.Array:
+        """Gap between the two finger pads, m (gripper tasks)."""
+        return jnp.sum(data.qpos[self._finger_qadr])
+
     def _obs(self, data, goal: jax.Array) -> dict:
         a, v = self._obj_qadr, self._obj_vadr
         obj_pos = data.qpos[a : a + 3]
         obj_mat = _quat_to_mat(data.qpos[a + 3 : a + 7])
         obj_linvel = data.qvel[v : v + 3]  # world frame (free joint)
         obj_angvel = obj_mat @ data.qvel[v + 3 : v + 6]  # local -> world frame
+        robot = [data.site_xpos[self._ee_site], self._ee_linvel(data) * self.dt]
+        if self.task.gripper:
+            robot.append(self.finger_width(data)[None])
         observation = jnp.concatenate(
-            [
-                data.site_xpos[self._ee_site],
-                self._ee_linvel(data) * self.dt,
-                obj_pos,
-                mat_to_euler(obj_mat),
-                obj_linvel * self.dt,
-                obj_angvel * self.dt,
-            ]
+            robot + [obj_pos, mat_to_euler(obj_mat), obj_linvel * self.dt, obj_angvel * self.dt]
         ).astype(jnp.float32)
         return {
             "observation": observation,
@@ -169,19 +296,31 @@ class PushEnv:
         }
 
     # ------------------------------------------------------------------ API
-    def reset(self, key: jax.Array) -> EnvState:
-        """New episode: cube and goal uniform in the workspace, arm at the settled neutral pose.
+    def sample_goal(self, key: jax.Array) -> jax.Array:
+        """(3,) goal: uniform in the task's goal box; gripper tasks lift a share of goals into the air."""
+        t = self.task
+        k_xy, k_air, k_z = jax.random.split(key, 3)
+        xy = jax.random.uniform(k_xy, (2,), minval=jnp.asarray(t.goal_xy_low), maxval=jnp.asarray(t.goal_xy_high))
+        z = jnp.float32(t.object_z)
+        if t.goal_z_max > 0:
+            air = jax.random.uniform(k_air) >= t.goal_surface_prob
+            z = z + jnp.where(air, jax.random.uniform(k_z, minval=0.0, maxval=t.goal_z_max), 0.0)
+        return jnp.concatenate([xy, jnp.reshape(z, (1,))])
 
-        Cheap: only the cube's qpos, the goal mocap and the derived poses of those two bodies
+    def reset(self, key: jax.Array) -> EnvState:
+        """New episode: object and goal sampled per the task, arm at the settled neutral pose.
+
+        Cheap: only the object's qpos, the goal mocap and the derived poses of those two bodies
         are written into the precomputed neutral data (no physics step).
         """
         key, k_obj, k_goal = jax.random.split(key, 3)
         lo, hi = jnp.asarray(XY_LOW), jnp.asarray(XY_HIGH)
         obj_xy = jax.random.uniform(k_obj, (2,), minval=lo, maxval=hi)
-        goal_xy = jax.random.uniform(k_goal, (2,), minval=lo, maxval=hi)
-        z = jnp.array([OBJECT_Z])
-        obj = jnp.concatenate([obj_xy, z])
-        goal = jnp.concatenate([goal_xy, z])
+        if self.task.name == "push":  # bit-for-bit the original push sampler
+            goal = jnp.concatenate([jax.random.uniform(k_goal, (2,), minval=lo, maxval=hi), jnp.array([OBJECT_Z])])
+        else:
+            goal = self.sample_goal(k_goal)
+        obj = jnp.concatenate([obj_xy, jnp.array([self.task.object_z])])
 
         d0 = self._data0
         a = self._obj_qadr
@@ -212,6 +351,16 @@ class PushEnv:
             metrics={"distance": dist.astype(jnp.float32), "nonfinite": jnp.float32(0.0), "nonfinite_action": jnp.float32(0.0)},
         )
 
+    def _target(self, ee: jax.Array, action: jax.Array) -> jax.Array:
+        """Mocap target = ee + action_scale * action, z >= 0; non-push tasks also stay within reach."""
+        target = ee + self.cfg.action_scale * action[:3]
+        target = target.at[2].set(jnp.maximum(target[2], TARGET_Z_MIN))
+        if self.task.reach_r_max is not None:
+            r = jnp.linalg.norm(target[:2])
+            target = target.at[:2].multiply(jnp.minimum(1.0, self.task.reach_r_max / jnp.maximum(r, 1e-9)))
+            target = target.at[2].set(jnp.minimum(target[2], self.task.reach_z_max))
+        return target
+
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
         """One control step: mocap target = ee + action_scale * clip(action), n physics substeps."""
         if action.shape != (self.action_size,):
@@ -224,9 +373,12 @@ class PushEnv:
         action = jnp.clip(jnp.where(jnp.isfinite(action), action, 0.0), -1.0, 1.0)
         goal = state.obs["desired_goal"]
         ee = state.obs["observation"][:3]
-        target = ee + self.cfg.action_scale * action
-        target = target.at[2].set(jnp.maximum(target[2], TARGET_Z_MIN))
+        target = self._target(ee, action)
         data = state.data.replace(mocap_pos=state.data.mocap_pos.at[self._target_mocap].set(target))
+        if self.task.gripper:
+            # panda-gym's rule: target width = measured width + 0.2 m * action, within the finger range
+            width = jnp.clip(self.finger_width(state.data) + FINGER_WIDTH_STEP * action[3], 0.0, 2 * FINGER_MAX)
+            data = data.replace(ctrl=data.ctrl.at[self._finger_act].set(0.5 * width))
 
         model = self.model
         data = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(model, d), data)
@@ -256,3 +408,37 @@ class PushEnv:
                 "nonfinite_action": bad_action.astype(jnp.float32),
             },
         )
+
+
+class PushEnv(FrankaEnv):
+    """FrankaPush: push a 4 cm cube to a goal on the floor (observation 18, action 3)."""
+
+    observation_size = 18
+    action_size = 3
+
+    def __init__(self, cfg: EnvConfig):
+        super().__init__(cfg, PUSH)
+
+
+class SlideEnv(FrankaEnv):
+    """FrankaSlide: strike a puck on a low-friction floor to a goal beyond reach (observation 18, action 3)."""
+
+    observation_size = 18
+    action_size = 3
+
+    def __init__(self, cfg: EnvConfig):
+        super().__init__(cfg, SLIDE)
+
+
+class PickAndPlaceEnv(FrankaEnv):
+    """FrankaPickAndPlace: grasp the cube and carry it to a goal, maybe in the air (observation 19, action 4).
+
+    EXPERIMENTAL, not selectable as ``env.task`` yet: the fingers close on the cube but the grip
+    does not hold a 1 kg cube through the mocap arm's accelerations (docs/ENV.md, "Pick-and-place").
+    """
+
+    observation_size = 19
+    action_size = 4
+
+    def __init__(self, cfg: EnvConfig):
+        super().__init__(cfg, PICK_AND_PLACE)

@@ -65,3 +65,18 @@ def test_plot_writes_png_and_table(run_dir, tmp_path, capsys):
     assert os.path.getsize(out) > 1000
     text = capsys.readouterr().out
     assert "| SAC | 2 |" in text
+
+
+def test_wandb_offline_logging(tmp_path, monkeypatch):
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    cfg = build_config({**CFG, "train": {**CFG["train"], "num_seeds": 1, "total_env_steps": 120}})
+    d = str(tmp_path / "w")
+    run(cfg, d, tensorboard=False, wandb={"enabled": True, "mode": "offline", "project": "t"})
+    (offline,) = [x for x in os.listdir(os.path.join(d, "wandb")) if x.startswith("offline-run-")]
+    run_id = open(os.path.join(d, "wandb_id")).read().strip()
+    assert offline.endswith(run_id)
+    files = os.listdir(os.path.join(d, "wandb", offline))
+    (log,) = [f for f in files if f.endswith(".wandb")]
+    assert os.path.getsize(os.path.join(d, "wandb", offline, log)) > 0
+    with pytest.raises(ValueError, match="wandb.mode"):
+        run(cfg, str(tmp_path / "x"), tensorboard=False, wandb={"enabled": True, "mode": "cloud"})

@@ -1,0 +1,254 @@
+"""FrankaSlide and FrankaPickAndPlace (issue 9): shapes, sampling, reward, reach guard, scripted policies.
+
+Both tasks run on push's code path (mjx_push.push.FrankaEnv with a TaskSpec); these tests
+compile each task's reset/step once (module-scoped fixtures) on tiny batches.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mjx_push
+from mjx_push import push as push_mod
+from mjx_push.config import EnvConfig
+from mjx_push.wrappers import VecEnv
+
+N_SLOTS = 4
+
+
+class _Compiled:
+    """One compile per task: the batched reset/step every test below goes through."""
+
+    def __init__(self, env, n=N_SLOTS):
+        self.env = env
+        self.vec = VecEnv(env, n)
+        self.vreset = jax.jit(self.vec.reset)
+        self.vstep = jax.jit(self.vec.step)
+
+
+@pytest.fixture(scope="module")
+def slide():
+    return _Compiled(mjx_push.make_env(EnvConfig(task="slide")))
+
+
+@pytest.fixture(scope="module")
+def pnp_env():
+    """Pick-and-place (experimental, not an env.task yet): only its reset is compiled here."""
+    return push_mod.PickAndPlaceEnv(EnvConfig())
+
+
+def _play(c, policy, episodes_per_slot, seed):
+    """Each slot plays its first ``episodes_per_slot`` episodes (auto-reset); returns (successes, episodes)."""
+    s = c.vreset(jax.random.PRNGKey(seed))
+    n = c.vec.num_envs
+    done = np.zeros(n, int)
+    wins = np.zeros(n, int)
+    policy = jax.jit(policy)
+    for _ in range(episodes_per_slot * c.env.episode_length):
+        s = c.vstep(s, policy(s.obs))
+        ended = np.asarray(s.terminated | s.truncated)
+        counted = ended & (done < episodes_per_slot)
+        wins += counted & np.asarray(s.info["is_success"])
+        assert not np.any(np.asarray(s.info["nonfinite"]))
+        done += ended
+        if np.all(done >= episodes_per_slot):
+            break
+    assert np.all(done >= episodes_per_slot)
+    return int(wins.sum()), n * episodes_per_slot
+
+
+# ---------------------------------------------------------------- config / dispatch / models
+def test_make_env_dispatch_and_bad_task():
+    with pytest.raises(ValueError, match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'point'\)"):
+        EnvConfig(task="lift")
+    with pytest.raises(ValueError, match="env.task='pick_and_place' is not allowed"):
+        EnvConfig(task="pick_and_place")  # experimental: not selectable until the grasp holds
+    with pytest.raises(ValueError, match="env.task='point' is not allowed for a Franka env"):
+        push_mod.task_spec("point")
+
+
+def test_task_models_share_push_scene():
+    """Slide / pick-and-place are push.xml with the object, floor friction, cone and fingers edited."""
+    cfg = EnvConfig()
+    push = push_mod.load_mj_model(cfg, push_mod.PUSH)
+    slide = push_mod.load_mj_model(cfg, push_mod.SLIDE)
+    pnp = push_mod.load_mj_model(cfg, push_mod.PICK_AND_PLACE)
+    for m in (slide, pnp):  # the arm is the same in all three
+        for name in ("link1", "link4", "link7", "hand"):
+            np.testing.assert_allclose(m.body(name).pos, push.body(name).pos)
+            np.testing.assert_allclose(m.body(name).mass, push.body(name).mass)
+    g = slide.geom("object")
+    assert g.type[0] == 5 and np.allclose(g.size[:2], [0.03, 0.03]) and np.isclose(slide.body("object").mass[0], 1.0)
+    fl = [i for i in range(slide.npair) if slide.geom(slide.pair_geom1[i]).name == "floor"]
+    assert len(fl) == 1 and np.isclose(slide.pair_friction[fl[0], 0], 0.04)
+    assert slide.opt.cone == 1 and push.opt.cone == 0  # elliptic for slide only
+    assert slide.nu == 0 and slide.nq == push.nq
+    # gripper: two slide fingers with position actuators, pads paired with the cube, no locked finger
+    assert pnp.nu == 2 and pnp.nq == push.nq + 2
+    assert {pnp.geom(pnp.pair_geom1[i]).name for i in range(pnp.npair)} == {"pad_left", "pad_right", "floor", "hand_col"}
+    for side in ("left", "right"):
+        np.testing.assert_allclose(pnp.jnt_range[pnp.joint(f"finger_{side}").id], [0.0, push_mod.FINGER_MAX])
+
+
+# ---------------------------------------------------------------- shapes / sampling
+def test_slide_sizes_and_shapes_under_jit(slide):
+    env = slide.env
+    assert (env.observation_size, env.goal_size, env.action_size, env.episode_length) == (18, 3, 3, 50)
+    s0 = slide.vreset(jax.random.PRNGKey(1))
+    s1 = slide.vstep(s0, jnp.full((N_SLOTS, 3), 0.3))
+    for s in (s0, s1):
+        assert s.obs["observation"].shape == (N_SLOTS, 18) and s.obs["observation"].dtype == jnp.float32
+        for k in ("achieved_goal", "desired_goal"):
+            assert s.obs[k].shape == (N_SLOTS, 3) and s.obs[k].dtype == jnp.float32
+        assert s.reward.shape == (N_SLOTS,) and s.reward.dtype == jnp.float32
+        assert s.terminated.dtype == jnp.bool_ and s.truncated.dtype == jnp.bool_ and s.step.dtype == jnp.int32
+    assert jax.tree.structure(s0) == jax.tree.structure(s1)
+    assert np.all(np.asarray(s1.step) == 1) and not np.any(np.asarray(s1.info["nonfinite"]))
+    np.testing.assert_allclose(np.asarray(s1.obs["observation"][:, 6:9]), np.asarray(s1.obs["achieved_goal"]))
+    moved = np.asarray(s1.obs["observation"][:, :3] - s0.obs["observation"][:, :3])
+    np.testing.assert_allclose(moved, 0.05 * 0.3, atol=0.005)  # the ee tracks as in push
+
+
+def test_pick_and_place_shapes(pnp_env):
+    assert (pnp_env.observation_size, pnp_env.goal_size, pnp_env.action_size) == (19, 3, 4)
+    s = jax.jit(pnp_env.reset)(jax.random.PRNGKey(1))
+    assert s.obs["observation"].shape == (19,) and s.obs["observation"].dtype == jnp.float32
+    np.testing.assert_allclose(float(s.obs["observation"][6]), 0.0, atol=1e-6)  # fingers start closed
+    np.testing.assert_allclose(np.asarray(s.obs["observation"][7:10]), np.asarray(s.obs["achieved_goal"]))
+    assert s.data.ctrl.shape == (2,)
+
+
+@pytest.mark.parametrize("which", ["slide", "pick_and_place"])
+def test_wrong_action_shape_names_expected(request, slide, pnp_env, which):
+    env = slide.env if which == "slide" else pnp_env
+    n = env.action_size
+    s = env.reset(jax.random.PRNGKey(0))  # eager: the shape check runs before any tracing
+    for bad in (n - 1, n + 1):
+        with pytest.raises(ValueError, match=rf"expected \(action_size,\) = \({n},\)"):
+            env.step(s, jnp.zeros(bad))
+    if which == "slide":
+        with pytest.raises(ValueError, match=rf"expected \(num_envs, action_size\) = \({N_SLOTS}, 3\)"):
+            slide.vec.step(slide.vreset(jax.random.PRNGKey(0)), jnp.zeros((N_SLOTS, 4)))
+
+
+def test_slide_sampling_ranges(slide):
+    reset = jax.jit(jax.vmap(slide.env.reset))
+    s = reset(jax.random.split(jax.random.PRNGKey(2), 256))
+    obj, goal = np.asarray(s.obs["achieved_goal"]), np.asarray(s.obs["desired_goal"])
+    assert np.all((obj[:, 0] >= 0.45) & (obj[:, 0] <= 0.75) & (np.abs(obj[:, 1]) <= 0.15))
+    assert np.all((goal[:, 0] >= 0.85) & (goal[:, 0] <= 1.15) & (np.abs(goal[:, 1]) <= 0.15))
+    np.testing.assert_allclose(obj[:, 2], 0.03)
+    np.testing.assert_allclose(goal[:, 2], 0.03)
+    assert np.ptp(goal[:, 0]) > 0.25 and np.ptp(goal[:, 1]) > 0.25 and np.ptp(obj[:, 0]) > 0.25
+    # goals lie beyond the arm's reach: the puck must slide there
+    assert np.all(np.linalg.norm(goal[:, :2], axis=1) > push_mod.REACH_R_MAX)
+    # every goal starts at least 10 cm from its puck, so no episode starts solved
+    assert not np.any(np.asarray(mjx_push.is_success(obj, goal, slide.env.cfg)))
+
+
+def test_pick_and_place_goal_sampling(pnp_env):
+    s = jax.jit(jax.vmap(pnp_env.reset))(jax.random.split(jax.random.PRNGKey(3), 2000))
+    obj, goal = np.asarray(s.obs["achieved_goal"]), np.asarray(s.obs["desired_goal"])
+    for p in (obj, goal):
+        assert np.all((p[:, 0] >= 0.45) & (p[:, 0] <= 0.75) & (np.abs(p[:, 1]) <= 0.15))
+    np.testing.assert_allclose(obj[:, 2], 0.02)
+    assert np.all((goal[:, 2] >= 0.02 - 1e-6) & (goal[:, 2] <= 0.22 + 1e-6))
+    on_surface = np.isclose(goal[:, 2], 0.02, atol=1e-6)
+    assert 0.26 < on_surface.mean() < 0.34, on_surface.mean()  # 30 % on the surface
+    air = goal[~on_surface, 2] - 0.02
+    assert 0.09 < air.mean() < 0.11 and air.max() > 0.19 and air.min() < 0.01  # uniform in (0, 0.2)
+    # the goal mocap (what the renderer draws) is where desired_goal says
+    np.testing.assert_allclose(np.asarray(s.data.mocap_pos[:, pnp_env._goal_mocap]), goal, atol=1e-6)
+
+
+# ---------------------------------------------------------------- reward semantics
+def test_slide_reward_via_compute_reward(slide):
+    s = slide.vreset(jax.random.PRNGKey(4))
+    obj = s.obs["achieved_goal"]
+    # slot 0: goal 1 cm from the puck (success, reward 0, terminated); the rest keep their far goals
+    dg = s.obs["desired_goal"].at[0].set(obj[0] + jnp.array([0.01, 0.0, 0.0]))
+    s = s.replace(obs={**s.obs, "desired_goal": dg})
+    out = slide.vstep(s, jnp.zeros((N_SLOTS, 3)))
+    fin = out.info["final_obs"]
+    want = mjx_push.compute_reward(fin["achieved_goal"], fin["desired_goal"], slide.env.cfg)
+    np.testing.assert_array_equal(np.asarray(out.reward), np.asarray(want))
+    assert np.asarray(out.reward).tolist() == [0.0, -1.0, -1.0, -1.0]
+    assert np.asarray(out.terminated).tolist() == [True, False, False, False]
+    assert np.asarray(out.info["is_success"]).tolist() == [True, False, False, False]
+    dense = EnvConfig(task="slide", reward_type="dense")
+    d = np.linalg.norm(np.asarray(fin["achieved_goal"] - fin["desired_goal"]), axis=-1)
+    np.testing.assert_allclose(np.asarray(mjx_push.compute_reward(fin["achieved_goal"], fin["desired_goal"], dense)), -d, rtol=1e-5)
+    # 3-D distance: an air goal 6 cm straight above the resting cube is not reached
+    cube = jnp.array([0.6, 0.0, 0.02])
+    assert float(mjx_push.compute_reward(cube, cube + jnp.array([0.0, 0.0, 0.06]), slide.env.cfg)) == -1.0
+    assert float(mjx_push.compute_reward(cube, cube + jnp.array([0.0, 0.0, 0.04]), slide.env.cfg)) == 0.0
+
+
+# ---------------------------------------------------------------- reach guard
+def test_reach_guard_keeps_arm_stable(slide):
+    """Driving the ee straight out (beyond the ~0.8 m reach) and up stays finite: the target is clipped."""
+    s = slide.vreset(jax.random.PRNGKey(5))
+    out = jnp.tile(jnp.array([[1.0, 0.0, 0.0]]), (N_SLOTS, 1))
+    for _ in range(12):
+        s = slide.vstep(s, out)
+        assert not np.any(np.asarray(s.info["nonfinite"]))
+    ee = np.asarray(s.obs["observation"][:, :3])
+    r = np.linalg.norm(ee[:, :2], axis=1)
+    assert np.all((r > 0.75) & (r <= push_mod.REACH_R_MAX + 0.01)), ee
+    for _ in range(10):
+        s = slide.vstep(s, jnp.tile(jnp.array([[0.0, 0.0, 1.0]]), (N_SLOTS, 1)))
+    assert np.all(np.asarray(s.obs["observation"][:, 2]) <= push_mod.REACH_Z_MAX + 0.01)
+    assert np.all(np.isfinite(np.asarray(s.data.qpos)))
+
+
+# ---------------------------------------------------------------- slide: scripted striking
+def scripted_slide(obs):
+    """Line up 10 cm behind the puck on the goal line, low, then strike through its centre at full speed.
+
+    Once the puck moves the arm stops (a strike, not a push: pushing a round puck with a round
+    finger drifts sideways). The puck leaves at about the ee's speed (up to 1.25 m/s) and slides
+    on friction 0.04; success is checked every control step, so passing through the goal's 5 cm
+    ball counts.
+    """
+    o = obs["observation"]
+    ee, puck, pv, goal = o[..., :3], o[..., 6:9], o[..., 12:15], obs["desired_goal"]
+    d = goal[..., :2] - puck[..., :2]
+    u = d / (jnp.linalg.norm(d, axis=-1, keepdims=True) + 1e-9)
+    perp = jnp.stack([-u[..., 1], u[..., 0]], axis=-1)
+    rel = ee[..., :2] - puck[..., :2]
+    along = jnp.sum(rel * u, -1, keepdims=True)
+    lat = jnp.sum(rel * perp, -1, keepdims=True)
+    z_hi, z_lo = 0.09, 0.02
+    pre = puck[..., :2] - 0.10 * u
+
+    def at(xy, z):
+        return jnp.concatenate([xy, jnp.broadcast_to(z, xy.shape[:-1] + (1,))], -1)
+
+    moving = jnp.linalg.norm(pv[..., :2], axis=-1, keepdims=True) > 0.004  # m per control step
+    aligned = (jnp.abs(lat) < 0.005) & (along < -0.03)
+    low = ee[..., 2:3] < z_lo + 0.01
+    to_pre = jnp.linalg.norm(ee[..., :2] - pre, axis=-1, keepdims=True)
+    close = jnp.linalg.norm(rel, axis=-1, keepdims=True) < 0.06
+    strike = at(ee[..., :2] + 0.05 * u - lat * perp, z_lo)
+    descend = at(pre, z_lo)
+    lift = at(ee[..., :2], z_hi)
+    go_pre = at(pre, jnp.where(to_pre > 0.03, z_hi, z_lo))
+    target = jnp.where(
+        aligned & low, strike,
+        jnp.where(to_pre < 0.005, descend, jnp.where((ee[..., 2:3] < z_hi - 0.01) & ~aligned & close, lift, go_pre)),
+    )
+    target = jnp.where(moving, ee, target)
+    return jnp.clip((target - ee) / 0.05, -1.0, 1.0)
+
+
+def test_scripted_slide_succeeds(slide):
+    wins, n = _play(slide, scripted_slide, episodes_per_slot=5, seed=7)
+    print(f"scripted slide success {wins}/{n}")
+    assert wins / n >= 0.6, (wins, n)
+
+
+def test_slide_still_arm_never_succeeds(slide):
+    """Chance level: a still arm never solves slide (goals start >= 10 cm away and the puck rests)."""
+    wins, n = _play(slide, lambda obs: jnp.zeros(obs["observation"].shape[:-1] + (3,)), episodes_per_slot=1, seed=8)
+    assert (wins, n) == (0, N_SLOTS)
