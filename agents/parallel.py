@@ -25,7 +25,7 @@ from agents.loop import LoopConfig, make_train
 from agents.types import AgentConfig
 
 AXIS = "dp"
-SUMMED = ("train_episodes", "nonfinite_episodes", "env_steps", "buffer_size")
+SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "nonfinite_params", "env_steps", "buffer_size")
 
 
 class ParallelTrainer(NamedTuple):
