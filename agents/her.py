@@ -7,8 +7,10 @@ Strategies (Andrychowicz et al. 2017; the report's section 3.3):
   none     no relabeling
 A transition is relabeled with probability ``relabel_prob`` (k / (k + 1) = 0.8 for k = 4).
 Rewards are recomputed with the env's own ``compute_reward``; when the env terminates on success,
-the transition is terminal for the (relabeled) goal it reaches, and a physics fault is terminal
-for every goal.
+the transition is terminal for the (relabeled) goal it reaches. A physics fault (a non-finite
+state the env caught) ends the episode but is not part of the task: its transition bootstraps like
+a time-limit truncation, so a policy cannot escape the -1 per step by crashing the simulator
+(a terminal there would be worth -1 against about -1 / (1 - gamma) for going on).
 """
 
 from __future__ import annotations
@@ -56,9 +58,9 @@ def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strat
         goal = jnp.where(relabeled[:, None], buf.ag[row, g_idx], goal)
     next_ag = buf.ag[row, t + 1]
     reward = compute_reward(next_ag, goal, env_cfg)
-    terminal = buf.fault[row, t]
+    terminal = jnp.zeros((batch_size,), bool)
     if env_cfg.terminate_on_success:
-        terminal = terminal | is_success(next_ag, goal, env_cfg)
+        terminal = is_success(next_ag, goal, env_cfg)
     batch = Transition(
         obs=jnp.concatenate([buf.obs[row, t], goal], axis=-1),
         action=buf.action[row, t],

@@ -117,7 +117,7 @@ def test_her_relabeling_matches_reference(strategy):
         assert np.all(np.asarray(batch.reward)[r][g_idx > t[r] + 1] == -1.0)
 
 
-def test_truncation_bootstraps_and_fault_terminates():
+def test_truncation_and_fault_bootstrap_success_terminates():
     cfg = EnvConfig(task="point", distance_threshold=0.01, episode_length=T, terminate_on_success=False)
     buf = rb.init(2 * T, 1, T, 1, 3, 1)
     for t in range(T):  # one truncated episode; a physics fault at t=2
@@ -126,8 +126,10 @@ def test_truncation_bootstraps_and_fault_terminates():
     batch, info = her.sample(buf, jax.random.PRNGKey(0), 500, cfg, "none", 0.0)
     t = np.asarray(info["t"])
     disc = np.asarray(batch.discount)
-    # the last (time-limit) transition bootstraps; only the faulted step is terminal
-    assert np.all(disc[t == T - 1] == 1.0) and np.all(disc[t == 2] == 0.0) and np.all(disc[t != 2] == 1.0)
+    # the last (time-limit) transition bootstraps, and so does the faulted one: crashing the
+    # simulator must not be a way out of the -1 per step
+    assert np.any(t == 2) and np.any(t == T - 1)
+    assert np.all(disc == 1.0)
     # with terminate_on_success, reaching the goal is terminal (no bootstrap)
     cfg2 = EnvConfig(task="point", distance_threshold=0.01, episode_length=T, terminate_on_success=True)
     batch, info = her.sample(buf, jax.random.PRNGKey(0), 500, cfg2, "final", 1.0)

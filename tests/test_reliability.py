@@ -290,6 +290,10 @@ def test_buffer_estimate_equals_allocated_bytes():
 def test_absurd_buffer_fails_before_allocating(tmp_path, monkeypatch):
     import agents.runner as runner
 
+    import agents.memory as memory
+
+    # a fixed device size, so the suggestion and the re-check see the same budget (MemAvailable moves)
+    monkeypatch.setattr(memory, "device_memory_bytes", lambda: 8 << 30)
     cfg = _cfg(train={"buffer_size": 10**12})  # 10**12 transitions: ~0.2 TB for the point task
     inits = []
     real_seed_keys = runner.seed_keys
@@ -345,7 +349,7 @@ def test_nonfinite_state_ends_only_that_slot_point(point_loop):
     for i in (0, 1, 3):  # the other slots went on exactly as without the fault
         for a, b in zip(jax.tree.leaves(clean), jax.tree.leaves(out)):
             np.testing.assert_array_equal(np.asarray(a)[i], np.asarray(b)[i])
-    # in the compiled loop: counted once, the chunk stays finite, the fault is stored as terminal
+    # in the compiled loop: counted once, the chunk stays finite, the fault is flagged in the buffer
     ts_bad = ts.replace(env=bad_env)
     ts2, m = chunk(jax.tree.map(jnp.copy, ts_bad))
     assert float(m["nonfinite_episodes"]) == 1.0
