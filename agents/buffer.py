@@ -6,7 +6,7 @@ Layout: ``E`` rows of whole episodes, each ``T`` = episode_length transitions lo
     ag     (E, T+1, G)   achieved goal at t = 0..L
     dg     (E, G)        the episode's desired goal
     action (E, T, A)
-    fault  (E, T) bool   the step ended in a physics fault (terminal for every goal)
+    fault  (E, T) bool   the step ended in a physics fault (kept for metrics; HER bootstraps it)
     length (E,) int32    transitions in a finished episode; 0 while empty or being written
 
 Env slot ``i`` of ``N`` owns rows ``i, i + N, i + 2N, ...`` (``R = E // N`` of them) and writes
