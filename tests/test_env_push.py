@@ -12,6 +12,7 @@ import mjx_push
 from mjx_push import push as push_mod
 from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
+from _scripted import goal_line_frame
 
 
 def _keys(n, seed=0):
@@ -167,13 +168,7 @@ def scripted_push(obs):
     """Above-behind the cube (relative to the goal direction), descend, push through to the goal."""
     o = obs["observation"]
     ee, cube, goal = o[..., :3], o[..., 6:9], obs["desired_goal"]
-    d = goal[..., :2] - cube[..., :2]
-    dist = jnp.linalg.norm(d, axis=-1, keepdims=True)
-    u = d / (dist + 1e-9)
-    perp = jnp.stack([-u[..., 1], u[..., 0]], axis=-1)
-    rel = ee[..., :2] - cube[..., :2]
-    along = jnp.sum(rel * u, -1, keepdims=True)
-    lat = jnp.sum(rel * perp, -1, keepdims=True)
+    u, perp, rel, dist, along, lat = goal_line_frame(ee, cube, goal)
     z_low, z_high = 0.015, 0.07
     pre = cube[..., :2] - 0.05 * u
     aligned = (jnp.abs(lat) < 0.012) & (along < -0.02)

@@ -13,6 +13,7 @@ import mjx_push
 from mjx_push import push as push_mod
 from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
+from _scripted import goal_line_frame
 
 N_SLOTS = 4
 
@@ -213,12 +214,7 @@ def scripted_slide(obs):
     """
     o = obs["observation"]
     ee, puck, pv, goal = o[..., :3], o[..., 6:9], o[..., 12:15], obs["desired_goal"]
-    d = goal[..., :2] - puck[..., :2]
-    u = d / (jnp.linalg.norm(d, axis=-1, keepdims=True) + 1e-9)
-    perp = jnp.stack([-u[..., 1], u[..., 0]], axis=-1)
-    rel = ee[..., :2] - puck[..., :2]
-    along = jnp.sum(rel * u, -1, keepdims=True)
-    lat = jnp.sum(rel * perp, -1, keepdims=True)
+    u, perp, rel, dist, along, lat = goal_line_frame(ee, puck, goal)
     z_hi, z_lo = 0.09, 0.02
     pre = puck[..., :2] - 0.10 * u
 
