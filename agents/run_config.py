@@ -6,12 +6,12 @@ import dataclasses
 import math
 from typing import Any, Mapping
 
+from agents.her import STRATEGIES as HER_STRATEGIES
 from agents.checkpoint import CheckpointConfig, validate_checkpoint_config
 from agents.loop import LoopConfig
 from agents.types import AgentConfig
 from mjx_push.config import EnvConfig
 
-HER_STRATEGIES = ("future", "final", "episode", "none")
 MAX_SEED = 2**32 - 1 - 1_000_003
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-REWARD_TYPES = ("sparse", "dense")
+from mjx_push.config import REWARD_TYPES
 
 
 def goal_distance(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray) -> jnp.ndarray:
