@@ -112,11 +112,27 @@ def size(buf: ReplayBuffer) -> jax.Array:
     return jnp.sum(buf.length)
 
 
-def sample_indices(buf: ReplayBuffer, key: jax.Array, shape) -> tuple[jax.Array, jax.Array]:
-    """(row, t) of transitions drawn uniformly from finished episodes; requires size(buf) > 0."""
+# jnp.searchsorted method for the row search: "scan_unrolled" is a binary search without a device
+# loop (a loop on a GPU costs a device-to-host round trip per iteration); agents.profile_update
+# can time the others.
+SEARCH_METHOD = "scan_unrolled"
+
+
+def row_cdf(buf: ReplayBuffer) -> jax.Array:
+    """(E,) int32 cumulative transition counts over rows; compute it once per buffer state and
+    pass it to ``sample_indices`` for every batch drawn from that state."""
+    return jnp.cumsum(buf.length)
+
+
+def sample_indices(buf: ReplayBuffer, key: jax.Array, shape, cdf: jax.Array | None = None
+                   ) -> tuple[jax.Array, jax.Array]:
+    """(row, t) of transitions drawn uniformly from finished episodes; requires size(buf) > 0.
+
+    The row search is a binary search over ``cdf`` (method ``SEARCH_METHOD``)."""
     k_row, k_t = jax.random.split(key)
-    cdf = jnp.cumsum(buf.length)
+    cdf = row_cdf(buf) if cdf is None else cdf
     u = jax.random.uniform(k_row, shape) * cdf[-1]
-    row = jnp.clip(jnp.searchsorted(cdf, u, side="right"), 0, buf.num_rows - 1).astype(jnp.int32)
+    row = jnp.searchsorted(cdf, u, side="right", method=SEARCH_METHOD)
+    row = jnp.clip(row, 0, buf.num_rows - 1).astype(jnp.int32)
     t = jnp.floor(jax.random.uniform(k_t, shape) * buf.length[row]).astype(jnp.int32)
     return row, jnp.minimum(t, buf.length[row] - 1)

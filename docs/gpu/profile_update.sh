@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# GPU: where a Table 1 gradient step's time goes (agents.profile_update, synthetic full buffer,
+# SAC, batch 512): the replay row search as a device loop (before) vs unrolled (now), scan
+# unroll 1/4/16, 5 vs 20 vmapped seeds, TQC and DDPG, and XLA command buffers that include
+# WHILE/CONDITIONAL. Results: a table on stdout and $OUT/profile.jsonl.
+set -u
+export PYTHONUNBUFFERED=1
+OUT=${OUT:-/tmp/out}; mkdir -p $OUT; J=$OUT/profile.jsonl
+P="python3 -m agents.profile_update --steps 512 --json $J"
+echo "== before: replay row search as a device loop (jnp.searchsorted method=scan)"
+timeout 60 $P --algos sac --seeds 5 --unroll 1 --trace --search-method scan --label before
+echo "== now: unrolled row search"
+timeout 120 $P --algos sac --seeds 5 --unroll 1 4 16 --trace
+timeout 90 $P --algos sac --seeds 20 --unroll 1 4 --label seeds
+timeout 90 $P --algos tqc ddpg --seeds 5 --unroll 4 --label algos
+echo "== command buffers incl. WHILE, CONDITIONAL"
+XLA_FLAGS=--xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE \
+  timeout 90 $P --algos sac --seeds 5 --unroll 1 4 --trace --label cb_while
+true
