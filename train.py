@@ -39,11 +39,18 @@ def main(cfg: DictConfig) -> None:
     summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=bool(resume),
                   wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)
     print(
-        f"done: final eval success {summary['final_eval_success_mean']:.3f} "
+        f"{'stopped' if summary['stopped_by'] else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "
         f"after {summary['env_steps']:,} env steps in {summary['wall_s']:.0f}s; summary in {run_dir}/summary.json",
         flush=True,
     )
+    if summary["sweep"]:
+        for label, g in summary["final_eval_success_by_group"].items():
+            print(f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}", flush=True)
+    if summary["stopped_by"]:  # checkpointed and resumable; not finished: exit as the signal would
+        import signal
+
+        sys.exit(128 + int(getattr(signal, summary["stopped_by"])))
 
 
 if __name__ == "__main__":

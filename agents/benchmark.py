@@ -23,8 +23,8 @@ import jax  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
-from agents import her, make_agent  # noqa: E402
-from agents.loop import _policy_input, chunk_steps, make_train, updates_per_step  # noqa: E402
+from agents import make_agent  # noqa: E402
+from agents.loop import _policy_input, chunk_steps, make_train, make_update, updates_per_step  # noqa: E402
 from agents.run_config import config_from_hydra  # noqa: E402
 from agents.runner import seed_keys  # noqa: E402
 from mjx_push import make_env  # noqa: E402
@@ -71,12 +71,10 @@ def bench(cfg, chunks: int):
             return ts.replace(env=nxt, key=key), None
         return jax.lax.scan(body, ts, None, length=n_chunk)[0]
 
+    update = make_update(tc, env.cfg, agent, n_chunk * n_upd)
+
     def updates(ts):
-        def body(a, k):
-            k1, k2 = jax.random.split(k)
-            batch, _ = her.sample(ts.buffer, k1, tc.batch_size, env.cfg, tc.her_strategy, 0.8)
-            return agent.update(a, batch, k2)[0], None
-        return jax.lax.scan(body, ts.agent, jax.random.split(ts.key, n_chunk * n_upd))[0]
+        return update(ts.agent, ts.buffer, ts.key, ts.relabel_prob)[0]
 
     for name, fn in (("rollout", rollout), ("update", updates)):
         f = jax.jit(jax.vmap(fn))

@@ -10,7 +10,7 @@ import optax
 
 from agents import common, normalizer
 from agents.networks import CriticEnsemble, DeterministicActor
-from agents.types import AgentConfig, AgentState, Spec, Transition
+from agents.types import AgentConfig, AgentState, Spec, Transition, default_hparams
 
 
 # ----------------------------------------------------------------------------- losses
@@ -58,6 +58,7 @@ def init(key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
         alpha_opt_state=None,
         normalizer=normalizer.init(spec.obs_size),
         step=jnp.zeros((), jnp.int32),
+        hparams=default_hparams(cfg),
         spec=spec,
     )
 
@@ -66,7 +67,7 @@ def act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: A
     """mu(s), or clip(mu(s) + N(0, sigma^2), -1, 1) (eq. 8) when not deterministic. (..., A)."""
     actor, _ = networks(cfg, state.spec)
     mu = actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, cfg))
-    noise = cfg.exploration_noise * jax.random.normal(key, mu.shape, mu.dtype)
+    noise = state.hparams["exploration_noise"] * jax.random.normal(key, mu.shape, mu.dtype)
     return jnp.where(deterministic, mu, jnp.clip(mu + noise, -1.0, 1.0))
 
 
@@ -76,7 +77,7 @@ def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discoun
     actor, critic = networks(cfg, state.spec)
     next_action = actor.apply(state.target_actor_params, next_obs)
     next_q = critic.apply(state.target_critic_params, next_obs, next_action)[0]  # (B,)
-    return critic_target(reward, discount, next_q, cfg.gamma)
+    return critic_target(reward, discount, next_q, state.hparams["gamma"])
 
 
 def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig
@@ -94,7 +95,8 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
         return critic_loss(q, target), q
 
     (c_loss, q), c_grads = jax.value_and_grad(critic_loss_fn, has_aux=True)(state.critic_params)
-    critic_opt = common.make_optimizer(cfg.critic_lr, cfg.max_grad_norm)
+    hp = state.hparams
+    critic_opt = common.make_optimizer(hp["critic_lr"], cfg.max_grad_norm)
     critic_params, critic_opt_state = common.apply_gradients(
         critic_opt, state.critic_params, state.critic_opt_state, c_grads, cfg.axis_name)
 
@@ -103,7 +105,7 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
         return actor_loss(critic.apply(critic_params, obs, actor.apply(params, obs))[0])
 
     a_loss, a_grads = jax.value_and_grad(actor_loss_fn)(state.actor_params)
-    actor_opt = common.make_optimizer(cfg.actor_lr, cfg.max_grad_norm)
+    actor_opt = common.make_optimizer(hp["actor_lr"], cfg.max_grad_norm)
     actor_params, actor_opt_state = common.apply_gradients(
         actor_opt, state.actor_params, state.actor_opt_state, a_grads, cfg.axis_name)
     if cfg.policy_delay > 1:
@@ -114,8 +116,8 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
     new_state = state.replace(
         actor_params=actor_params,
         critic_params=critic_params,
-        target_actor_params=common.polyak(state.target_actor_params, actor_params, cfg.tau),
-        target_critic_params=common.polyak(state.target_critic_params, critic_params, cfg.tau),
+        target_actor_params=common.polyak(state.target_actor_params, actor_params, hp["tau"]),
+        target_critic_params=common.polyak(state.target_critic_params, critic_params, hp["tau"]),
         actor_opt_state=actor_opt_state,
         critic_opt_state=critic_opt_state,
         normalizer=stats,

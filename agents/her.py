@@ -43,12 +43,16 @@ def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: st
     raise ValueError(f"her.strategy={strategy!r} has no goal index; choose one of {STRATEGIES}")
 
 
-def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strategy: str, relabel_prob: float):
-    """Draw ``batch_size`` transitions and relabel them. Returns (Transition, info dict)."""
+def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strategy: str, relabel_prob,
+           cdf: jax.Array | None = None):
+    """Draw ``batch_size`` transitions and relabel them. Returns (Transition, info dict).
+
+    relabel_prob: a float or a traced f32 scalar (per-seed sweeps); cdf: ``rb.row_cdf(buf)``,
+    computed once when many batches are drawn from one buffer state."""
     if strategy not in STRATEGIES:
         raise ValueError(f"her.strategy={strategy!r} is not allowed; choose one of {STRATEGIES}")
     k_idx, k_goal, k_mask = jax.random.split(key, 3)
-    row, t = rb.sample_indices(buf, k_idx, (batch_size,))
+    row, t = rb.sample_indices(buf, k_idx, (batch_size,), cdf)
     length = buf.length[row]
     goal = buf.dg[row]
     relabeled = jnp.zeros((batch_size,), bool)

@@ -39,6 +39,7 @@ class LoopConfig:
     her_strategy: str = "future"  # future | final | episode | none
     n_sampled_goal: int = 4  # HER relabels per real transition (relabel prob k/(k+1))
     num_devices: int = 1  # devices to train data-parallel over (agents.parallel); 0 = all local devices
+    update_unroll: int = 1  # gradient steps per iteration of the compiled update loop (lax.scan unroll)
 
 
 def chunk_steps(cfg: LoopConfig) -> int:
@@ -68,6 +69,7 @@ class TrainState:
     key: jax.Array
     env_steps: jax.Array  # int32 transitions collected (this seed)
     grad_steps: jax.Array  # int32 gradient steps taken
+    relabel_prob: jax.Array  # f32 HER relabel probability k / (k + 1), traced (per-seed sweeps)
 
 
 class Trainer(NamedTuple):
@@ -99,17 +101,39 @@ def param_health(agent_state) -> dict:
     return {"param_norm": jnp.sqrt(sum(sq)), "nonfinite_params": jnp.asarray(bad, jnp.float32)}
 
 
+def make_update(cfg: LoopConfig, env_cfg, agent, n_updates: int) -> Callable:
+    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics): ``n_updates``
+    sequential HER batches + gradient steps in one ``lax.scan`` (unrolled ``cfg.update_unroll``
+    times); metrics are means over the steps. relabel_prob: f32 scalar (TrainState.relabel_prob)."""
+
+    def update(agent_state, buf, key, relabel_prob):
+        cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
+
+        def body(a, k):
+            k_batch, k_upd = jax.random.split(k)
+            batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf)
+            a, m = agent.update(a, batch, k_upd)
+            m = {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
+            return a, m
+
+        unroll = max(1, min(cfg.update_unroll, n_updates))
+        agent_state, m = jax.lax.scan(body, agent_state, jax.random.split(key, n_updates), unroll=unroll)
+        return agent_state, jax.tree.map(jnp.mean, m)
+
+    return update
+
+
 def make_train(cfg: LoopConfig, env, agent) -> Trainer:
     venv = VecEnv(env, cfg.num_envs)
     spec = Spec(env.observation_size + env.goal_size, env.action_size)
     n_chunk, n_upd = chunk_steps(cfg), updates_per_step(cfg)
-    relabel_prob = her.relabel_prob_for(cfg.n_sampled_goal)
 
     def init(key):
         k_env, k_agent, k_loop = jax.random.split(key, 3)
         buf = rb.init(cfg.buffer_size, cfg.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size)
         zero = jnp.zeros((), jnp.int32)
-        return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero)
+        relabel_prob = jnp.asarray(her.relabel_prob_for(cfg.n_sampled_goal), jnp.float32)
+        return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, relabel_prob)
 
     def env_step(ts: TrainState, action):
         nxt = venv.step(ts.env, action)
@@ -133,23 +157,14 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         ts, _ = jax.lax.scan(body, ts, None, length=prefill_steps(cfg, env.episode_length))
         return ts
 
-    def update(agent_state, buf, key):
-        def body(a, k):
-            k_batch, k_upd = jax.random.split(k)
-            batch, _ = her.sample(buf, k_batch, cfg.batch_size, env.cfg, cfg.her_strategy, relabel_prob)
-            a, m = agent.update(a, batch, k_upd)
-            m = {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
-            return a, m
-
-        agent_state, m = jax.lax.scan(body, agent_state, jax.random.split(key, n_upd))
-        return agent_state, jax.tree.map(jnp.mean, m)
+    update = make_update(cfg, env.cfg, agent, n_upd)
 
     def train_chunk(ts: TrainState):
         def body(ts, _):
             key, k_act, k_upd = jax.random.split(ts.key, 3)
             action = agent.act(ts.agent, _policy_input(ts.env.obs), k_act, False)
             ts, stats = env_step(ts.replace(key=key), action)
-            agent_state, m = update(ts.agent, ts.buffer, k_upd)
+            agent_state, m = update(ts.agent, ts.buffer, k_upd, ts.relabel_prob)
             ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
             return ts, {**m, **stats}
 

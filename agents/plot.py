@@ -2,14 +2,16 @@
 
     python -m agents.plot runs/a runs/b --out docs/curves.png [--labels SAC TQC]
 
-Each run's ``metrics.jsonl`` holds per-seed evaluation success; runs with the same label
-(default: the algorithm) are pooled, and the plot shows the mean over seeds with a band of
-one standard deviation (and the min-max range, lighter).
+Each run's ``metrics.jsonl`` (or ``metrics.jsonl.gz``) holds per-seed evaluation success; runs
+with the same label (default: the algorithm, plus the swept values of a per-seed sweep, so a
+run with ``sweep.n_sampled_goal=[4,4,0,0]`` gives two curves) are pooled, and the plot shows the
+mean over seeds with a band of one standard deviation (and the min-max range, lighter).
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import os
 from collections import defaultdict
@@ -17,28 +19,63 @@ from collections import defaultdict
 import numpy as np
 
 
-def read_run(run_dir: str):
-    """(label, env_steps (C,), success (C, S)) of one run directory."""
-    recs = [json.loads(l) for l in open(os.path.join(run_dir, "metrics.jsonl")) if l.strip()]
+def read_metrics(run_dir: str):
+    """The records of a run's metrics.jsonl (or metrics.jsonl.gz)."""
+    path = os.path.join(run_dir, "metrics.jsonl")
+    f = open(path) if os.path.exists(path) else gzip.open(path + ".gz", "rt")
+    with f:
+        return [json.loads(l) for l in f if l.strip()]
+
+
+def _group_label(algo: str, her_none: bool, swept: dict) -> str:
+    label = algo.upper()
+    if her_none or swept.get("n_sampled_goal") == 0:
+        label += " (no HER)"
+    rest = {k: v for k, v in swept.items() if k != "n_sampled_goal"}
+    if rest:
+        label += " " + ",".join(f"{k}={v:g}" for k, v in sorted(rest.items()))
+    return label
+
+
+def read_run_groups(run_dir: str):
+    """[(label, env_steps (C,), success (C, S_group), wall_s (C,))]: one entry per group of seeds
+    that share their swept values (one entry when the run has no sweep). wall_s: seconds since
+    the run's start (compile included) at each evaluation."""
+    recs = read_metrics(run_dir)
     cfg = json.load(open(os.path.join(run_dir, "config.json")))
     steps = np.array([r["env_steps"] for r in recs])
+    wall = np.array([r.get("wall_s", np.nan) for r in recs], dtype=float)
     succ = np.array([np.atleast_1d(r["eval_success"]) for r in recs], dtype=float)
-    label = cfg["agent"]["algo"].upper()
-    if cfg["train"].get("her_strategy") == "none":
-        label += " (no HER)"
-    return label, steps, succ
+    sweep = {k: v for k, v in (cfg.get("sweep") or [])}
+    her_none = cfg["train"].get("her_strategy") == "none"
+    out = {}
+    for s in range(succ.shape[1]):
+        label = _group_label(cfg["agent"]["algo"], her_none, {k: v[s] for k, v in sweep.items()})
+        out.setdefault(label, []).append(s)
+    return [(label, steps, succ[:, idx], wall) for label, idx in out.items()]
+
+
+def read_run(run_dir: str):
+    """(label, env_steps (C,), success (C, S), wall_s (C,)) of a run directory without a sweep."""
+    groups = read_run_groups(run_dir)
+    if len(groups) != 1:
+        raise ValueError(f"{run_dir} has a per-seed sweep ({len(groups)} groups): use read_run_groups")
+    return groups[0]
 
 
 def pool(runs):
-    """Group runs by label; seeds of runs with the same label and steps are concatenated."""
+    """Group runs by label; seeds of runs with the same label and steps are concatenated.
+
+    Returns {label: (steps, success (C, S), wall_s)}; wall_s is the first run's (pooled runs
+    that ran apart have no common clock)."""
     groups = defaultdict(list)
-    for label, steps, succ in runs:
-        groups[label].append((steps, succ))
+    for label, steps, succ, *wall in runs:
+        groups[label].append((steps, succ, wall[0] if wall else np.full(len(steps), np.nan)))
     out = {}
     for label, items in groups.items():
-        n = min(len(s) for s, _ in items)
+        n = min(len(s) for s, _, _ in items)
         steps = items[0][0][:n]
-        out[label] = (steps, np.concatenate([s[:n] for _, s in items], axis=1))
+        out[label] = (steps, np.concatenate([s[:n] for _, s, _ in items], axis=1), items[0][2][:n])
     return out
 
 
@@ -47,14 +84,25 @@ def first_reach(steps, mean, thr):
     return int(steps[idx[0]]) if len(idx) else None
 
 
+def _reach(steps, wall, mean, thr) -> str:
+    idx = np.nonzero(mean >= thr)[0]
+    if not len(idx):
+        return "not reached"
+    w = wall[idx[0]]
+    return f"{int(steps[idx[0]]):,}" + ("" if np.isnan(w) else f" ({w:.0f} s)")
+
+
 def table(pooled) -> str:
-    lines = ["| algorithm | seeds | final success (%) | steps to 50% | to 90% | to 95% |", "|---|---|---|---|---|---|"]
-    for label, (steps, succ) in pooled.items():
+    """Markdown: final success (mean ± std over seeds, at the last evaluation) and the env steps
+    (wall-clock since the run's start) at which the mean over seeds first reached 50/90/95%."""
+    lines = ["| algorithm | seeds | env steps | final success (%) | first 50% | first 90% | first 95% |",
+             "|---|---|---|---|---|---|---|"]
+    for label, (steps, succ, wall) in pooled.items():
         mean = succ.mean(1)
         f = succ[-1] * 100
-        reach = [first_reach(steps, mean, t) for t in (0.5, 0.9, 0.95)]
-        reach_s = [f"{r:,}" if r is not None else "not reached" for r in reach]
-        lines.append(f"| {label} | {succ.shape[1]} | {f.mean():.1f} ± {f.std():.1f} | " + " | ".join(reach_s) + " |")
+        reach = [_reach(steps, wall, mean, t) for t in (0.5, 0.9, 0.95)]
+        lines.append(f"| {label} | {succ.shape[1]} | {int(steps[-1]):,} | {f.mean():.1f} ± {f.std():.1f} | "
+                     + " | ".join(reach) + " |")
     return "\n".join(lines)
 
 
@@ -65,7 +113,7 @@ def plot(pooled, out: str, title: str = "FrankaPush, sparse reward + HER") -> No
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    for label, (steps, succ) in pooled.items():
+    for label, (steps, succ, _) in pooled.items():
         mean, std = succ.mean(1), succ.std(1)
         (line,) = ax.plot(steps, mean, label=f"{label} ({succ.shape[1]} seeds)")
         ax.fill_between(steps, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1), color=line.get_color(), alpha=0.25)
@@ -88,11 +136,12 @@ def main(argv=None):
     p.add_argument("--labels", nargs="*", default=None, help="one label per run dir (default: algorithm)")
     p.add_argument("--title", default="FrankaPush, sparse reward + HER")
     a = p.parse_args(argv)
-    runs = [read_run(d) for d in a.run_dirs]
+    per_dir = [read_run_groups(d) for d in a.run_dirs]
     if a.labels:
-        if len(a.labels) != len(runs):
-            p.error(f"--labels has {len(a.labels)} entries; it needs one per run dir ({len(runs)})")
-        runs = [(l, s, x) for l, (_, s, x) in zip(a.labels, runs)]
+        if len(a.labels) != len(per_dir):
+            p.error(f"--labels has {len(a.labels)} entries; it needs one per run dir ({len(per_dir)})")
+        per_dir = [[(l if len(g) == 1 else f"{l} {gl}", s, x) for gl, s, x in g] for l, g in zip(a.labels, per_dir)]
+    runs = [r for g in per_dir for r in g]
     pooled = pool(runs)
     plot(pooled, a.out, a.title)
     print(table(pooled))

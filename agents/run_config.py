@@ -9,6 +9,7 @@ from typing import Any, Mapping
 from agents.her import STRATEGIES as HER_STRATEGIES
 from agents.checkpoint import CheckpointConfig, validate_checkpoint_config
 from agents.loop import LoopConfig
+from agents.sweep import Sweep, build_sweep
 from agents.types import AgentConfig
 from mjx_push.config import EnvConfig
 
@@ -23,6 +24,7 @@ class RunConfig:
     checkpoint: CheckpointConfig = CheckpointConfig()
     seed: int = 0  # base PRNG seed; seed s of num_seeds uses fold_in(PRNGKey(seed), s)
     run_name: str = ""  # label for logs
+    sweep: Sweep = ()  # per-seed traced hyperparameters (agents.sweep): ((name, values), ...)
 
 
 def _fail(key: str, value, allowed: str):
@@ -46,6 +48,7 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
     _int("train.eval_every", c.eval_every, 1)
     _int("train.eval_episodes", c.eval_episodes, 1)
     _int("train.n_sampled_goal", c.n_sampled_goal, 1)
+    _int("train.update_unroll", c.update_unroll, 1)
     if c.her_strategy not in HER_STRATEGIES:
         _fail("train.her_strategy", c.her_strategy, f"choose one of {HER_STRATEGIES}")
     u = c.updates_per_env_step
@@ -97,7 +100,7 @@ def _precheck_env(values: Mapping[str, Any]) -> None:
 
 def build_config(d: Mapping[str, Any]) -> RunConfig:
     """Turn a plain dict (from Hydra) into a validated, frozen RunConfig."""
-    allowed = {"env", "agent", "train", "checkpoint", "seed", "run_name"}
+    allowed = {"env", "agent", "train", "checkpoint", "seed", "run_name", "sweep"}
     unknown = sorted(set(d) - allowed)
     if unknown:
         raise ValueError(f"unknown top-level key(s) {', '.join(f'{k}={d[k]!r}' for k in unknown)} are not allowed; "
@@ -121,7 +124,12 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
     run_name = d.get("run_name", "")
     if run_name is not None and not isinstance(run_name, (str, int, float)):
         _fail("run_name", run_name, "it must be a string")
-    return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed, run_name=str(run_name or ""))
+    sweep = d.get("sweep")
+    if isinstance(sweep, (list, tuple)) and all(isinstance(x, (list, tuple)) and len(x) == 2 for x in sweep):
+        sweep = {k: v for k, v in sweep}  # a frozen sweep, as config.json stores it
+    sweep = build_sweep(sweep, agent_cfg, train.num_seeds, train.her_strategy)
+    return RunConfig(env=env, agent=agent_cfg, train=train, checkpoint=ckpt, seed=seed,
+                     run_name=str(run_name or ""), sweep=sweep)
 
 
 HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume", "wandb")  # read by train.py, not part of a run

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+import contextlib
 import json
 import math
 import os
+import signal
+import threading
 import time
 from typing import Any, Dict
 
@@ -20,6 +23,9 @@ from agents.loop import chunk_steps, make_train, prefill_steps
 from agents.memory import check_fits
 from agents.parallel import combine_metrics, make_parallel_train
 from agents.run_config import RunConfig, resolve_devices
+from agents.sweep import apply as apply_sweep
+from agents.sweep import as_dict as sweep_dict
+from agents.sweep import groups as sweep_groups
 from mjx_push import make_env
 
 
@@ -42,7 +48,7 @@ def build(cfg: RunConfig):
     if len(devices) == 1:
         trainer = make_train(cfg.train, env, make_agent(cfg.agent))
         fns = {
-            "init": jax.jit(jax.vmap(trainer.init)),
+            "init": jax.jit(lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg.sweep)),
             "prefill": jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
             "chunk": jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
             "evaluate": jax.jit(jax.vmap(trainer.evaluate)),
@@ -55,7 +61,7 @@ def build(cfg: RunConfig):
         return ts, combine_metrics(m)
 
     fns = {
-        "init": jax.jit(pt.init),
+        "init": jax.jit(lambda keys: apply_sweep(pt.init(keys), cfg.sweep)),
         "prefill": jax.jit(pt.prefill, donate_argnums=0),
         "chunk": jax.jit(chunk, donate_argnums=0),
         "evaluate": jax.jit(lambda a, k: combine_metrics(pt.evaluate(a, k))),
@@ -75,6 +81,91 @@ def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:
     return out
 
 
+class _StopRequest:
+    """SIGTERM / SIGINT while training: finish the chunk running now, checkpoint it and stop
+    (what a cluster's preemption or a Ctrl-C needs); a second signal stops at once."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self):
+        self.signum = None
+
+    def __call__(self, signum, frame):
+        if self.signum is not None:
+            raise KeyboardInterrupt(f"second {signal.Signals(signum).name}: stopping without a checkpoint")
+        self.signum = signum
+
+    @property
+    def name(self):
+        return None if self.signum is None else signal.Signals(self.signum).name
+
+    @contextlib.contextmanager
+    def installed(self):
+        if threading.current_thread() is not threading.main_thread():  # handlers only work there
+            yield self
+            return
+        old = {s: signal.signal(s, self) for s in self.SIGNALS}
+        try:
+            yield self
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+
+def _by_group(success, cfg: RunConfig) -> Dict[str, Any]:
+    """Final eval success of each group of seeds with the same swept values (agents.sweep)."""
+    if success is None:
+        return {}
+    s = np.atleast_1d(np.asarray(success, float))
+    return {label: {"mean": float(s[idx].mean()), "std": float(s[idx].std()), "seeds": idx}
+            for label, idx in sweep_groups(cfg.sweep, cfg.train.num_seeds)}
+
+
+def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk, eval_base,
+                  t_start, t_train, wall_offset, stop_after_chunks, stopper):
+    """Chunks start_chunk..n_chunks-1: train, evaluate, log, check, checkpoint. Returns (last, rec)."""
+    tc = cfg.train
+    rec: Dict[str, Any] = {}
+    last = start_chunk
+    for i in range(start_chunk, n_chunks):
+        tc0 = time.time()
+        ts, m = chunk(ts)
+        eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
+        ev = fns["evaluate"](ts.agent, eval_keys)
+        m = jax.device_get({**m, **ev})
+        now = time.time()
+        rec = {"chunk": i + 1, **_summarise(m)}
+        rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
+        rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
+        rec["wall_s"] = wall_offset + now - t_start
+        rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
+        for thr in (0.5, 0.9, 0.95):
+            key = f"first_{int(thr * 100)}"
+            if key not in first and rec["eval_success_mean"] >= thr:
+                first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
+        # Checked before this chunk's checkpoint is written: a diverged state is never saved.
+        bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
+        if "nonfinite_params" in m and np.any(np.asarray(m["nonfinite_params"]) > 0) and "nonfinite_params" not in bad:
+            bad.append("nonfinite_params")
+        log.write(rec)
+        if bad:
+            ckpt.mgr.wait_until_finished()  # an earlier chunk's async save completes first
+            raise FloatingPointError(
+                f"non-finite training metrics or parameters {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
+                f"the run stops here and this chunk is not saved; the last good checkpoint in {ckpt.dir} is kept "
+                f"(chunk {ckpt.latest()}). Lower the learning rates or set agent.max_grad_norm, then resume "
+                f"from it with resume=<run dir>."
+            )
+        log.progress(rec, tc.total_env_steps, t_train)
+        last = i + 1
+        stop = (stop_after_chunks is not None and last >= stop_after_chunks) or stopper.signum is not None
+        if ckpt.should_save(last, last == n_chunks or stop):
+            ckpt.save(last, ts, {"chunk": last, "first": first, "wall_s": rec["wall_s"]})
+        if stop:
+            break
+    return last, rec
+
+
 def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, resume: bool = False,
         stop_after_chunks: int | None = None, wandb: dict | None = None) -> Dict[str, Any]:
     """Train ``cfg.train.num_seeds`` agents; write metrics, checkpoints, summary; return the summary.
@@ -82,6 +173,8 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     resume: continue from the latest checkpoint in ``run_dir`` (metrics past it are dropped).
     stop_after_chunks: stop (after saving) once this many chunks are done in total; for tests
     and for runs split across time-limited jobs.
+    SIGTERM or SIGINT (Ctrl-C) stops the run after the chunk in progress, with a checkpoint of it;
+    the summary then says ``"stopped_by": "SIGTERM"`` and ``complete: false``.
     """
     t_start = time.time()
     tc = cfg.train
@@ -125,52 +218,24 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     t_train = time.time()
     rec: Dict[str, Any] = {}
     last = start_chunk
+    stopper = _StopRequest()
     try:
-        for i in range(start_chunk, n_chunks):
-            tc0 = time.time()
-            ts, m = chunk(ts)
-            eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
-            ev = fns["evaluate"](ts.agent, eval_keys)
-            m = jax.device_get({**m, **ev})
-            now = time.time()
-            rec = {"chunk": i + 1, **_summarise(m)}
-            rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
-            rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
-            rec["wall_s"] = wall_offset + now - t_start
-            rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
-            for thr in (0.5, 0.9, 0.95):
-                key = f"first_{int(thr * 100)}"
-                if key not in first and rec["eval_success_mean"] >= thr:
-                    first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
-            # Checked before this chunk's checkpoint is written: a diverged state is never saved.
-            bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
-            if "nonfinite_params" in m and np.any(np.asarray(m["nonfinite_params"]) > 0) and "nonfinite_params" not in bad:
-                bad.append("nonfinite_params")
-            log.write(rec)
-            if bad:
-                ckpt.mgr.wait_until_finished()  # an earlier chunk's async save completes first
-                raise FloatingPointError(
-                    f"non-finite training metrics or parameters {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
-                    f"the run stops here and this chunk is not saved; the last good checkpoint in {ckpt.dir} is kept "
-                    f"(chunk {ckpt.latest()}). Lower the learning rates or set agent.max_grad_norm, then resume "
-                    f"from it with resume=<run dir>."
-                )
-            log.progress(rec, tc.total_env_steps, t_train)
-            last = i + 1
-            stop = stop_after_chunks is not None and last >= stop_after_chunks
-            if ckpt.should_save(last, last == n_chunks or stop):
-                ckpt.save(last, ts, {"chunk": last, "first": first, "wall_s": rec["wall_s"]})
-            if stop:
-                break
+        with stopper.installed():
+            last, rec = _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk,
+                                      eval_base, t_start, t_train, wall_offset, stop_after_chunks, stopper)
     finally:
         ckpt.close()
         log.close()
+    if stopper.name:
+        print(f"{stopper.name}: stopped after chunk {last} of {n_chunks}; its checkpoint is in {ckpt.dir}. "
+              f"Continue with: python train.py resume={run_dir}", file=log.stream, flush=True)
     summary = {
         "algo": cfg.agent.algo,
         "task": cfg.env.task,
         "num_seeds": tc.num_seeds,
         "num_envs": tc.num_envs,
         "complete": last >= n_chunks,
+        "stopped_by": stopper.name,  # SIGTERM / SIGINT, or None
         "chunks": last,
         "env_steps": rec.get("env_steps"),
         "grad_steps": rec.get("grad_steps"),
@@ -178,6 +243,8 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
         "final_eval_success_mean": rec.get("eval_success_mean"),
         "final_eval_success_std": rec.get("eval_success_std"),
         "eval_episodes": tc.eval_episodes,
+        "sweep": sweep_dict(cfg.sweep),
+        "final_eval_success_by_group": _by_group(rec.get("eval_success"), cfg),
         "first_reached": first,
         "compile_s": compile_s,
         "train_s": time.time() - t_train,

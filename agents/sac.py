@@ -15,7 +15,7 @@ import optax
 
 from agents import common, normalizer
 from agents.networks import CriticEnsemble, GaussianActor, sample_tanh_gaussian
-from agents.types import AgentConfig, AgentState, Spec, Transition, target_entropy
+from agents.types import AgentConfig, AgentState, Spec, Transition, default_hparams, target_entropy
 
 
 # ----------------------------------------------------------------------------- losses
@@ -75,6 +75,7 @@ def stochastic_init(key: jax.Array, spec: Spec, cfg: AgentConfig, n_quantiles: O
         alpha_opt_state=optax.adam(cfg.alpha_lr).init(log_alpha),
         normalizer=normalizer.init(spec.obs_size),
         step=jnp.zeros((), jnp.int32),
+        hparams=default_hparams(cfg),
         spec=spec,
     )
 
@@ -101,7 +102,7 @@ def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discoun
     mean, log_std = actor.apply(state.actor_params, next_obs)
     next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
     next_q = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B)
-    return critic_target(reward, discount, next_q, next_log_prob, jnp.exp(state.log_alpha), cfg.gamma)
+    return critic_target(reward, discount, next_q, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
 
 
 def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig, *,
@@ -125,7 +126,8 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
         return critic_loss_fn(q, target), q
 
     (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
-    critic_opt = common.make_optimizer(cfg.critic_lr, cfg.max_grad_norm)
+    hp = state.hparams
+    critic_opt = common.make_optimizer(hp["critic_lr"], cfg.max_grad_norm)
     critic_params, critic_opt_state = common.apply_gradients(
         critic_opt, state.critic_params, state.critic_opt_state, c_grads, cfg.axis_name)
 
@@ -136,7 +138,7 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
         return actor_loss_fn(critic.apply(critic_params, obs, action), log_prob, alpha), log_prob
 
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
-    actor_opt = common.make_optimizer(cfg.actor_lr, cfg.max_grad_norm)
+    actor_opt = common.make_optimizer(hp["actor_lr"], cfg.max_grad_norm)
     actor_params, actor_opt_state = common.apply_gradients(
         actor_opt, state.actor_params, state.actor_opt_state, a_grads, cfg.axis_name)
 
@@ -144,7 +146,7 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
     ent_target = target_entropy(cfg, state.spec.action_size)
     al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
     log_alpha, alpha_opt_state = common.apply_gradients(
-        optax.adam(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, cfg.axis_name)
+        optax.adam(hp["alpha_lr"]), state.log_alpha, state.alpha_opt_state, al_grad, cfg.axis_name)
 
     if cfg.policy_delay > 1:
         do_actor = state.step % cfg.policy_delay == 0
@@ -155,7 +157,7 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
     new_state = state.replace(
         actor_params=actor_params,
         critic_params=critic_params,
-        target_critic_params=common.polyak(state.target_critic_params, critic_params, cfg.tau),
+        target_critic_params=common.polyak(state.target_critic_params, critic_params, hp["tau"]),
         actor_opt_state=actor_opt_state,
         critic_opt_state=critic_opt_state,
         log_alpha=log_alpha,

@@ -79,7 +79,7 @@ def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discoun
     next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
     next_quantiles = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B, M)
     atoms = truncated_target_atoms(jnp.moveaxis(next_quantiles, 0, 1), cfg.top_quantiles_to_drop)
-    return critic_target(reward, discount, atoms, next_log_prob, jnp.exp(state.log_alpha), cfg.gamma)
+    return critic_target(reward, discount, atoms, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
 
 
 def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig

@@ -13,6 +13,15 @@ from agents.normalizer import NormalizerState
 
 ALGOS = ("ddpg", "sac", "tqc")
 
+# Hyperparameters each algorithm reads from its state (``AgentState.hparams``) rather than from
+# the static config, so that vmapped seeds can train with different values in one program
+# (agents.sweep). They start as the config's values.
+HPARAMS = {
+    "ddpg": ("actor_lr", "critic_lr", "gamma", "tau", "exploration_noise"),
+    "sac": ("actor_lr", "critic_lr", "alpha_lr", "gamma", "tau"),
+    "tqc": ("actor_lr", "critic_lr", "alpha_lr", "gamma", "tau"),
+}
+
 
 class Spec(NamedTuple):
     """Sizes the networks are built for."""
@@ -50,6 +59,7 @@ class AgentState:
     alpha_opt_state: Any  # optax state of the log_alpha optimizer; None for DDPG
     normalizer: NormalizerState  # running observation statistics
     step: jax.Array  # int32 number of update() calls so far
+    hparams: Any  # {name: f32 scalar} the traced hyperparameters of HPARAMS[algo] (per-seed sweeps)
     spec: Spec = struct.field(pytree_node=False)  # static sizes the networks were built for
 
 
@@ -136,6 +146,13 @@ def validate_agent_config(cfg: AgentConfig) -> None:
         _fail("log_std_min", cfg.log_std_min, "it must be a finite number")
     if not (_is_num(cfg.log_std_max) and cfg.log_std_max > cfg.log_std_min):
         _fail("log_std_max", cfg.log_std_max, f"it must be a finite number > log_std_min={cfg.log_std_min}")
+
+
+def default_hparams(cfg: AgentConfig) -> dict:
+    """The traced hyperparameters of cfg.algo at their config values, as f32 scalars."""
+    import jax.numpy as jnp
+
+    return {k: jnp.asarray(getattr(cfg, k), jnp.float32) for k in HPARAMS[cfg.algo]}
 
 
 def target_entropy(cfg: AgentConfig, action_size: int) -> float:

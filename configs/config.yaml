@@ -14,6 +14,15 @@ wandb:
   mode: offline        # offline (files under <run dir>/wandb; `wandb sync` later) | online | disabled
   project: mjx-push    # W&B project name
 resume: null           # a run directory to continue from its last checkpoint (uses that run's config)
+sweep:                 # per-seed values, vmapped in one program (agents/sweep.py): null = not swept,
+                       # else a list of train.num_seeds values, e.g. sweep.n_sampled_goal=[4,4,0,0]
+  n_sampled_goal: null # HER relabels per real transition; 0 = no relabeling (no HER) for that seed
+  actor_lr: null
+  critic_lr: null
+  alpha_lr: null       # SAC/TQC only
+  gamma: null
+  tau: null
+  exploration_noise: null  # DDPG only
 
 checkpoint:
   every_chunks: 10     # save after every N chunks (evaluations) and at the end; 0 = only at the end
@@ -33,6 +42,7 @@ train:
   her_strategy: future         # future | final | episode | none
   n_sampled_goal: 4            # HER relabels per real transition (Table 1: 4; relabel prob 0.8)
   num_devices: 1               # devices to train data-parallel over; 0 = all local devices
+  update_unroll: 1             # gradient steps per iteration of the compiled update loop (speed only)
 
 hydra:
   run:

@@ -186,6 +186,34 @@ def test_sigkill_anywhere_and_mid_checkpoint_then_resume(tmp_path):
         assert _all_finite(state.agent)
 
 
+def test_sigterm_checkpoints_the_chunk_and_resume_finishes(tmp_path):
+    """A preemption (SIGTERM) stops after the chunk in progress, with a checkpoint of it: nothing
+    logged is lost, the exit code says so (128 + 15), and resume= finishes the run."""
+    run_dir, ck = str(tmp_path / "run"), str(tmp_path / "run" / "checkpoints")
+    args = [*KILL_ARGS, "checkpoint.every_chunks=0", f"hydra.run.dir={run_dir}"]  # no periodic saves
+    p = _popen(args, tmp_path / "1.log")
+    metrics = os.path.join(run_dir, "metrics.jsonl")
+    _wait_for(lambda: os.path.exists(metrics) and len(_records(run_dir)) >= 2, p, 300, "two chunks")
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=120) == 128 + signal.SIGTERM, open(tmp_path / "1.log").read()[-3000:]
+    n = len(_records(run_dir))
+    assert n < N_KILL_CHUNKS, "the run finished before the signal; make it longer"
+    assert _steps(ck) == [n], (_steps(ck), n)  # the chunk it stopped after, and only that one
+    summary = json.load(open(os.path.join(run_dir, "summary.json")))
+    assert summary["stopped_by"] == "SIGTERM" and not summary["complete"] and summary["chunks"] == n
+    assert "resume=" in open(tmp_path / "1.log").read()
+
+    p = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), f"resume={run_dir}",
+                        f"hydra.run.dir={tmp_path / 'hydra2'}"], cwd=ROOT, env=_env(), capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert f"from the checkpoint after chunk {n}" in p.stdout + p.stderr
+    recs = _records(run_dir)
+    assert [r["chunk"] for r in recs] == list(range(1, N_KILL_CHUNKS + 1)), "gaps or duplicates in metrics.jsonl"
+    summary = json.load(open(os.path.join(run_dir, "summary.json")))
+    assert summary["complete"] and summary["stopped_by"] is None
+
+
 # --------------------------------------------------------------------------- 2. config validation
 
 BASE = {"env": dict(POINT_ENV), "agent": {"algo": "sac"},

@@ -1,4 +1,4 @@
-"""The training loop: it learns a sparse goal task with HER (and not without), compiles once,
+"""The training loop: it learns a sparse goal task with HER (without HER: tests/test_sweep.py), compiles once,
 vmaps seeds, and the entry point runs end to end."""
 
 import json
@@ -33,11 +33,6 @@ def _point_cfg(algo, her_strategy="future", **train):
 def test_learns_sparse_point_task_with_her(algo, tmp_path):
     summary = run(_point_cfg(algo), str(tmp_path), tensorboard=False)
     assert summary["final_eval_success_mean"] > 0.9, summary
-
-
-def test_fails_without_her(tmp_path):
-    summary = run(_point_cfg("sac", her_strategy="none"), str(tmp_path), tensorboard=False)
-    assert summary["final_eval_success_mean"] < 0.5, summary
 
 
 def _tiny_trainer(algo="sac", **train):

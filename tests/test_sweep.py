@@ -1,0 +1,107 @@
+"""Per-seed sweeps (agents.sweep): validation, traced hyperparameters really used per seed, and a
+vmapped HER / no-HER pair in one program that learns / does not learn."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from agents import AgentConfig, Spec, Transition, make_agent
+from agents import her
+from agents import buffer as rb
+from agents import sweep as sw
+from agents.run_config import build_config, load_run_config
+from agents.runner import run
+from agents.types import HPARAMS
+
+POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
+POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
+                   updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
+
+
+def _cfg(algo="sac", num_seeds=2, sweep=None, **train):
+    return build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[64, 64]),
+                         "train": {**POINT_TRAIN, "num_seeds": num_seeds, **train}, "sweep": sweep})
+
+
+@pytest.mark.parametrize("sweep, key", [
+    ({"critic_lr": [1e-3]}, "sweep.critic_lr"),  # one value for two seeds
+    ({"critic_lr": [1e-3, -1.0]}, r"sweep.critic_lr\[1\]"),
+    ({"critic_lr": "1e-3"}, "sweep.critic_lr"),
+    ({"tau": [0.05, 1.5]}, r"sweep.tau\[1\]"),
+    ({"gamma": [0.95, float("nan")]}, r"sweep.gamma\[1\]"),
+    ({"n_sampled_goal": [4, 1.5]}, r"sweep.n_sampled_goal\[1\]"),
+    ({"n_sampled_goal": [4, -1]}, r"sweep.n_sampled_goal\[1\]"),
+    ({"exploration_noise": [0.1, 0.2]}, "sweep.exploration_noise"),  # DDPG only
+    ({"batch_size": [64, 128]}, "sweep.batch_size"),  # changes a shape: multirun
+    ([1, 2], "sweep"),
+])
+def test_bad_sweep_names_the_key(sweep, key):
+    with pytest.raises(ValueError, match=key):
+        _cfg(sweep=sweep)
+
+
+def test_sweep_of_n_sampled_goal_needs_her():
+    with pytest.raises(ValueError, match="train.her_strategy"):
+        _cfg(sweep={"n_sampled_goal": [4, 0]}, her_strategy="none")
+
+
+def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
+    cfg = _cfg(sweep={"critic_lr": [3e-4, 1e-3], "tau": None, "n_sampled_goal": [4, 0]})
+    assert cfg.sweep == (("critic_lr", (3e-4, 1e-3)), ("n_sampled_goal", (4.0, 0.0)))
+    assert sw.groups(cfg.sweep, 2) == [("critic_lr=0.0003,n_sampled_goal=4", [0]),
+                                       ("critic_lr=0.001,n_sampled_goal=0", [1])]
+    import json
+    (tmp_path / "config.json").write_text(json.dumps(dataclasses.asdict(cfg)))
+    assert load_run_config(str(tmp_path)) == cfg  # as the runner stores and resume reads it
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
+def test_traced_learning_rate_is_used_per_seed(algo):
+    """Two vmapped seeds with the same init and batch: critic_lr 0 leaves the critic unchanged,
+    critic_lr 1e-3 moves it; a second seed with tau 0 keeps its target network."""
+    cfg = AgentConfig(algo=algo, hidden_sizes=(16,))
+    agent, spec = make_agent(cfg), Spec(6, 2)
+    state = agent.init(jax.random.PRNGKey(0), spec)
+    assert set(state.hparams) == set(HPARAMS[algo])
+    states = jax.tree.map(lambda x: jnp.stack([x, x]), state)
+    states = states.replace(hparams={**states.hparams, "critic_lr": jnp.array([1e-3, 0.0]),
+                                     "tau": jnp.array([0.05, 0.0])})
+    k = jax.random.split(jax.random.PRNGKey(1), 4)
+    batch = Transition(obs=jax.random.normal(k[0], (32, 6)), action=jax.random.uniform(k[1], (32, 2), minval=-1),
+                       reward=-jnp.ones((32,)), next_obs=jax.random.normal(k[2], (32, 6)), discount=jnp.ones((32,)))
+    new, _ = jax.jit(jax.vmap(agent.update, in_axes=(0, None, None)))(states, batch, k[3])
+    moved = [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
+                 zip(jax.tree.leaves(new.critic_params), jax.tree.leaves(states.critic_params))) for i in (0, 1)]
+    assert moved[0] > 1e-5 and moved[1] == 0.0, moved
+    target_moved = [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
+                        zip(jax.tree.leaves(new.target_critic_params), jax.tree.leaves(states.target_critic_params)))
+                    for i in (0, 1)]
+    assert target_moved[0] > 0.0 and target_moved[1] == 0.0, target_moved
+
+
+def test_traced_relabel_prob_in_her_sample():
+    """The relabel probability may be a traced per-seed scalar: 0 relabels nothing, 1 everything."""
+    T, E = 5, 4
+    buf = rb.init(E * T, 1, T, 3, 2, 2).replace(length=jnp.full((E,), T, jnp.int32))
+    cfg = _cfg().env
+
+    def frac(p):
+        _, info = her.sample(buf, jax.random.PRNGKey(0), 256, cfg, "future", p)
+        return jnp.mean(info["relabeled"].astype(jnp.float32))
+
+    f = jax.jit(jax.vmap(frac))(jnp.array([0.0, 1.0, 0.8]))
+    assert float(f[0]) == 0.0 and float(f[1]) == 1.0 and 0.7 < float(f[2]) < 0.9
+
+
+def test_her_and_no_her_seeds_in_one_program(tmp_path):
+    """sweep.n_sampled_goal=[4, 0]: the HER seed solves the sparse point task, the other does not."""
+    cfg = _cfg(num_seeds=2, sweep={"n_sampled_goal": [4, 0]})
+    summary = run(cfg, str(tmp_path), tensorboard=False)
+    s = summary["final_eval_success"]
+    assert s[0] > 0.9 and s[1] < 0.5, s
+    groups = summary["final_eval_success_by_group"]
+    assert groups["n_sampled_goal=4"]["seeds"] == [0] and groups["n_sampled_goal=0"]["seeds"] == [1]
+    assert summary["sweep"] == {"n_sampled_goal": [4.0, 0.0]}
