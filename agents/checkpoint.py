@@ -83,7 +83,17 @@ class Checkpointer:
         step = self.latest()
         part = _saved_part(ts_template, self.cfg.save_buffer)
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _flat(part))
-        out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract), meta=ocp.args.JsonRestore()))
+        try:
+            out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract),
+                                                                  meta=ocp.args.JsonRestore()))
+        except ValueError as e:
+            if "structures do not match" not in str(e):
+                raise
+            raise ValueError(
+                f"resume: the checkpoint {os.path.join(self.dir, str(step))} holds a training state with other "
+                f"fields than this version of the code builds (it was written by an older or newer version, "
+                f"or with other settings). Resume it with the code it was written with, or start a new run. "
+                f"orbax says: {str(e).splitlines()[0]} {' '.join(str(e).splitlines()[1:4])}") from e
         state, meta = _unflat(part, dict(out.state)), out.meta
         if not self.cfg.save_buffer:
             state = ts_template.replace(**state)

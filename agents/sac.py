@@ -86,13 +86,15 @@ def init(key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
 
 
 def act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: AgentConfig) -> jax.Array:
-    """tanh(mean) when deterministic, else a sample tanh(mean + std * eps). (..., A) in [-1, 1].
+    """tanh(mean) when deterministic, else a sample tanh(mean + std * eps), plus Gaussian action
+    noise of std ``hparams["exploration_noise"]`` (0 by default) clipped to [-1, 1]. (..., A).
 
     Works for SAC and TQC (the actor is the same)."""
     actor, _ = networks(cfg, state.spec)
     mean, log_std = actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, cfg))
     sample, _ = sample_tanh_gaussian(key, mean, log_std)
-    return jnp.where(deterministic, jnp.tanh(mean), sample)
+    noise = state.hparams["exploration_noise"] * jax.random.normal(jax.random.fold_in(key, 1), mean.shape, mean.dtype)
+    return jnp.where(deterministic, jnp.tanh(mean), jnp.clip(sample + noise, -1.0, 1.0))
 
 
 def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,

@@ -9,7 +9,7 @@ loop and the agents read from their state rather than from the static config:
 Each ``sweep.<name>`` is a list with one value per seed (``train.num_seeds`` long). Allowed names:
 ``n_sampled_goal`` (HER relabels per real transition, an integer >= 0; 0 = no relabeling, i.e. no
 HER for that seed) and the algorithm's ``agents.types.HPARAMS`` (learning rates, gamma, tau,
-DDPG's exploration noise). Everything that changes a shape (network sizes, batch size, number of
+the Gaussian action noise added to training actions). Everything that changes a shape (network sizes, batch size, number of
 envs) is not traceable: sweep those with Hydra multirun (``python train.py -m ...``).
 """
 

@@ -18,8 +18,8 @@ ALGOS = ("ddpg", "sac", "tqc")
 # (agents.sweep). They start as the config's values.
 HPARAMS = {
     "ddpg": ("actor_lr", "critic_lr", "gamma", "tau", "exploration_noise"),
-    "sac": ("actor_lr", "critic_lr", "alpha_lr", "gamma", "tau"),
-    "tqc": ("actor_lr", "critic_lr", "alpha_lr", "gamma", "tau"),
+    "sac": ("actor_lr", "critic_lr", "alpha_lr", "gamma", "tau", "exploration_noise"),
+    "tqc": ("actor_lr", "critic_lr", "alpha_lr", "gamma", "tau", "exploration_noise"),
 }
 
 
@@ -72,7 +72,10 @@ class AgentConfig:
     alpha_lr: float = 1e-3  # Adam learning rate of log(alpha), the entropy coefficient (SAC/TQC)
     gamma: float = 0.95  # discount factor per environment step, in [0, 1]
     tau: float = 0.05  # Polyak step size: target <- tau * online + (1 - tau) * target, in (0, 1]
-    exploration_noise: float = 0.2  # DDPG Gaussian action-noise std sigma (eq. 8), action units
+    # Gaussian action-noise std sigma added to training actions (eq. 8), action units; None = the
+    # algorithm's default: 0.2 for DDPG (Table 1), 0.0 for SAC/TQC (their policy samples its own
+    # noise; the report's Table 1 lists N(0, 0.2^2) for SAC as well).
+    exploration_noise: Optional[float] = None
     target_entropy: Optional[float] = None  # SAC/TQC target entropy, nats; None -> -action_size
     init_alpha: float = 1.0  # initial entropy coefficient alpha (> 0)
     n_critics: int = 2  # critics in the ensemble (SAC/TQC; DDPG always uses 1)
@@ -123,8 +126,9 @@ def validate_agent_config(cfg: AgentConfig) -> None:
         _fail("gamma", cfg.gamma, "it must be a number in [0, 1]")
     if not (_is_num(cfg.tau) and 0.0 < cfg.tau <= 1.0):
         _fail("tau", cfg.tau, "it must be a number in (0, 1]")
-    if not (_is_num(cfg.exploration_noise) and cfg.exploration_noise >= 0):
-        _fail("exploration_noise", cfg.exploration_noise, "it must be a finite number >= 0")
+    if cfg.exploration_noise is not None and not (_is_num(cfg.exploration_noise) and cfg.exploration_noise >= 0):
+        _fail("exploration_noise", cfg.exploration_noise,
+              "it must be null (the algorithm's default: DDPG 0.2, SAC/TQC 0) or a finite number >= 0")
     if cfg.target_entropy is not None and not _is_num(cfg.target_entropy):
         _fail("target_entropy", cfg.target_entropy, "it must be null (-> -action_size) or a finite number")
     if not (_is_int(cfg.n_critics) and cfg.n_critics >= 1):
@@ -148,11 +152,20 @@ def validate_agent_config(cfg: AgentConfig) -> None:
         _fail("log_std_max", cfg.log_std_max, f"it must be a finite number > log_std_min={cfg.log_std_min}")
 
 
+DEFAULT_EXPLORATION_NOISE = {"ddpg": 0.2, "sac": 0.0, "tqc": 0.0}
+
+
+def exploration_noise(cfg: AgentConfig) -> float:
+    """The action-noise std a config means: its own, or the algorithm's default."""
+    return DEFAULT_EXPLORATION_NOISE[cfg.algo] if cfg.exploration_noise is None else float(cfg.exploration_noise)
+
+
 def default_hparams(cfg: AgentConfig) -> dict:
     """The traced hyperparameters of cfg.algo at their config values, as f32 scalars."""
     import jax.numpy as jnp
 
-    return {k: jnp.asarray(getattr(cfg, k), jnp.float32) for k in HPARAMS[cfg.algo]}
+    values = {"exploration_noise": exploration_noise(cfg)}
+    return {k: jnp.asarray(values.get(k, getattr(cfg, k)), jnp.float32) for k in HPARAMS[cfg.algo]}
 
 
 def target_entropy(cfg: AgentConfig, action_size: int) -> float:

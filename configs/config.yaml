@@ -22,7 +22,7 @@ sweep:                 # per-seed values, vmapped in one program (agents/sweep.p
   alpha_lr: null       # SAC/TQC only
   gamma: null
   tau: null
-  exploration_noise: null  # DDPG only
+  exploration_noise: null  # Gaussian action noise added to training actions
 
 checkpoint:
   every_chunks: 10     # save after every N chunks (evaluations) and at the end; 0 = only at the end

@@ -62,3 +62,22 @@ def test_resume_is_exact(tmp_path, save_buffer):
 def test_bad_checkpoint_config():
     with pytest.raises(ValueError, match="checkpoint.keep"):
         build_config({**CFG, "checkpoint": {"keep": 0}})
+
+
+def test_restore_into_another_state_layout_says_so(tmp_path):
+    """A checkpoint written by a version whose TrainState had other fields gets a message that says
+    so (and what to do), not only orbax's tree diff."""
+    import jax.numpy as jnp
+    from agents.checkpoint import CheckpointConfig, Checkpointer
+
+    ck = Checkpointer(str(tmp_path), CheckpointConfig(every_chunks=1, keep=1, save_buffer=True))
+    ck.save(1, {"agent": {"w": jnp.ones((3,))}}, {"chunk": 1})
+    ck.close()
+    ck = Checkpointer(str(tmp_path), CheckpointConfig(every_chunks=1, keep=1, save_buffer=True))
+    try:
+        restored, _ = ck.restore({"agent": {"w": jnp.zeros((3,))}})
+        assert float(restored["agent"]["w"][0]) == 1.0
+        with pytest.raises(ValueError, match="other fields than this version"):
+            ck.restore({"agent": {"w": jnp.zeros((3,)), "new": jnp.zeros((2,))}})
+    finally:
+        ck.close()

@@ -34,13 +34,13 @@ def _cfg(algo="sac", num_seeds=2, sweep=None, **train):
     ({"gamma": [0.95, float("nan")]}, r"sweep.gamma\[1\]"),
     ({"n_sampled_goal": [4, 1.5]}, r"sweep.n_sampled_goal\[1\]"),
     ({"n_sampled_goal": [4, -1]}, r"sweep.n_sampled_goal\[1\]"),
-    ({"exploration_noise": [0.1, 0.2]}, "sweep.exploration_noise"),  # DDPG only
+    ({"alpha_lr": [1e-3, 3e-4]}, "sweep.alpha_lr"),  # SAC/TQC only (these use algo=ddpg below)
     ({"batch_size": [64, 128]}, "sweep.batch_size"),  # changes a shape: multirun
     ([1, 2], "sweep"),
 ])
 def test_bad_sweep_names_the_key(sweep, key):
     with pytest.raises(ValueError, match=key):
-        _cfg(sweep=sweep)
+        _cfg(algo="ddpg" if "alpha_lr" in sweep else "sac", sweep=sweep)
 
 
 def test_sweep_of_n_sampled_goal_needs_her():
@@ -105,3 +105,21 @@ def test_her_and_no_her_seeds_in_one_program(tmp_path):
     groups = summary["final_eval_success_by_group"]
     assert groups["n_sampled_goal=4"]["seeds"] == [0] and groups["n_sampled_goal=0"]["seeds"] == [1]
     assert summary["sweep"] == {"n_sampled_goal": [4.0, 0.0]}
+
+
+@pytest.mark.parametrize("algo", ["sac", "tqc"])
+def test_sac_tqc_action_noise_is_traced_off_by_default_and_clipped(algo):
+    cfg = AgentConfig(algo=algo, hidden_sizes=(16,))
+    agent = make_agent(cfg)
+    state = agent.init(jax.random.PRNGKey(0), Spec(6, 2))
+    assert float(state.hparams["exploration_noise"]) == 0.0  # SAC/TQC default
+    assert float(make_agent(AgentConfig(algo="ddpg")).init(jax.random.PRNGKey(0), Spec(6, 2))
+                 .hparams["exploration_noise"]) == pytest.approx(0.2)  # DDPG default (Table 1)
+    obs, key = jax.random.normal(jax.random.PRNGKey(1), (256, 6)), jax.random.PRNGKey(2)
+    noisy = state.replace(hparams={**state.hparams, "exploration_noise": jnp.float32(0.5)})
+    act = jax.jit(agent.act)
+    a0, a1 = act(state, obs, key, False), act(noisy, obs, key, False)
+    assert float(jnp.max(jnp.abs(a1))) <= 1.0
+    d = np.asarray(a1 - a0)
+    assert 0.2 < float(np.std(d)) < 0.5, np.std(d)  # N(0, 0.5^2), shrunk a little by the clip
+    np.testing.assert_array_equal(act(state, obs, key, True), act(noisy, obs, key, True))  # eval: no noise

@@ -10,3 +10,4 @@ tau: 0.05                      # Polyak coefficient for target networks
 n_critics: 2                   # twin critics (clipped double Q)
 init_alpha: 1.0                # initial entropy coefficient (auto-tuned)
 target_entropy: null           # null -> -action_dim
+exploration_noise: 0.0         # Gaussian action noise added to training actions (Table 1 lists 0.2 for SAC too)

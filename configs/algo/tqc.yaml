@@ -12,3 +12,4 @@ n_quantiles: 25                # M quantiles per critic
 top_quantiles_to_drop: 2       # dropped per critic from the pooled target atoms
 init_alpha: 1.0                # initial entropy coefficient (auto-tuned)
 target_entropy: null           # null -> -action_dim
+exploration_noise: 0.0         # Gaussian action noise added to training actions
