@@ -36,6 +36,55 @@ def load_latest(run_dir: str):
     return cfg, ts
 
 
+def _state_template(cfg):
+    """ShapeDtypeStructs of a run's TrainState on this machine's first device, built without the
+    devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run."""
+    import jax
+
+    from agents import make_agent
+    from agents.loop import make_train
+    from agents.parallel import AXIS, local_config
+    from agents.runner import seed_keys
+    from agents.sweep import apply as apply_sweep
+    from mjx_push import make_env
+
+    d = cfg.train.num_devices
+    if d == 0:
+        raise ValueError("train.num_devices=0 in the run's config.json (runs from before 2026-12-14 did not store "
+                         "the device count they used): set it there to that count")
+    local = cfg.train if d == 1 else local_config(cfg.train, d)
+    agent_cfg = cfg.agent if d == 1 else dataclasses.replace(cfg.agent, axis_name=AXIS)
+    trainer = make_train(local, make_env(cfg.env), make_agent(agent_cfg))
+    shapes = jax.eval_shape(lambda k: jax.vmap(trainer.prefill)(apply_sweep(jax.vmap(trainer.init)(k), cfg.sweep)),
+                            seed_keys(cfg.seed, cfg.train.num_seeds))
+    dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
+    lead = () if d == 1 else (d,)
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
+
+
+def load_agent(run_dir: str):
+    """(RunConfig, agent state with a leading seed axis, env steps per seed) of the latest checkpoint,
+    on this machine's first device, whatever devices the run trained on: a data-parallel run's
+    replicated parameters are taken from its first device and its env steps summed over devices."""
+    import jax
+    import jax.numpy as jnp
+
+    from agents.checkpoint import Checkpointer
+    from agents.run_config import load_run_config
+
+    cfg = load_run_config(run_dir)
+    ck = Checkpointer(run_dir, cfg.checkpoint)
+    try:
+        if ck.latest() is None:
+            raise ValueError(f"{run_dir} has no checkpoint under {ck.dir}")
+        ts, _ = ck.restore(_state_template(cfg))
+    finally:
+        ck.close()
+    if cfg.train.num_devices == 1:
+        return cfg, ts.agent, ts.env_steps
+    return cfg, jax.tree.map(lambda x: x[0], ts.agent), jnp.sum(ts.env_steps, axis=0)
+
+
 def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
     import jax
     import numpy as np
@@ -44,15 +93,15 @@ def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
     from agents.loop import make_train
     from mjx_push import make_env
 
-    cfg, ts = load_latest(run_dir)
-    train_cfg = dataclasses.replace(cfg.train, eval_episodes=episodes)
+    cfg, agent_state, env_steps = load_agent(run_dir)
+    train_cfg = dataclasses.replace(cfg.train, eval_episodes=episodes, num_devices=1)
     trainer = make_train(train_cfg, make_env(cfg.env), make_agent(cfg.agent))
     keys = jax.random.split(jax.random.PRNGKey(seed), cfg.train.num_seeds)
-    m = jax.device_get(jax.jit(jax.vmap(trainer.evaluate))(ts.agent, keys))
+    m = jax.device_get(jax.jit(jax.vmap(trainer.evaluate))(agent_state, keys))
     out = {
         "run_dir": run_dir,
         "episodes_per_seed": episodes,
-        "env_steps": int(np.asarray(ts.env_steps)[0]),
+        "env_steps": int(np.asarray(env_steps)[0]),
         "success": np.asarray(m["eval_success"]).tolist(),
         "success_mean": float(np.mean(m["eval_success"])),
         "final_distance": np.asarray(m["eval_final_distance"]).tolist(),

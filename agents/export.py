@@ -64,11 +64,11 @@ def main(argv=None):
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed to export")
     p.add_argument("--out", default=None, help="output file (default <run dir>/policy_s<i>.msgpack)")
     a = p.parse_args(argv)
-    from agents.evaluate import load_latest
+    from agents.evaluate import load_agent
 
-    cfg, ts = load_latest(a.run_dir)
+    cfg, agent_state, _ = load_agent(a.run_dir)
     out = a.out or f"{a.run_dir}/policy_s{a.seed_index}.msgpack"
-    export_policy(ts.agent, cfg.agent, out, a.seed_index)
+    export_policy(agent_state, cfg.agent, out, a.seed_index)
     print(f"wrote {out}")
 
 

@@ -177,6 +177,8 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     the summary then says ``"stopped_by": "SIGTERM"`` and ``complete: false``.
     """
     t_start = time.time()
+    if cfg.train.num_devices == 0:  # "all local devices": store the count, which the state's layout depends on
+        cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, num_devices=len(resolve_devices(cfg.train))))
     tc = cfg.train
     trainer, fns = build(cfg)
     local = trainer.cfg  # per device (the whole run's on one device)

@@ -65,14 +65,14 @@ def load_checkpoint_policy(run_dir: str, seed_index: int = 0):
     import jax
 
     from agents import make_agent
-    from agents.evaluate import load_latest
+    from agents.evaluate import load_agent
 
-    cfg, ts = load_latest(run_dir)
+    cfg, agent_state, _ = load_agent(run_dir)
     n = cfg.train.num_seeds
     if not 0 <= seed_index < n:
         raise ValueError(f"--seed-index={seed_index} is not allowed; the run has {n} seeds (0..{n - 1})")
     agent = make_agent(cfg.agent)
-    state = jax.tree.map(lambda x: x[seed_index], ts.agent)
+    state = jax.tree.map(lambda x: x[seed_index], agent_state)
     key = jax.random.PRNGKey(0)
     return cfg.env, (lambda obs: agent.act(state, obs, key, True))
 

@@ -84,6 +84,7 @@ SCRIPT = textwrap.dedent(
     done = run(rc4, d, tensorboard=False, resume=True)
     assert done["complete"] and done["chunks"] == 3 and done["env_steps"] == 160 + 3 * 64, done
     assert len(done["final_eval_success"]) == 2
+    print("RUN_DIR=" + d)
     try:
         run(dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=3)), d)
         raise AssertionError("8 envs over 3 devices must be refused")
@@ -100,6 +101,12 @@ def test_data_parallel_on_four_fake_devices():
     assert p.returncode == 0, p.stdout + p.stderr[-4000:]
     assert "update-equivalence ok" in p.stdout and "parallel-training ok" in p.stdout
     assert "parallel-runner ok" in p.stdout
+    # the 4-device run's checkpoint loads and evaluates here, on one device
+    from agents.evaluate import evaluate_run
+
+    (run_dir,) = [l.split("=", 1)[1] for l in p.stdout.splitlines() if l.startswith("RUN_DIR=")]
+    out = evaluate_run(run_dir, episodes=4)
+    assert len(out["success"]) == 2 and out["env_steps"] == 160 + 3 * 64, out
 
 
 def test_local_config_rejects_indivisible_settings():
