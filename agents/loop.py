@@ -40,6 +40,7 @@ class LoopConfig:
     n_sampled_goal: int = 4  # HER relabels per real transition (relabel prob k/(k+1))
     num_devices: int = 1  # devices to train data-parallel over (agents.parallel); 0 = all local devices
     update_unroll: int = 1  # gradient steps per iteration of the compiled update loop (lax.scan unroll)
+    matmul_precision: str = "default"  # float32 matmuls: default | bfloat16 | tensorfloat32 | float32
 
 
 def chunk_steps(cfg: LoopConfig) -> int:

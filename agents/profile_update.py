@@ -40,7 +40,7 @@ from agents import buffer as rb  # noqa: E402
 from agents import make_agent  # noqa: E402
 from agents.benchmark import load_config  # noqa: E402
 from agents.loop import make_update  # noqa: E402
-from agents.runner import seed_keys  # noqa: E402
+from agents.runner import matmul_precision, seed_keys  # noqa: E402
 from agents.types import Spec  # noqa: E402
 from mjx_push import make_env  # noqa: E402
 
@@ -200,6 +200,8 @@ def main(argv=None):
     p.add_argument("--trace", action="store_true", help="also capture a profiler trace (GPU kernel stats)")
     p.add_argument("--search-method", default=None, choices=["scan", "scan_unrolled", "sort", "compare_all"],
                    help="override agents.buffer.SEARCH_METHOD (the replay row search)")
+    p.add_argument("--matmul-precision", default="default", choices=["default", "bfloat16", "tensorfloat32", "float32"],
+                   help="jax.default_matmul_precision while tracing (train.matmul_precision)")
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for train.py")
@@ -207,13 +209,15 @@ def main(argv=None):
     if a.search_method:
         rb.SEARCH_METHOD = a.search_method
     print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")
-    print(f"# replay row search: {a.search_method or rb.SEARCH_METHOD}")
+    print(f"# replay row search: {a.search_method or rb.SEARCH_METHOD}; matmul precision: {a.matmul_precision}")
     print("| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step | GPU busy | compile s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for algo in a.algos:
         for s in a.seeds:
             for u in a.unroll:
-                r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides)
+                with matmul_precision(a.matmul_precision):
+                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides)
+                r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = a.label, os.environ.get("XLA_FLAGS", ""), rb.SEARCH_METHOD
                 print(f"| {algo} | {s} | {r['batch_size']} | {u} | {r['grad_steps_per_s']:,.0f} | "
                       f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | {r.get('kernels_per_step', float('nan')):.0f} | "

@@ -175,7 +175,19 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     and for runs split across time-limited jobs.
     SIGTERM or SIGINT (Ctrl-C) stops the run after the chunk in progress, with a checkpoint of it;
     the summary then says ``"stopped_by": "SIGTERM"`` and ``complete: false``.
+    Everything is traced under ``train.matmul_precision`` (jax.default_matmul_precision).
     """
+    with matmul_precision(cfg.train.matmul_precision):
+        return _run(cfg, run_dir, tensorboard, stream, resume, stop_after_chunks, wandb)
+
+
+def matmul_precision(name: str):
+    """Context for tracing under a float32 matmul precision; "default" leaves JAX's (TF32 on recent
+    NVIDIA GPUs, full float32 on CPU)."""
+    return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(name)
+
+
+def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_chunks, wandb) -> Dict[str, Any]:
     t_start = time.time()
     if cfg.train.num_devices == 0:  # "all local devices": store the count, which the state's layout depends on
         cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, num_devices=len(resolve_devices(cfg.train))))

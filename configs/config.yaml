@@ -43,6 +43,7 @@ train:
   n_sampled_goal: 4            # HER relabels per real transition (Table 1: 4; relabel prob 0.8)
   num_devices: 1               # devices to train data-parallel over; 0 = all local devices
   update_unroll: 1             # gradient steps per iteration of the compiled update loop (speed only)
+  matmul_precision: default    # float32 matmuls: default (GPU: TF32) | bfloat16 | tensorfloat32 | float32
 
 hydra:
   run:

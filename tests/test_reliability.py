@@ -222,6 +222,8 @@ BASE = {"env": dict(POINT_ENV), "agent": {"algo": "sac"},
 
 # (override, key named, value shown, what is allowed)
 BAD = [
+    ({"train": {"matmul_precision": "fp8"}}, "train.matmul_precision", "'fp8'", "choose one of"),
+    ({"train": {"update_unroll": 0}}, "train.update_unroll", "0", "integer >= 1"),
     ({"train": {"batch_size": -1}}, "train.batch_size", "-1", "integer >= 1"),
     ({"train": {"batch_size": 1.5}}, "train.batch_size", "1.5", "integer >= 1"),
     ({"train": {"num_envs": 0}}, "train.num_envs", "0", "integer >= 1"),

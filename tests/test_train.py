@@ -141,3 +141,19 @@ def test_train_py_push_cpu_smoke(tmp_path):
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
     assert summary["task"] == "push" and summary["complete"] and summary["env_steps"] >= 800
     assert os.listdir(os.path.join(run_dir, "checkpoints"))
+
+
+def test_matmul_precision_reaches_the_traced_update():
+    """train.matmul_precision is applied while tracing: float32 marks every dot HIGHEST."""
+    from agents.runner import matmul_precision
+
+    trainer, cfg = _tiny_trainer()
+    ts = jax.eval_shape(lambda k: trainer.prefill(trainer.init(k)), jax.random.PRNGKey(0))
+
+    def lowered(name):
+        with matmul_precision(name):
+            return jax.jit(trainer.train_chunk).lower(ts).as_text()
+
+    assert "HIGHEST" not in lowered("default")
+    text = lowered("float32")
+    assert text.count("dot_general") > 0 and "HIGHEST" in text
