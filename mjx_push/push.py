@@ -38,11 +38,16 @@ SETTLE_TIME = 2.0  # s of MuJoCo C simulation that settles the arm onto the weld
 # Gripper (pick-and-place): two slide fingers, each 0 (closed) .. FINGER_MAX (open), m.
 FINGER_MAX = 0.04  # per finger, m; the finger width (gap between the pads) is 0 .. 2 * FINGER_MAX
 FINGER_WIDTH_STEP = 0.2  # m of target-width change per unit action (panda-gym's rule)
-FINGER_KP = 1000.0  # N/m position gain of each finger actuator
-FINGER_KV = 10.0  # N s/m velocity gain
-FINGER_FORCE = 40.0  # N, actuator force limit per finger
+# The fingers must not yield to the contact solver: when the hand jerks a grasped cube, the solver
+# raises the pads' normal forces to get the friction it needs, and a light (0.12 kg), weakly driven
+# finger (kp 1000, 40 N) was flung open within one substep and the cube fell (docs/ENV.md). A 5 kg
+# finger inertia (armature) with a stiff actuator holds: omega dt = sqrt(kp / 5) * 0.01 = 0.45 and
+# damping ratio ~0.9 (kv dt / m = 0.8 < 2), stable with explicit Euler; it closes in 2-3 control steps.
+FINGER_KP = 10000.0  # N/m position gain of each finger (closed on the 4 cm cube: ~0.016 m short of target 0, ~160 N)
+FINGER_KV = 400.0  # N s/m velocity gain
+FINGER_FORCE = 300.0  # N, actuator force limit per finger
 FINGER_MASS = 0.02  # kg
-FINGER_ARMATURE = 0.1  # kg; with kp 1000 and explicit Euler at dt 0.01 a lighter finger oscillates (omega dt ~ 1.8)
+FINGER_ARMATURE = 5.0  # kg, the slide joints' armature (reflected inertia of the finger drive)
 PAD_SHAPE = "box"  # finger pads: "box" | "capsule"
 PAD_HALF = (0.01, 0.005, 0.015)  # box pad half-sizes (along x, across the grip, z), m
 PAD_RADIUS = 0.01  # m, capsule pads
@@ -68,6 +73,7 @@ class TaskSpec:
     elliptic_cone: bool = False  # elliptic friction cone (a sliding object's friction opposes its velocity)
     reach_r_max: float | None = None  # mocap target kept within this horizontal distance of the base, m
     reach_z_max: float = 1.0  # and at most this high, m (only with reach_r_max)
+    weld_damping: float = 0.6  # damping ratio of the ee weld's solref (time constant 2 x timestep)
 
 
 PUSH = TaskSpec("push", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH))
@@ -82,6 +88,8 @@ SLIDE = TaskSpec(
 PICK_AND_PLACE = TaskSpec(
     "pick_and_place", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
     goal_z_max=0.2, goal_surface_prob=0.3, gripper=True, reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
+    # less weld overshoot: 0.6's jerks (up to ~35 g in a substep) shake a held cube loose (docs/ENV.md)
+    weld_damping=0.8,
 )
 TASK_SPECS = {t.name: t for t in (PUSH, SLIDE, PICK_AND_PLACE)}
 
@@ -116,7 +124,7 @@ def build_spec(task: TaskSpec) -> mujoco.MjSpec:
         spec.delete(_pair(spec, "fingers_object"))
         spec.delete(spec.geom("fingers_col"))
         hand = spec.body("hand")
-        # pads: vertical capsules whose lowest points are at the ee centre (0.105 m past the flange)
+        # pads (boxes by default) whose lowest points are at the ee centre (0.105 m past the flange)
         zc = 0.105 - (PAD_HALF[2] if PAD_SHAPE == "box" else PAD_RADIUS + PAD_HALF_LENGTH)
         for side, sign in (("left", 1.0), ("right", -1.0)):
             f = hand.add_body(name=f"finger_{side}", pos=[0.0, 0.0, zc], gravcomp=1.0)
@@ -157,7 +165,7 @@ def load_mj_model(cfg: EnvConfig, task: TaskSpec | None = None) -> mujoco.MjMode
     spec.option.iterations = cfg.solver_iterations
     spec.option.ls_iterations = cfg.ls_iterations
     (weld,) = [e for e in spec.equalities if e.name == "ee_weld"]
-    weld.solref = [2.0 * cfg.timestep, 0.6]  # MuJoCo's stiffest safe time constant
+    weld.solref = [2.0 * cfg.timestep, task.weld_damping]  # MuJoCo's stiffest safe time constant
     for pair in spec.pairs:
         pair.solref = [max(0.02, 2.0 * cfg.timestep), 1.0]
     return spec.compile()
@@ -433,8 +441,8 @@ class SlideEnv(FrankaEnv):
 class PickAndPlaceEnv(FrankaEnv):
     """FrankaPickAndPlace: grasp the cube and carry it to a goal, maybe in the air (observation 19, action 4).
 
-    EXPERIMENTAL, not selectable as ``env.task`` yet: the fingers close on the cube but the grip
-    does not hold a 1 kg cube through the mocap arm's accelerations (docs/ENV.md, "Pick-and-place").
+    Same 1 kg cube as push; stiff, heavy fingers and a weld damping ratio of 0.8 make the grasp hold
+    through the arm's motion (docs/ENV.md, "FrankaPickAndPlace").
     """
 
     observation_size = 19

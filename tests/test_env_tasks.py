@@ -35,8 +35,15 @@ def slide():
 
 @pytest.fixture(scope="module")
 def pnp_env():
-    """Pick-and-place (experimental, not an env.task yet): only its reset is compiled here."""
+    """Pick-and-place with the default EnvConfig (reset and eager checks only)."""
     return push_mod.PickAndPlaceEnv(EnvConfig())
+
+
+@pytest.fixture(scope="module")
+def pnp():
+    """Pick-and-place compiled once, without termination on success: every episode runs its 50
+    steps, so a scripted episode only counts if the cube is still held at the goal at the end."""
+    return _Compiled(push_mod.PickAndPlaceEnv(EnvConfig(terminate_on_success=False)))
 
 
 def _play(c, policy, episodes_per_slot, seed):
@@ -64,7 +71,7 @@ def test_make_env_dispatch_and_bad_task():
     with pytest.raises(ValueError, match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'point'\)"):
         EnvConfig(task="lift")
     with pytest.raises(ValueError, match="env.task='pick_and_place' is not allowed"):
-        EnvConfig(task="pick_and_place")  # experimental: not selectable until the grasp holds
+        EnvConfig(task="pick_and_place")  # the grasp holds, but make_env has no branch for it yet (docs/ENV.md)
     with pytest.raises(ValueError, match="env.task='point' is not allowed for a Franka env"):
         push_mod.task_spec("point")
 
@@ -89,7 +96,15 @@ def test_task_models_share_push_scene():
     assert pnp.nu == 2 and pnp.nq == push.nq + 2
     assert {pnp.geom(pnp.pair_geom1[i]).name for i in range(pnp.npair)} == {"pad_left", "pad_right", "floor", "hand_col"}
     for side in ("left", "right"):
-        np.testing.assert_allclose(pnp.jnt_range[pnp.joint(f"finger_{side}").id], [0.0, push_mod.FINGER_MAX])
+        j = pnp.joint(f"finger_{side}").id
+        np.testing.assert_allclose(pnp.jnt_range[j], [0.0, push_mod.FINGER_MAX])
+        assert np.isclose(pnp.dof_armature[pnp.jnt_dofadr[j]], 5.0)  # heavy, stiff fingers (docs/ENV.md)
+        a = pnp.actuator(f"finger_{side}").id
+        assert np.isclose(pnp.actuator_gainprm[a, 0], 10000.0) and np.allclose(pnp.actuator_forcerange[a], [-300, 300])
+    assert np.isclose(pnp.body("object").mass[0], 1.0)  # the same 1 kg cube as push
+    # weld damping ratio: 0.8 for pick-and-place only; push and slide keep 0.6
+    assert np.allclose(pnp.eq_solref[0], [0.02, 0.8])
+    assert np.allclose(push.eq_solref[0], [0.02, 0.6]) and np.allclose(slide.eq_solref[0], [0.02, 0.6])
 
 
 # ---------------------------------------------------------------- shapes / sampling
@@ -248,3 +263,83 @@ def test_slide_still_arm_never_succeeds(slide):
     """Chance level: a still arm never solves slide (goals start >= 10 cm away and the puck rests)."""
     wins, n = _play(slide, lambda obs: jnp.zeros(obs["observation"].shape[:-1] + (3,)), episodes_per_slot=1, seed=8)
     assert (wins, n) == (0, N_SLOTS)
+
+
+# ---------------------------------------------------------------- pick-and-place: fingers, scripted grasping
+def test_pick_and_place_fingers_follow_action(pnp):
+    """Target width = measured width + 0.2 m x action, clipped to [0, 0.08]; each finger gets half."""
+    s = pnp.vreset(jax.random.PRNGKey(9))
+    np.testing.assert_allclose(np.asarray(s.obs["observation"][:, 6]), 0.0, atol=1e-6)
+    act = jnp.zeros((N_SLOTS, 4)).at[:, 3].set(0.25)
+    s = pnp.vstep(s, act)
+    np.testing.assert_allclose(np.asarray(s.data.ctrl), 0.5 * 0.05, atol=1e-6)  # from width 0: 0.2 * 0.25
+    for _ in range(3):
+        s = pnp.vstep(s, act.at[:, 3].set(1.0))
+    np.testing.assert_allclose(np.asarray(s.data.ctrl), push_mod.FINGER_MAX, atol=1e-6)  # clipped at 0.08
+    w = np.asarray(s.obs["observation"][:, 6])
+    np.testing.assert_allclose(w, np.asarray(jnp.sum(s.data.qpos[:, pnp.env._finger_qadr], -1)), atol=1e-6)
+    assert np.all(w > 0.07), w  # open in 3 steps
+    for _ in range(3):
+        s = pnp.vstep(s, act.at[:, 3].set(-1.0))
+    np.testing.assert_allclose(np.asarray(s.data.ctrl), 0.0, atol=1e-6)
+    assert np.all(np.asarray(s.obs["observation"][:, 6]) < 0.01)  # nothing between the pads: closed
+    assert not np.any(np.asarray(s.info["nonfinite"]))
+
+
+GRASP_DZ = 0.015  # ee (the pads' lowest point) this far below the cube centre when grasping: pads span its middle 3 cm
+
+
+def scripted_pick_and_place(obs, open_gripper=True):
+    """Over the cube at 5 cm, open, descend, close; once held, lift (if low) and carry the cube to the goal, hold.
+
+    Stateless, from the observation: the cube counts as held when the finger width is 3-4.6 cm (the
+    pads squeeze the 4 cm cube a few mm) and the cube sits between the pads. Moves at full speed.
+    """
+    o = obs["observation"]
+    ee, w, cube, goal = o[..., :3], o[..., 6:7], o[..., 7:10], obs["desired_goal"]
+    rel = cube - ee
+    dxy = jnp.linalg.norm(rel[..., :2], axis=-1, keepdims=True)
+    held = (w > 0.03) & (w < 0.046) & (dxy < 0.02) & (rel[..., 2:3] > -0.005) & (rel[..., 2:3] < 0.035)
+    far = jnp.linalg.norm(goal[..., :2] - cube[..., :2], axis=-1, keepdims=True) > 0.02
+    lift_first = far & (cube[..., 2:3] < goal[..., 2:3]) & (ee[..., 2:3] < 0.03)
+    carry = jnp.where(lift_first, ee + jnp.array([0.0, 0.0, 0.05]), goal - rel)
+    hover = jnp.concatenate([cube[..., :2], jnp.where(dxy > 0.02, cube[..., 2:3] + 0.05, ee[..., 2:3])], -1)
+    grasp_z = cube[..., 2:3] - GRASP_DZ
+    descend = jnp.concatenate([cube[..., :2], grasp_z], -1)
+    target = jnp.where(held, carry, jnp.where(dxy > 0.01, hover, descend))
+    close = held | ((dxy <= 0.01) & (ee[..., 2:3] < grasp_z + 0.005))
+    grip = jnp.where(close | (not open_gripper), -1.0, 1.0)
+    return jnp.concatenate([jnp.clip((target - ee) / 0.05, -1.0, 1.0), grip], -1)
+
+
+def _play_to_end(c, policy, episodes_per_slot, seed):
+    """Full 50-step episodes (no termination); returns (held at the goal at the end, air goals, air wins, episodes)."""
+    s = c.vreset(jax.random.PRNGKey(seed))
+    policy = jax.jit(policy)
+    wins = air = air_wins = 0
+    for _ in range(episodes_per_slot * c.env.episode_length):
+        s = c.vstep(s, policy(s.obs))
+        assert not np.any(np.asarray(s.info["nonfinite"]))
+        ended = np.asarray(s.truncated | s.terminated)
+        if ended.any():
+            assert ended.all()  # every slot runs exactly 50 steps
+            ok = np.asarray(s.info["is_success"])
+            up = np.asarray(s.info["final_obs"]["desired_goal"][:, 2]) > 0.05  # goal >= 3 cm above the resting cube
+            wins += int(ok.sum())
+            air += int(up.sum())
+            air_wins += int((ok & up).sum())
+    return wins, air, air_wins, c.vec.num_envs * episodes_per_slot
+
+
+def test_scripted_pick_and_place_succeeds(pnp):
+    """Grasp, lift, carry at full speed (5 cm per step) and hold: the 1 kg cube is at the goal after 50 steps."""
+    wins, air, air_wins, n = _play_to_end(pnp, scripted_pick_and_place, episodes_per_slot=3, seed=7)
+    print(f"scripted pick-and-place: cube at the goal after 50 steps {wins}/{n} (goals >= 3 cm up: {air_wins}/{air})")
+    assert wins / n >= 0.6, (wins, n)
+    assert air >= 3 and air_wins / air >= 0.6, (air_wins, air)
+
+
+def test_pick_and_place_needs_the_gripper(pnp):
+    """The same script with the fingers never opened cannot lift the cube: no air goal is reached."""
+    wins, air, air_wins, n = _play_to_end(pnp, lambda obs: scripted_pick_and_place(obs, open_gripper=False), 2, seed=7)
+    assert air >= 3 and air_wins == 0, (air_wins, air)
