@@ -2,7 +2,7 @@
 defaults:
   - _self_
   - algo: sac          # ddpg | sac | tqc (configs/algo/)
-  - env: push          # push | point (configs/env/)
+  - env: push          # push | slide | pick_and_place | point (configs/env/)
   - preset: none       # none | cpu_smoke | gpu_fast (configs/preset/)
 
 seed: 0                # base PRNG seed; vmapped seed i uses fold_in(PRNGKey(seed), i)

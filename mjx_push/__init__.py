@@ -15,6 +15,10 @@ def make_env(cfg: EnvConfig):
         from mjx_push.push import SlideEnv
 
         return SlideEnv(cfg)
+    if cfg.task == "pick_and_place":
+        from mjx_push.push import PickAndPlaceEnv
+
+        return PickAndPlaceEnv(cfg)
     if cfg.task == "point":
         from mjx_push.point import PointReach
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 
-TASKS = ("push", "slide", "point")
+TASKS = ("push", "slide", "pick_and_place", "point")
 REWARD_TYPES = ("sparse", "dense")
 IMPLS = ("jax", "warp")
 
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
-    task: str = "push"  # which task: push (FrankaPush) | slide (FrankaSlide) | point (2-D point reach, for tests)
+    task: str = "push"  # which task: push (FrankaPush) | slide (FrankaSlide) | pick_and_place (FrankaPickAndPlace) | point (2-D point reach, for tests)
     reward_type: str = "sparse"  # sparse (0 / -1) | dense (-distance)
     distance_threshold: float = 0.05  # success radius, m
     episode_length: int = 50  # control steps per episode

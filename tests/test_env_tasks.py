@@ -68,10 +68,11 @@ def _play(c, policy, episodes_per_slot, seed):
 
 # ---------------------------------------------------------------- config / dispatch / models
 def test_make_env_dispatch_and_bad_task():
-    with pytest.raises(ValueError, match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'point'\)"):
+    with pytest.raises(ValueError, match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'pick_and_place', 'point'\)"):
         EnvConfig(task="lift")
-    with pytest.raises(ValueError, match="env.task='pick_and_place' is not allowed"):
-        EnvConfig(task="pick_and_place")  # the grasp holds, but make_env has no branch for it yet (docs/ENV.md)
+    env = mjx_push.make_env(EnvConfig(task="pick_and_place"))
+    assert isinstance(env, push_mod.PickAndPlaceEnv) and env.task is push_mod.PICK_AND_PLACE
+    assert (env.observation_size, env.action_size) == (19, 4)
     with pytest.raises(ValueError, match="env.task='point' is not allowed for a Franka env"):
         push_mod.task_spec("point")
 
