@@ -38,6 +38,9 @@ def main(cfg: DictConfig) -> None:
     print(f"run directory: {run_dir}", flush=True)
     summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=bool(resume),
                   wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)
+    if summary["final_eval_success_mean"] is None:  # no chunk ran (e.g. nothing left to resume)
+        print(f"done: nothing to train; summary in {run_dir}/summary.json", flush=True)
+        return
     print(
         f"{'stopped' if summary['stopped_by'] else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "

@@ -27,13 +27,16 @@ def read_metrics(run_dir: str):
         return [json.loads(l) for l in f if l.strip()]
 
 
-def _group_label(algo: str, her_none: bool, swept: dict) -> str:
+def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:
+    """ALGO, "(no HER)" for n_sampled_goal 0, and name=value for each swept name whose value
+    differs between the run's seeds (n_sampled_goal only when its non-zero values differ)."""
     label = algo.upper()
-    if her_none or swept.get("n_sampled_goal") == 0:
+    k = swept.get("n_sampled_goal")
+    if her_none or k == 0:
         label += " (no HER)"
-    rest = {k: v for k, v in swept.items() if k != "n_sampled_goal"}
-    if rest:
-        label += " " + ",".join(f"{k}={v:g}" for k, v in sorted(rest.items()))
+    shown = {n: v for n, v in swept.items() if n in varying and not (n == "n_sampled_goal" and v == 0)}
+    if shown:
+        label += " " + ",".join(f"{n}={v:g}" for n, v in sorted(shown.items()))
     return label
 
 
@@ -48,9 +51,12 @@ def read_run_groups(run_dir: str):
     succ = np.array([np.atleast_1d(r["eval_success"]) for r in recs], dtype=float)
     sweep = {k: v for k, v in (cfg.get("sweep") or [])}
     her_none = cfg["train"].get("her_strategy") == "none"
+    varying = {n for n, v in sweep.items() if len(set(v)) > 1}
+    if "n_sampled_goal" in sweep and len({k for k in sweep["n_sampled_goal"] if k != 0}) <= 1:
+        varying.discard("n_sampled_goal")  # HER vs no HER is said by "(no HER)"
     out = {}
     for s in range(succ.shape[1]):
-        label = _group_label(cfg["agent"]["algo"], her_none, {k: v[s] for k, v in sweep.items()})
+        label = _group_label(cfg["agent"]["algo"], her_none, {k: v[s] for k, v in sweep.items()}, varying)
         out.setdefault(label, []).append(s)
     return [(label, steps, succ[:, idx], wall) for label, idx in out.items()]
 
@@ -140,7 +146,7 @@ def main(argv=None):
     if a.labels:
         if len(a.labels) != len(per_dir):
             p.error(f"--labels has {len(a.labels)} entries; it needs one per run dir ({len(per_dir)})")
-        per_dir = [[(l if len(g) == 1 else f"{l} {gl}", s, x) for gl, s, x in g] for l, g in zip(a.labels, per_dir)]
+        per_dir = [[(l if len(g) == 1 else f"{l} {gl}", s, x, w) for gl, s, x, w in g] for l, g in zip(a.labels, per_dir)]
     runs = [r for g in per_dir for r in g]
     pooled = pool(runs)
     plot(pooled, a.out, a.title)

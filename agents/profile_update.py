@@ -14,7 +14,8 @@ it, and no env has to be compiled), then reports
   time per step and the fraction of wall time the GPU was busy (the rest is launch latency and
   host-device round trips), and the kernels that take most time.
 
-XLA flags (command buffers etc.) apply per process: set XLA_FLAGS and run again.
+XLA flags (command buffers etc.) apply per process: set XLA_FLAGS and run again. The matmul
+precision is ``--matmul-precision`` (a ``train.matmul_precision`` override is not read here).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ import jax.numpy as jnp  # noqa: E402
 from agents import buffer as rb  # noqa: E402
 from agents import make_agent  # noqa: E402
 from agents.benchmark import load_config  # noqa: E402
+from agents.her import relabel_prob_for  # noqa: E402
 from agents.loop import make_update  # noqa: E402
 from agents.runner import matmul_precision, seed_keys  # noqa: E402
 from agents.types import Spec  # noqa: E402
@@ -153,7 +155,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
     bufs = jax.jit(jax.vmap(lambda k: synthetic_buffer(
         k, tc.buffer_size, tc.num_envs, env.episode_length, env.observation_size, env.goal_size,
         env.action_size)))(keys)
-    relabel = jnp.full((num_seeds,), 0.8, jnp.float32)  # traced, as in the loop
+    relabel = jnp.full((num_seeds,), relabel_prob_for(tc.n_sampled_goal), jnp.float32)  # traced, as in the loop
     f = jax.jit(jax.vmap(update), donate_argnums=0)
     t = time.perf_counter()
     compiled = f.lower(agents_, bufs, keys, relabel).compile()

@@ -83,17 +83,25 @@ def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:
 
 class _StopRequest:
     """SIGTERM / SIGINT while training: finish the chunk running now, checkpoint it and stop
-    (what a cluster's preemption or a Ctrl-C needs); a second signal stops at once."""
+    (what a cluster's preemption or a Ctrl-C needs). A repeat within REPEAT_S seconds is taken as
+    the same request (launchers often signal both a wrapper and its process group); a later one
+    terminates the process at once with that signal (the earlier checkpoints are atomic)."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
+    REPEAT_S = 2.0
 
     def __init__(self):
         self.signum = None
+        self.t = 0.0
 
     def __call__(self, signum, frame):
-        if self.signum is not None:
-            raise KeyboardInterrupt(f"second {signal.Signals(signum).name}: stopping without a checkpoint")
-        self.signum = signum
+        if self.signum is None:
+            self.signum, self.t = signum, time.monotonic()
+            return
+        if time.monotonic() - self.t < self.REPEAT_S:
+            return
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
 
     @property
     def name(self):
@@ -109,7 +117,16 @@ class _StopRequest:
             yield self
         finally:
             for s, h in old.items():
-                signal.signal(s, h)
+                signal.signal(s, h if h is not None else signal.SIG_DFL)  # None: set from C
+
+
+def _last_record(run_dir: str) -> Dict[str, Any]:
+    path = os.path.join(run_dir, "metrics.jsonl")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        lines = [l for l in f if l.strip()]
+    return json.loads(lines[-1]) if lines else {}
 
 
 def _by_group(success, cfg: RunConfig) -> Dict[str, Any]:
@@ -173,8 +190,9 @@ def run(cfg: RunConfig, run_dir: str, tensorboard: bool = True, stream=None, res
     resume: continue from the latest checkpoint in ``run_dir`` (metrics past it are dropped).
     stop_after_chunks: stop (after saving) once this many chunks are done in total; for tests
     and for runs split across time-limited jobs.
-    SIGTERM or SIGINT (Ctrl-C) stops the run after the chunk in progress, with a checkpoint of it;
-    the summary then says ``"stopped_by": "SIGTERM"`` and ``complete: false``.
+    SIGTERM or SIGINT (Ctrl-C) during training stops the run after the chunk in progress, with a
+    checkpoint of it; the summary then says ``"stopped_by": "SIGTERM"`` and ``complete: false``.
+    (During init, prefill and compile a signal acts as usual: there is nothing to save yet.)
     Everything is traced under ``train.matmul_precision`` (jax.default_matmul_precision).
     """
     with matmul_precision(cfg.train.matmul_precision):
@@ -233,14 +251,17 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
     rec: Dict[str, Any] = {}
     last = start_chunk
     stopper = _StopRequest()
-    try:
-        with stopper.installed():
+    with stopper.installed():  # also around the wait for the last (asynchronous) checkpoint write
+        try:
             last, rec = _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk,
                                       eval_base, t_start, t_train, wall_offset, stop_after_chunks, stopper)
-    finally:
-        ckpt.close()
-        log.close()
-    if stopper.name:
+        finally:
+            ckpt.close()
+            log.close()
+    if start_chunk >= n_chunks:  # resumed a finished run: its last record is the result
+        rec = _last_record(run_dir)
+    stopped_by = stopper.name if last < n_chunks else None  # a signal during the last chunk stops nothing
+    if stopped_by:
         print(f"{stopper.name}: stopped after chunk {last} of {n_chunks}; its checkpoint is in {ckpt.dir}. "
               f"Continue with: python train.py resume={run_dir}", file=log.stream, flush=True)
     summary = {
@@ -249,7 +270,7 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
         "num_seeds": tc.num_seeds,
         "num_envs": tc.num_envs,
         "complete": last >= n_chunks,
-        "stopped_by": stopper.name,  # SIGTERM / SIGINT, or None
+        "stopped_by": stopped_by,  # SIGTERM / SIGINT, or None
         "chunks": last,
         "env_steps": rec.get("env_steps"),
         "grad_steps": rec.get("grad_steps"),

@@ -186,6 +186,16 @@ def test_sigkill_anywhere_and_mid_checkpoint_then_resume(tmp_path):
         assert _all_finite(state.agent)
 
 
+def test_resuming_a_finished_run_keeps_its_results(tmp_path):
+    cfg, d = _cfg(), str(tmp_path / "run")
+    first = run(cfg, d, tensorboard=False)
+    again = run(cfg, d, tensorboard=False, resume=True)
+    assert again["complete"] and again["stopped_by"] is None
+    for k in ("final_eval_success", "env_steps", "chunks"):
+        assert again[k] == first[k] and first[k] is not None, k
+    assert len(_records(d)) == first["chunks"]
+
+
 def test_sigterm_checkpoints_the_chunk_and_resume_finishes(tmp_path):
     """A preemption (SIGTERM) stops after the chunk in progress, with a checkpoint of it: nothing
     logged is lost, the exit code says so (128 + 15), and resume= finishes the run."""

@@ -60,26 +60,27 @@ def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
 
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
 def test_traced_learning_rate_is_used_per_seed(algo):
-    """Two vmapped seeds with the same init and batch: critic_lr 0 leaves the critic unchanged,
-    critic_lr 1e-3 moves it; a second seed with tau 0 keeps its target network."""
+    """Three vmapped seeds with the same init and batch: critic_lr 0 leaves the critic unchanged
+    while 1e-3 moves it; with tau 0 the target network stays put although its critic moved."""
     cfg = AgentConfig(algo=algo, hidden_sizes=(16,))
     agent, spec = make_agent(cfg), Spec(6, 2)
     state = agent.init(jax.random.PRNGKey(0), spec)
     assert set(state.hparams) == set(HPARAMS[algo])
-    states = jax.tree.map(lambda x: jnp.stack([x, x]), state)
-    states = states.replace(hparams={**states.hparams, "critic_lr": jnp.array([1e-3, 0.0]),
-                                     "tau": jnp.array([0.05, 0.0])})
+    states = jax.tree.map(lambda x: jnp.stack([x, x, x]), state)
+    states = states.replace(hparams={**states.hparams, "critic_lr": jnp.array([1e-3, 0.0, 1e-3]),
+                                     "tau": jnp.array([0.05, 0.05, 0.0])})
     k = jax.random.split(jax.random.PRNGKey(1), 4)
     batch = Transition(obs=jax.random.normal(k[0], (32, 6)), action=jax.random.uniform(k[1], (32, 2), minval=-1),
                        reward=-jnp.ones((32,)), next_obs=jax.random.normal(k[2], (32, 6)), discount=jnp.ones((32,)))
     new, _ = jax.jit(jax.vmap(agent.update, in_axes=(0, None, None)))(states, batch, k[3])
-    moved = [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
-                 zip(jax.tree.leaves(new.critic_params), jax.tree.leaves(states.critic_params))) for i in (0, 1)]
-    assert moved[0] > 1e-5 and moved[1] == 0.0, moved
-    target_moved = [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
-                        zip(jax.tree.leaves(new.target_critic_params), jax.tree.leaves(states.target_critic_params)))
-                    for i in (0, 1)]
-    assert target_moved[0] > 0.0 and target_moved[1] == 0.0, target_moved
+    def moved(new_tree, old_tree):
+        return [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
+                    zip(jax.tree.leaves(new_tree), jax.tree.leaves(old_tree))) for i in range(3)]
+
+    critic = moved(new.critic_params, states.critic_params)
+    assert critic[0] > 1e-5 and critic[1] == 0.0 and critic[2] > 1e-5, critic
+    target = moved(new.target_critic_params, states.target_critic_params)
+    assert target[0] > 1e-7 and target[2] == 0.0, target  # tau 0.05 of a >1e-5 move vs tau 0
 
 
 def test_traced_relabel_prob_in_her_sample():

@@ -65,6 +65,22 @@ def test_plot_writes_png_and_table(run_dir, tmp_path, capsys):
     assert os.path.getsize(out) > 1000
     text = capsys.readouterr().out
     assert "| SAC | 2 |" in text
+    plot_main([run_dir, "--out", out, "--labels", "mine"])
+    assert "| mine | 2 |" in capsys.readouterr().out
+
+
+def test_plot_groups_a_sweep_by_its_values(tmp_path):
+    import json
+
+    from agents.plot import read_run_groups
+
+    (tmp_path / "config.json").write_text(json.dumps({
+        "agent": {"algo": "sac"}, "train": {"her_strategy": "future"},
+        "sweep": [["n_sampled_goal", [4, 1, 0, 4]], ["tau", [0.05, 0.05, 0.05, 0.05]]]}))
+    (tmp_path / "metrics.jsonl").write_text(
+        json.dumps({"env_steps": 10, "wall_s": 1.0, "eval_success": [0.5, 0.25, 0.0, 0.75]}) + "\n")
+    groups = {label: succ[0].tolist() for label, _, succ, _ in read_run_groups(str(tmp_path))}
+    assert groups == {"SAC n_sampled_goal=4": [0.5, 0.75], "SAC n_sampled_goal=1": [0.25], "SAC (no HER)": [0.0]}
 
 
 def test_wandb_offline_logging(tmp_path, monkeypatch):
