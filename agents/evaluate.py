@@ -13,29 +13,6 @@ import os
 from mjx_push import xla_flags
 
 
-def load_latest(run_dir: str):
-    """(RunConfig, TrainState with a leading seed axis) of the run's latest checkpoint."""
-    import jax
-
-    from agents.checkpoint import Checkpointer
-    from agents.run_config import load_run_config
-    from agents.runner import build, seed_keys
-
-    cfg = load_run_config(run_dir)
-    ck = Checkpointer(run_dir, cfg.checkpoint)
-    if ck.latest() is None:
-        raise ValueError(f"{run_dir} has no checkpoint under {ck.dir}")
-    _, fns = build(cfg)
-    keys = seed_keys(cfg.seed, cfg.train.num_seeds)
-    if cfg.checkpoint.save_buffer:  # shapes suffice
-        template = jax.eval_shape(lambda k: fns["prefill"](fns["init"](k)), keys)
-    else:  # the parts not saved come from a fresh start
-        template = fns["prefill"](fns["init"](keys))
-    ts, _ = ck.restore(template)
-    ck.close()
-    return cfg, ts
-
-
 def _state_template(cfg):
     """ShapeDtypeStructs of a run's TrainState on this machine's first device, built without the
     devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run."""

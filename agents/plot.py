@@ -85,11 +85,6 @@ def pool(runs):
     return out
 
 
-def first_reach(steps, mean, thr):
-    idx = np.nonzero(mean >= thr)[0]
-    return int(steps[idx[0]]) if len(idx) else None
-
-
 def _reach(steps, wall, mean, thr) -> str:
     idx = np.nonzero(mean >= thr)[0]
     if not len(idx):

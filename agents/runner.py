@@ -22,6 +22,7 @@ from agents.logger import RunLogger
 from agents.loop import chunk_steps, make_train, prefill_steps
 from agents.memory import check_fits
 from agents.parallel import combine_metrics, make_parallel_train
+from agents.plot import read_metrics
 from agents.run_config import RunConfig, resolve_devices
 from agents.sweep import apply as apply_sweep
 from agents.sweep import as_dict as sweep_dict
@@ -118,15 +119,6 @@ class _StopRequest:
         finally:
             for s, h in old.items():
                 signal.signal(s, h if h is not None else signal.SIG_DFL)  # None: set from C
-
-
-def _last_record(run_dir: str) -> Dict[str, Any]:
-    path = os.path.join(run_dir, "metrics.jsonl")
-    if not os.path.exists(path):
-        return {}
-    with open(path) as f:
-        lines = [l for l in f if l.strip()]
-    return json.loads(lines[-1]) if lines else {}
 
 
 def _by_group(success, cfg: RunConfig) -> Dict[str, Any]:
@@ -248,8 +240,6 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
         flush=True,
     )
     t_train = time.time()
-    rec: Dict[str, Any] = {}
-    last = start_chunk
     stopper = _StopRequest()
     with stopper.installed():  # also around the wait for the last (asynchronous) checkpoint write
         try:
@@ -259,7 +249,8 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
             ckpt.close()
             log.close()
     if start_chunk >= n_chunks:  # resumed a finished run: its last record is the result
-        rec = _last_record(run_dir)
+        recs = read_metrics(run_dir)
+        rec = recs[-1] if recs else {}
     stopped_by = stopper.name if last < n_chunks else None  # a signal during the last chunk stops nothing
     if stopped_by:
         print(f"{stopper.name}: stopped after chunk {last} of {n_chunks}; its checkpoint is in {ckpt.dir}. "

@@ -7,7 +7,7 @@ import jax
 import numpy as np
 import pytest
 
-from agents.evaluate import evaluate_run, load_latest
+from agents.evaluate import evaluate_run, load_agent
 from agents.export import export_policy, load_policy
 from agents.plot import main as plot_main
 from agents.run_config import build_config
@@ -37,17 +37,17 @@ def test_evaluate_cli_writes_eval_json(run_dir):
 
 
 def test_exported_policy_gives_the_same_actions(run_dir, tmp_path):
-    cfg, ts = load_latest(run_dir)
+    cfg, agent_state, _ = load_agent(run_dir)
     path = str(tmp_path / "p.msgpack")
-    export_policy(ts.agent, cfg.agent, path, seed_index=1)
+    export_policy(agent_state, cfg.agent, path, seed_index=1)
     policy, spec = load_policy(path)
     obs = jax.random.normal(jax.random.PRNGKey(3), (5, spec.obs_size)) * 0.5
     agent = make_agent(cfg.agent)
-    seed1 = jax.tree.map(lambda x: x[1], ts.agent)
+    seed1 = jax.tree.map(lambda x: x[1], agent_state)
     ref = agent.act(seed1, obs, jax.random.PRNGKey(0), True)
     np.testing.assert_allclose(np.asarray(policy(obs)), np.asarray(ref), rtol=1e-6, atol=1e-6)
     # and it is seed 1's policy, not seed 0's
-    seed0 = jax.tree.map(lambda x: x[0], ts.agent)
+    seed0 = jax.tree.map(lambda x: x[0], agent_state)
     assert not np.allclose(np.asarray(agent.act(seed0, obs, jax.random.PRNGKey(0), True)), np.asarray(ref))
 
 
