@@ -130,6 +130,14 @@ def _by_group(success, cfg: RunConfig) -> Dict[str, Any]:
             for label, idx in sweep_groups(cfg.sweep, cfg.train.num_seeds)}
 
 
+def _mark_first(first: Dict[str, Any], success_mean: float, rec: Dict[str, Any]) -> None:
+    """Record in `first` the env steps and wall-clock at which success first reached 50%, 90% and 95%."""
+    for thr in (0.5, 0.9, 0.95):
+        key = f"first_{int(thr * 100)}"
+        if key not in first and success_mean >= thr:
+            first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
+
+
 def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk, eval_base,
                   t_start, t_train, wall_offset, stop_after_chunks, stopper):
     """Chunks start_chunk..n_chunks-1: train, evaluate, log, check, checkpoint. Returns (last, rec)."""
@@ -148,10 +156,12 @@ def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, 
         rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
         rec["wall_s"] = wall_offset + now - t_start
         rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
-        for thr in (0.5, 0.9, 0.95):
-            key = f"first_{int(thr * 100)}"
-            if key not in first and rec["eval_success_mean"] >= thr:
-                first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
+        _mark_first(first, rec["eval_success_mean"], rec)
+        if cfg.sweep:  # each group of seeds with the same swept values gets its own thresholds too
+            success = np.atleast_1d(np.asarray(rec["eval_success"], float))
+            by_group = first.setdefault("by_group", {})
+            for label, idx in sweep_groups(cfg.sweep, tc.num_seeds):
+                _mark_first(by_group.setdefault(label, {}), float(success[idx].mean()), rec)
         # Checked before this chunk's checkpoint is written: a diverged state is never saved.
         bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
         if "nonfinite_params" in m and np.any(np.asarray(m["nonfinite_params"]) > 0) and "nonfinite_params" not in bad:

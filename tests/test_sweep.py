@@ -106,6 +106,8 @@ def test_her_and_no_her_seeds_in_one_program(tmp_path):
     groups = summary["final_eval_success_by_group"]
     assert groups["n_sampled_goal=4"]["seeds"] == [0] and groups["n_sampled_goal=0"]["seeds"] == [1]
     assert summary["sweep"] == {"n_sampled_goal": [4.0, 0.0]}
+    by_group = summary["first_reached"]["by_group"]  # thresholds per group, not only over all seeds
+    assert "first_50" in by_group["n_sampled_goal=4"] and "first_50" not in by_group["n_sampled_goal=0"], by_group
 
 
 @pytest.mark.parametrize("algo", ["sac", "tqc"])
