@@ -53,6 +53,14 @@ def _unflat(template, flat: Dict[str, Any]):
     return jax.tree_util.tree_unflatten(treedef, out)
 
 
+def _as_dict_path(key: str) -> str:
+    """'.agent.x' (a TrainState's path) -> "['agent'].x" (the same leaf's path in a dict)."""
+    for name in ("agent", "env_steps"):
+        if key.startswith("." + name):
+            return f"['{name}']" + key[len(name) + 1:]
+    return key
+
+
 class Checkpointer:
     def __init__(self, run_dir: str, cfg: CheckpointConfig):
         logging.getLogger("absl").setLevel(logging.WARNING)  # orbax logs every save step at INFO
@@ -98,6 +106,29 @@ class Checkpointer:
         if not self.cfg.save_buffer:
             state = ts_template.replace(**state)
         return state, meta
+
+    def restore_agent(self, ts_template) -> Tuple[Any, Any]:
+        """(agent state, env_steps) of the latest checkpoint, read without the replay buffer and the
+        env states (most of a checkpoint's bytes), for evaluation, export and video."""
+        part = {"agent": ts_template.agent, "env_steps": ts_template.env_steps}
+        want = {k: v for k, v in _flat(_saved_part(ts_template, self.cfg.save_buffer)).items()
+                if k.startswith(("['agent']", ".agent", "['env_steps']", ".env_steps"))}
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, want)
+        step = self.latest()
+        reader = ocp.CheckpointManager(self.dir)  # its own: self.mgr's "state" item is bound to StandardRestore
+        try:
+            out = reader.restore(step, args=ocp.args.Composite(state=ocp.args.PyTreeRestore(
+                abstract, restore_args=ocp.checkpoint_utils.construct_restore_args(abstract), partial_restore=True)))
+        except (ValueError, KeyError) as e:
+            raise ValueError(
+                f"the checkpoint {os.path.join(self.dir, str(step))} has no agent state of the layout this version "
+                f"of the code builds (it was written by an older or newer version, or with other settings). "
+                f"orbax says: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
+        finally:
+            reader.close()
+        flat = {_as_dict_path(k): v for k, v in dict(out.state).items()}
+        got = _unflat(part, flat)
+        return got["agent"], got["env_steps"]
 
     def close(self) -> None:
         self.mgr.wait_until_finished()

@@ -54,12 +54,12 @@ def load_agent(run_dir: str):
     try:
         if ck.latest() is None:
             raise ValueError(f"{run_dir} has no checkpoint under {ck.dir}")
-        ts, _ = ck.restore(_state_template(cfg))
+        agent, env_steps = ck.restore_agent(_state_template(cfg))
     finally:
         ck.close()
     if cfg.train.num_devices == 1:
-        return cfg, ts.agent, ts.env_steps
-    return cfg, jax.tree.map(lambda x: x[0], ts.agent), jnp.sum(ts.env_steps, axis=0)
+        return cfg, agent, env_steps
+    return cfg, jax.tree.map(lambda x: x[0], agent), jnp.sum(env_steps, axis=0)
 
 
 def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:

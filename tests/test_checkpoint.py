@@ -3,6 +3,7 @@
 import json
 import os
 
+import jax
 import numpy as np
 import pytest
 
@@ -52,6 +53,10 @@ def test_resume_is_exact(tmp_path, save_buffer):
     template = fns["prefill"](fns["init"](seed_keys(cfg.seed, 2)))
     sa, _ = ta.restore(template)
     sb, _ = tb.restore(jax.tree.map(np.asarray, template))
+    agent_only, env_steps = ta.restore_agent(template)  # what evaluate/export/video read
+    assert all(np.array_equal(np.asarray(x), np.asarray(y))
+               for x, y in zip(jax.tree.leaves(agent_only), jax.tree.leaves(sa.agent)))
+    assert np.array_equal(np.asarray(env_steps), np.asarray(sa.env_steps))
     ta.close(), tb.close()
     la, lb = jax.tree.leaves(sa.agent), jax.tree.leaves(sb.agent)
     assert all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(la, lb))
@@ -81,3 +86,34 @@ def test_restore_into_another_state_layout_says_so(tmp_path):
             ck.restore({"agent": {"w": jnp.zeros((3,)), "new": jnp.zeros((2,))}})
     finally:
         ck.close()
+
+
+@pytest.mark.parametrize("save_buffer", [True, False])
+def test_restore_agent_reads_only_the_agent(tmp_path, save_buffer):
+    """restore_agent gives the saved agent and env steps, whatever else the checkpoint holds."""
+    import jax.numpy as jnp
+    from flax import struct
+    from agents.checkpoint import CheckpointConfig
+
+    @struct.dataclass
+    class State:
+        agent: dict
+        buffer: jnp.ndarray
+        key: jnp.ndarray
+        env_steps: jnp.ndarray
+        grad_steps: jnp.ndarray
+
+    saved = State({"w": jnp.arange(3.0), "b": {"c": jnp.full((2,), 7.0)}}, jnp.ones((50, 4)),
+                  jnp.zeros((2,), jnp.uint32), jnp.array([40, 40]), jnp.array([5, 5]))
+    cc = CheckpointConfig(every_chunks=1, keep=1, save_buffer=save_buffer)
+    ck = Checkpointer(str(tmp_path), cc)
+    ck.save(1, saved, {"chunk": 1})
+    ck.close()
+    zero = jax.tree.map(jnp.zeros_like, saved)
+    ck = Checkpointer(str(tmp_path), cc)
+    try:
+        agent, env_steps = ck.restore_agent(zero)
+    finally:
+        ck.close()
+    assert np.array_equal(np.asarray(agent["w"]), [0.0, 1.0, 2.0]) and float(agent["b"]["c"][1]) == 7.0
+    assert np.array_equal(np.asarray(env_steps), [40, 40])
