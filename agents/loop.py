@@ -104,22 +104,27 @@ def param_health(agent_state) -> dict:
 
 def make_update(cfg: LoopConfig, env_cfg, agent, n_updates: int) -> Callable:
     """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics): ``n_updates``
-    sequential HER batches + gradient steps in one ``lax.scan`` (unrolled ``cfg.update_unroll``
-    times); metrics are means over the steps. relabel_prob: f32 scalar (TrainState.relabel_prob)."""
+    sequential HER batches + gradient steps, the first n-1 in one ``lax.scan`` (unrolled
+    ``cfg.update_unroll`` times) without their metrics, the last one with them: the metrics are
+    the last step's, so the n-1 steps skip the reductions that only metrics need (losses,
+    gradient norms, batch means). relabel_prob: f32 scalar (TrainState.relabel_prob)."""
+
+    def step(a, k, buf, relabel_prob, cdf):
+        k_batch, k_upd = jax.random.split(k)
+        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf)
+        a, m = agent.update(a, batch, k_upd)
+        return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
     def update(agent_state, buf, key, relabel_prob):
         cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
+        keys = jax.random.split(key, n_updates)
+        if n_updates > 1:
+            def body(a, k):
+                return step(a, k, buf, relabel_prob, cdf)[0], None  # metrics unused: traced away
 
-        def body(a, k):
-            k_batch, k_upd = jax.random.split(k)
-            batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf)
-            a, m = agent.update(a, batch, k_upd)
-            m = {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
-            return a, m
-
-        unroll = max(1, min(cfg.update_unroll, n_updates))
-        agent_state, m = jax.lax.scan(body, agent_state, jax.random.split(key, n_updates), unroll=unroll)
-        return agent_state, jax.tree.map(jnp.mean, m)
+            unroll = max(1, min(cfg.update_unroll, n_updates - 1))
+            agent_state, _ = jax.lax.scan(body, agent_state, keys[:-1], unroll=unroll)
+        return step(agent_state, keys[-1], buf, relabel_prob, cdf)
 
     return update
 

@@ -91,13 +91,17 @@ class _StopRequest:
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
     REPEAT_S = 2.0
 
-    def __init__(self):
+    def __init__(self, stream=None):
         self.signum = None
         self.t = 0.0
+        self.stream = stream  # where the acknowledgement goes (the run's log stream)
 
     def __call__(self, signum, frame):
         if self.signum is None:
             self.signum, self.t = signum, time.monotonic()
+            print(f"{self.name} received: finishing the chunk in progress, then saving a checkpoint and stopping "
+                  f"(the same signal again, more than {self.REPEAT_S:g} s later, stops at once without that "
+                  f"checkpoint)", file=self.stream, flush=True)
             return
         if time.monotonic() - self.t < self.REPEAT_S:
             return
@@ -119,6 +123,15 @@ class _StopRequest:
         finally:
             for s, h in old.items():
                 signal.signal(s, h if h is not None else signal.SIG_DFL)  # None: set from C
+
+
+def _wait_ready(tree, poll_s: float = 0.002) -> None:
+    """Wait until every array in ``tree`` is computed by polling, not by one blocking call: Python
+    runs signal handlers only between bytecodes, so a SIGTERM is acknowledged within ``poll_s``
+    instead of after the chunk (minutes on a laptop CPU). Adds at most ``poll_s`` per chunk."""
+    leaves = [x for x in jax.tree.leaves(tree) if isinstance(x, jax.Array)]
+    while not all(x.is_ready() for x in leaves):
+        time.sleep(poll_s)
 
 
 def _by_group(success, cfg: RunConfig) -> Dict[str, Any]:
@@ -149,6 +162,7 @@ def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, 
         ts, m = chunk(ts)
         eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
         ev = fns["evaluate"](ts.agent, eval_keys)
+        _wait_ready((m, ev))  # lets a signal's handler speak while the chunk runs
         m = jax.device_get({**m, **ev})
         now = time.time()
         rec = {"chunk": i + 1, **_summarise(m)}
@@ -250,7 +264,7 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
         flush=True,
     )
     t_train = time.time()
-    stopper = _StopRequest()
+    stopper = _StopRequest(log.stream)
     with stopper.installed():  # also around the wait for the last (asynchronous) checkpoint write
         try:
             last, rec = _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk,

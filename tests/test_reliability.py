@@ -211,7 +211,9 @@ def test_sigterm_checkpoints_the_chunk_and_resume_finishes(tmp_path):
     assert _steps(ck) == [n], (_steps(ck), n)  # the chunk it stopped after, and only that one
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
     assert summary["stopped_by"] == "SIGTERM" and not summary["complete"] and summary["chunks"] == n
-    assert "resume=" in open(tmp_path / "1.log").read()
+    log = open(tmp_path / "1.log").read()
+    assert "resume=" in log
+    assert "SIGTERM received: finishing the chunk in progress" in log  # acknowledged, not silent
 
     p = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), f"resume={run_dir}",
                         f"hydra.run.dir={tmp_path / 'hydra2'}"], cwd=ROOT, env=_env(), capture_output=True,

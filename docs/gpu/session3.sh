@@ -9,11 +9,13 @@ export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
 T1="train.update_unroll=4"
 case "${1:-}" in
-  tqc)
-    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac"
-    timeout 60 $P --seeds 5 --unroll 4 --label tf32_default
-    timeout 60 $P --seeds 5 --unroll 4 --matmul-precision bfloat16 --label bf16
-    bash docs/gpu/table2.sh table2_tqc algo=tqc $T1 ;;
+  tqc)  # TQC's Table 2 run first (it leaves 80 s), then the update-step profile
+    DEADLINE=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - 80 )) bash docs/gpu/table2.sh table2_tqc algo=tqc $T1
+    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 --unroll 4 --trace"
+    # .base: the previous commit's agents/ (metrics on every gradient step), when present
+    [ -d .base ] && (cd .base && PYTHONPATH=/tmp/site:$PWD timeout 30 $P --label metrics_every_step_before)
+    timeout 30 $P --label metrics_last_step
+    timeout 30 $P --matmul-precision bfloat16 --label metrics_last_step_bf16 ;;
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
