@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Next GPU session (planned 2026-12-14, not run yet). One part per 10-minute device call:
-#   bash docs/gpu/session3.sh tqc     # matmul precision profile (~90 s), then TQC's full Table 2 run (~7 min)
+#   bash docs/gpu/session3.sh tqc     # TQC's full Table 2 run (~7 min), then the update-step profile (~90 s)
 #   bash docs/gpu/session3.sh noise   # SAC at Table 1 with / without the report's N(0, 0.2^2) action noise, 5 + 5 seeds
 #   bash docs/gpu/session3.sh tasks   # SAC preset=gpu_fast on FrankaSlide and FrankaPickAndPlace (issue 9)
 # Start each call with the wheel install of docs/BENCHMARKS.md (carry .whl) and DEADLINE=$(( $(date +%s) + 585 )).
@@ -9,8 +9,8 @@ export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
 T1="train.update_unroll=4"
 case "${1:-}" in
-  tqc)  # TQC's Table 2 run first (it leaves 80 s), then the update-step profile
-    DEADLINE=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - 80 )) bash docs/gpu/table2.sh table2_tqc algo=tqc $T1
+  tqc)  # TQC's Table 2 run first (it leaves 100 s), then the update-step profile
+    DEADLINE=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - 100 )) bash docs/gpu/table2.sh table2_tqc algo=tqc $T1
     P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 --unroll 4 --trace"
     # .base: the previous commit's agents/ (metrics on every gradient step), when present
     [ -d .base ] && (cd .base && PYTHONPATH=/tmp/site:$PWD timeout 30 $P --label metrics_every_step_before)
