@@ -41,6 +41,7 @@ class LoopConfig:
     num_devices: int = 1  # devices to train data-parallel over (agents.parallel); 0 = all local devices
     update_unroll: int = 1  # gradient steps per iteration of the compiled update loop (lax.scan unroll)
     matmul_precision: str = "default"  # float32 matmuls: default | bfloat16 | tensorfloat32 | float32
+    update_metrics: str = "mean"  # mean (of every gradient step) | last (last step only: fewer ops, longer compile)
 
 
 def chunk_steps(cfg: LoopConfig) -> int:
@@ -102,12 +103,18 @@ def param_health(agent_state) -> dict:
     return {"param_norm": jnp.sqrt(sum(sq)), "nonfinite_params": jnp.asarray(bad, jnp.float32)}
 
 
+UPDATE_METRICS = ("mean", "last")
+
+
 def make_update(cfg: LoopConfig, env_cfg, agent, n_updates: int) -> Callable:
     """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics): ``n_updates``
-    sequential HER batches + gradient steps, the first n-1 in one ``lax.scan`` (unrolled
-    ``cfg.update_unroll`` times) without their metrics, the last one with them: the metrics are
-    the last step's, so the n-1 steps skip the reductions that only metrics need (losses,
-    gradient norms, batch means). relabel_prob: f32 scalar (TrainState.relabel_prob)."""
+    sequential HER batches + gradient steps in ``lax.scan`` (unrolled ``cfg.update_unroll``
+    times). relabel_prob: f32 scalar (TrainState.relabel_prob).
+
+    cfg.update_metrics "mean": the metrics are means over the steps. "last": the first n-1 steps
+    run without metrics and the last one, traced separately, gives them, so the n-1 skip the
+    reductions only metrics need (losses, gradient norms, batch means); the update's graph is then
+    traced twice (about 25% more compile time on the CPU tests). Same parameters either way."""
 
     def step(a, k, buf, relabel_prob, cdf):
         k_batch, k_upd = jax.random.split(k)
@@ -115,8 +122,15 @@ def make_update(cfg: LoopConfig, env_cfg, agent, n_updates: int) -> Callable:
         a, m = agent.update(a, batch, k_upd)
         return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
-    def update(agent_state, buf, key, relabel_prob):
+    def update_mean(agent_state, buf, key, relabel_prob):
         cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
+        unroll = max(1, min(cfg.update_unroll, n_updates))
+        agent_state, m = jax.lax.scan(lambda a, k: step(a, k, buf, relabel_prob, cdf), agent_state,
+                                      jax.random.split(key, n_updates), unroll=unroll)
+        return agent_state, jax.tree.map(jnp.mean, m)
+
+    def update_last(agent_state, buf, key, relabel_prob):
+        cdf = rb.row_cdf(buf)
         keys = jax.random.split(key, n_updates)
         if n_updates > 1:
             def body(a, k):
@@ -126,7 +140,7 @@ def make_update(cfg: LoopConfig, env_cfg, agent, n_updates: int) -> Callable:
             agent_state, _ = jax.lax.scan(body, agent_state, keys[:-1], unroll=unroll)
         return step(agent_state, keys[-1], buf, relabel_prob, cdf)
 
-    return update
+    return update_last if cfg.update_metrics == "last" else update_mean
 
 
 def make_train(cfg: LoopConfig, env, agent) -> Trainer:

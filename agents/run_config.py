@@ -14,6 +14,7 @@ from agents.types import AgentConfig
 from mjx_push.config import EnvConfig
 
 MAX_SEED = 2**32 - 1 - 1_000_003
+from agents.loop import UPDATE_METRICS  # noqa: E402
 MATMUL_PRECISIONS = ("default", "bfloat16", "tensorfloat32", "float32")
 
 
@@ -50,6 +51,8 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
     _int("train.eval_episodes", c.eval_episodes, 1)
     _int("train.n_sampled_goal", c.n_sampled_goal, 1)
     _int("train.update_unroll", c.update_unroll, 1)
+    if c.update_metrics not in UPDATE_METRICS:
+        _fail("train.update_metrics", c.update_metrics, f"choose one of {UPDATE_METRICS}")
     if c.matmul_precision not in MATMUL_PRECISIONS:
         _fail("train.matmul_precision", c.matmul_precision, f"choose one of {MATMUL_PRECISIONS}")
     if c.her_strategy not in HER_STRATEGIES:

@@ -44,6 +44,7 @@ train:
   num_devices: 1               # devices to train data-parallel over; 0 = all local devices
   update_unroll: 1             # gradient steps per iteration of the compiled update loop (speed only)
   matmul_precision: default    # float32 matmuls: default (GPU: TF32) | bfloat16 | tensorfloat32 | float32
+  update_metrics: mean         # mean: metrics of every gradient step | last: of the last one per env step (fewer ops)
 
 hydra:
   run:

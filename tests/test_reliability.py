@@ -236,6 +236,7 @@ BASE = {"env": dict(POINT_ENV), "agent": {"algo": "sac"},
 BAD = [
     ({"train": {"matmul_precision": "fp8"}}, "train.matmul_precision", "'fp8'", "choose one of"),
     ({"train": {"update_unroll": 0}}, "train.update_unroll", "0", "integer >= 1"),
+    ({"train": {"update_metrics": "median"}}, "train.update_metrics", "'median'", "choose one of"),
     ({"train": {"batch_size": -1}}, "train.batch_size", "-1", "integer >= 1"),
     ({"train": {"batch_size": 1.5}}, "train.batch_size", "1.5", "integer >= 1"),
     ({"train": {"num_envs": 0}}, "train.num_envs", "0", "integer >= 1"),

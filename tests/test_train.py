@@ -157,3 +157,48 @@ def test_matmul_precision_reaches_the_traced_update():
     assert "HIGHEST" not in lowered("default")
     text = lowered("float32")
     assert text.count("dot_general") > 0 and "HIGHEST" in text
+
+
+def test_update_metrics_last_gives_the_same_parameters_and_the_last_steps_metrics():
+    """train.update_metrics=last: same parameters as "mean" (the same keys, the same steps), and its
+    metrics are those of the last step alone (checked against a one-step update from the state
+    the first n-1 steps reach)."""
+    import dataclasses
+
+    from agents.loop import make_update
+    from agents.profile_update import synthetic_buffer
+    from agents.types import Spec
+
+    cfg = build_config({"env": POINT_ENV, "agent": dict(algo="sac", hidden_sizes=[8]),
+                        "train": {**POINT_TRAIN, "batch_size": 16}})
+    env, agent = make_env(cfg.env), make_agent(cfg.agent)
+    spec = Spec(env.observation_size + env.goal_size, env.action_size)
+    state = agent.init(jax.random.PRNGKey(0), spec)
+    buf = synthetic_buffer(jax.random.PRNGKey(1), 400, 4, env.episode_length, env.observation_size,
+                           env.goal_size, env.action_size)
+    key, p = jax.random.PRNGKey(2), jnp.float32(0.8)
+    tc = {m: dataclasses.replace(cfg.train, update_metrics=m) for m in ("mean", "last")}
+    s_mean, m_mean = jax.jit(make_update(tc["mean"], env.cfg, agent, 3))(state, buf, key, p)
+    s_last, m_last = jax.jit(make_update(tc["last"], env.cfg, agent, 3))(state, buf, key, p)
+    for a, b in zip(jax.tree.leaves(s_mean), jax.tree.leaves(s_last)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-6)
+    # the last step on its own: two steps without metrics, then one step with the third key
+    step = jax.jit(lambda s, k: _step_with_key(tc["mean"], env, agent, s, buf, k, p))
+    keys, s2 = jax.random.split(key, 3), state  # the per-step keys make_update(n=3) uses
+    for k in keys[:2]:
+        s2, _ = step(s2, k)
+    _, m3 = step(s2, keys[2])
+    for k in ("critic_loss", "q_mean", "batch_reward"):
+        np.testing.assert_allclose(float(m_last[k]), float(m3[k]), rtol=1e-5, atol=1e-6)
+    assert not np.isclose(float(m_last["critic_loss"]), float(m_mean["critic_loss"]), rtol=1e-4)
+
+
+def _step_with_key(tc, env, agent, s, buf, k, p):
+    """One gradient step that uses ``k`` as its per-step key (what make_update(n) gives step i)."""
+    from agents import buffer as rb
+    from agents import her
+
+    k_batch, k_upd = jax.random.split(k)
+    batch, _ = her.sample(buf, k_batch, tc.batch_size, env.cfg, tc.her_strategy, p, rb.row_cdf(buf))
+    s, m = agent.update(s, batch, k_upd)
+    return s, {**m, "batch_reward": jnp.mean(batch.reward)}

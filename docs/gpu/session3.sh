@@ -12,10 +12,9 @@ case "${1:-}" in
   tqc)  # TQC's Table 2 run first (it leaves 100 s), then the update-step profile
     DEADLINE=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - 100 )) bash docs/gpu/table2.sh table2_tqc algo=tqc $T1
     P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 --unroll 4 --trace"
-    # .base: the previous commit's agents/ (metrics on every gradient step), when present
-    [ -d .base ] && (cd .base && PYTHONPATH=/tmp/site:$PWD timeout 30 $P --label metrics_every_step_before)
-    timeout 30 $P --label metrics_last_step
-    timeout 30 $P --matmul-precision bfloat16 --label metrics_last_step_bf16 ;;
+    timeout 30 $P --label update_metrics_mean
+    timeout 30 $P --label update_metrics_last train.update_metrics=last
+    timeout 30 $P --matmul-precision bfloat16 --label update_metrics_last_bf16 train.update_metrics=last ;;
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
