@@ -1,20 +1,26 @@
 #!/usr/bin/env bash
-# Next GPU session (planned 2026-12-14, not run yet). One part per 10-minute device call:
-#   bash docs/gpu/session3.sh tqc     # TQC's full Table 2 run (~7 min), then the update-step profile (~90 s)
-#   bash docs/gpu/session3.sh noise   # SAC at Table 1 with / without the report's N(0, 0.2^2) action noise, 5 + 5 seeds
-#   bash docs/gpu/session3.sh tasks   # SAC preset=gpu_fast on FrankaSlide and FrankaPickAndPlace (issue 9)
+# GPU work planned for session 3 (2026-12-14). One part per 10-minute device call:
+#   bash docs/gpu/session3.sh tqc      # TQC's full Table 2 run alone (measured on an H200: 72 s compile + 465 s
+#                                      # for 94.7% of the steps, so it needs a whole call)
+#   bash docs/gpu/session3.sh profile  # update-step profile: update_metrics mean / last, bf16 (~2 min)
+#   bash docs/gpu/session3.sh noise    # SAC at Table 1 with / without the report's N(0, 0.2^2) action noise, 5 + 5 seeds
+#   bash docs/gpu/session3.sh tasks    # SAC preset=gpu_fast on FrankaSlide and FrankaPickAndPlace (issue 9)
 # Start each call with the wheel install of docs/BENCHMARKS.md (carry .whl) and DEADLINE=$(( $(date +%s) + 585 )).
+# Session 3 ran only a first "tqc" (then with the profile after it, which its 30 s limits cut off):
+# it stopped at chunk 237 of 251, and its run directory was gone at the next call, so do not count
+# on .runs/ surviving between calls.
 set -u
 export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
 T1="train.update_unroll=4"
 case "${1:-}" in
-  tqc)  # TQC's Table 2 run first (it leaves 100 s), then the update-step profile
-    DEADLINE=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - 100 )) bash docs/gpu/table2.sh table2_tqc algo=tqc $T1
+  tqc)
+    bash docs/gpu/table2.sh table2_tqc algo=tqc $T1 ;;
+  profile)
     P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 --unroll 4 --trace"
-    timeout 30 $P --label update_metrics_mean
-    timeout 30 $P --label update_metrics_last train.update_metrics=last
-    timeout 30 $P --matmul-precision bfloat16 --label update_metrics_last_bf16 train.update_metrics=last ;;
+    timeout 90 $P --label update_metrics_mean
+    timeout 90 $P --label update_metrics_last train.update_metrics=last
+    timeout 90 $P --matmul-precision bfloat16 --label update_metrics_last_bf16 train.update_metrics=last ;;
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
@@ -27,5 +33,5 @@ case "${1:-}" in
         tensorboard=false checkpoint.every_chunks=0 hydra.run.dir=$R > $OUT/${task}_fast/train.log 2>&1
       cp $R/config.json $R/metrics.jsonl $R/summary.json $OUT/${task}_fast/ 2>/dev/null; tail -2 $OUT/${task}_fast/train.log
     done ;;
-  *) echo "usage: $0 tqc|noise|tasks"; exit 2 ;;
+  *) echo "usage: $0 tqc|profile|noise|tasks"; exit 2 ;;
 esac
