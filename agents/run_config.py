@@ -8,13 +8,12 @@ from typing import Any, Mapping
 
 from agents.her import STRATEGIES as HER_STRATEGIES
 from agents.checkpoint import CheckpointConfig, validate_checkpoint_config
-from agents.loop import LoopConfig
+from agents.loop import UPDATE_METRICS, LoopConfig
 from agents.sweep import Sweep, build_sweep
 from agents.types import AgentConfig
 from mjx_push.config import EnvConfig
 
 MAX_SEED = 2**32 - 1 - 1_000_003
-from agents.loop import UPDATE_METRICS  # noqa: E402
 MATMUL_PRECISIONS = ("default", "bfloat16", "tensorfloat32", "float32")
 
 
