@@ -15,13 +15,14 @@ from typing import Any, Dict
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import NamedSharding, PartitionSpec
 
 from agents import make_agent
 from agents.checkpoint import Checkpointer
 from agents.logger import RunLogger
 from agents.loop import chunk_steps, make_train, prefill_steps
 from agents.memory import check_fits
-from agents.parallel import combine_metrics, make_parallel_train
+from agents.parallel import AXIS, combine_metrics, make_parallel_train
 from agents.plot import read_metrics
 from agents.run_config import RunConfig, resolve_devices
 from agents.sweep import apply as apply_sweep
@@ -62,12 +63,19 @@ def build(cfg: RunConfig):
         return ts, combine_metrics(m)
 
     fns = {
-        "init": jax.jit(lambda keys: apply_sweep(pt.init(keys), cfg.sweep)),
+        "init": jax.jit(lambda keys: _by_device(apply_sweep(pt.init(keys), cfg.sweep), pt.mesh)),
         "prefill": jax.jit(pt.prefill, donate_argnums=0),
         "chunk": jax.jit(chunk, donate_argnums=0),
         "evaluate": jax.jit(lambda a, k: combine_metrics(pt.evaluate(a, k))),
     }
     return pt.trainer, fns
+
+
+def _by_device(ts, mesh):
+    """Every leaf sharded over its leading (device) axis, as pt.init makes them: the swept values
+    apply_sweep writes are broadcast constants, which XLA would otherwise lay out replicated."""
+    spec = NamedSharding(mesh, PartitionSpec(AXIS))
+    return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), ts)
 
 
 def _summarise(m: Dict[str, Any]) -> Dict[str, Any]:

@@ -49,10 +49,11 @@ SCRIPT = textwrap.dedent(
 
     # 2. full data-parallel training (SAC, 2 vmapped seeds x 4 devices): parameters stay identical
     #    on every device, seeds differ, and step accounting equals the one-device run's
-    rc = build_config({"env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
+    rc_dict = {"env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
         "agent": dict(algo="sac", hidden_sizes=[16]),
         "train": dict(num_envs=8, num_seeds=2, total_env_steps=400, batch_size=32, buffer_size=1600,
-                      learning_starts=80, eval_every=64, eval_episodes=8)})
+                      learning_starts=80, eval_every=64, eval_episodes=8)}
+    rc = build_config(rc_dict)
     env = make_env(rc.env)
     pt = make_parallel_train(rc.train, env, rc.agent)
     ts = jax.jit(pt.prefill)(jax.jit(pt.init)(seed_keys(0, 2)))
@@ -72,6 +73,14 @@ SCRIPT = textwrap.dedent(
     assert ts.env.obs["observation"].sharding.spec == P(AXIS)
     ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))
     assert ev["eval_success"].shape == (4, 2)
+    # swept values come out of the runner's init sharded over the devices like every other leaf
+    from agents.runner import build
+    rcs = dataclasses.replace(build_config({**dict(rc_dict), "sweep": {"critic_lr": [1e-3, 5e-4]}}),
+                              train=dataclasses.replace(rc.train, num_devices=4))
+    _, fns = build(rcs)
+    lr = fns["init"](seed_keys(0, 2)).agent.hparams["critic_lr"]
+    assert lr.shape == (4, 2) and lr.sharding.spec == P(AXIS), lr.sharding
+    assert np.allclose(np.asarray(lr), [[1e-3, 5e-4]] * 4)
     print("parallel-training ok")
 
     # 3. the runner with train.num_devices=4: runs, checkpoints sharded state, resumes
