@@ -97,11 +97,8 @@ class Checkpointer:
         except ValueError as e:
             if "structures do not match" not in str(e):
                 raise
-            raise ValueError(
-                f"resume: the checkpoint {os.path.join(self.dir, str(step))} holds a training state with other "
-                f"fields than this version of the code builds (it was written by an older or newer version, "
-                f"or with other settings). Resume it with the code it was written with, or start a new run. "
-                f"orbax says: {str(e).splitlines()[0]} {' '.join(str(e).splitlines()[1:4])}") from e
+            raise self._layout_error(step, "resume: the checkpoint {} holds a training state with other fields",
+                                     "Resume it with the code it was written with, or start a new run. ", e) from e
         state, meta = _unflat(part, dict(out.state)), out.meta
         if not self.cfg.save_buffer:
             state = ts_template.replace(**state)
@@ -120,15 +117,20 @@ class Checkpointer:
             out = reader.restore(step, args=ocp.args.Composite(state=ocp.args.PyTreeRestore(
                 abstract, restore_args=ocp.checkpoint_utils.construct_restore_args(abstract), partial_restore=True)))
         except (ValueError, KeyError) as e:
-            raise ValueError(
-                f"the checkpoint {os.path.join(self.dir, str(step))} has no agent state of the layout this version "
-                f"of the code builds (it was written by an older or newer version, or with other settings). "
-                f"orbax says: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
+            raise self._layout_error(step, "the checkpoint {} has an agent state of another layout", "", e) from e
         finally:
             reader.close()
         flat = {_as_dict_path(k): v for k, v in dict(out.state).items()}
         got = _unflat(part, flat)
         return got["agent"], got["env_steps"]
+
+    def _layout_error(self, step, what: str, todo: str, e: Exception) -> ValueError:
+        """The error for a checkpoint whose state layout is not the one this code builds."""
+        lines = str(e).splitlines() or [type(e).__name__]
+        return ValueError(
+            f"{what.format(os.path.join(self.dir, str(step)))} than this version of the code builds (it was "
+            f"written by an older or newer version, or with other settings). {todo}"
+            f"orbax says: {lines[0]} {' '.join(lines[1:4])}".rstrip())
 
     def close(self) -> None:
         self.mgr.wait_until_finished()

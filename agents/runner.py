@@ -180,10 +180,9 @@ def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, 
         rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
         _mark_first(first, rec["eval_success_mean"], rec)
         if cfg.sweep:  # each group of seeds with the same swept values gets its own thresholds too
-            success = np.atleast_1d(np.asarray(rec["eval_success"], float))
             by_group = first.setdefault("by_group", {})
-            for label, idx in sweep_groups(cfg.sweep, tc.num_seeds):
-                _mark_first(by_group.setdefault(label, {}), float(success[idx].mean()), rec)
+            for label, g in _by_group(rec["eval_success"], cfg).items():
+                _mark_first(by_group.setdefault(label, {}), g["mean"], rec)
         # Checked before this chunk's checkpoint is written: a diverged state is never saved.
         bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
         if "nonfinite_params" in m and np.any(np.asarray(m["nonfinite_params"]) > 0) and "nonfinite_params" not in bad:
