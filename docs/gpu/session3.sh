@@ -9,6 +9,8 @@
 # Session 3 ran only a first "tqc" (then with the profile after it, which its 30 s limits cut off):
 # it stopped at chunk 237 of 251, and its run directory was gone at the next call, so do not count
 # on .runs/ surviving between calls.
+# Session 4 (2026-12-14): tqc alone in a call with RUNS=/tmp/runs; tasks without the 1.6M-step cap
+# of gpu_fast (they stop at their share of the call: slide and pick-and-place are harder than push).
 set -u
 export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
@@ -30,6 +32,7 @@ case "${1:-}" in
       R=.runs/${task}_fast; mkdir -p $OUT/${task}_fast
       left=$(( end - $(date +%s) )); [ $task = slide ] && left=$(( left / 2 ))
       timeout -s INT $left python3 train.py env=$task algo=sac preset=gpu_fast train.num_seeds=3 \
+        train.total_env_steps=20480000 \
         tensorboard=false checkpoint.every_chunks=0 hydra.run.dir=$R > $OUT/${task}_fast/train.log 2>&1
       cp $R/config.json $R/metrics.jsonl $R/summary.json $OUT/${task}_fast/ 2>/dev/null; tail -2 $OUT/${task}_fast/train.log
     done ;;

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # One Table 2 run on the GPU: bash docs/gpu/table2.sh NAME [overrides...]
-# Table 1 settings, 64 envs x 5 seeds; run dir .runs/NAME (git-ignored, so it stays on a warm
-# machine between calls); resumes from its last checkpoint if it exists; stops at $DEADLINE
-# (epoch seconds) and copies the metrics to $OUT/NAME/.
+# Table 1 settings, 64 envs x 5 seeds; run dir $RUNS/NAME (default .runs, git-ignored; session 3
+# found it gone at the next call on a warm machine, so session 4 tries RUNS=/tmp/runs); resumes
+# from its last checkpoint if it exists; stops at $DEADLINE (epoch seconds) and copies the metrics
+# to $OUT/NAME/.
 set -u
 name=$1; shift
-OUT=${OUT:-/tmp/out}; R=.runs/$name; mkdir -p .runs $OUT/$name
+OUT=${OUT:-/tmp/out}; RUNS=${RUNS:-.runs}; R=$RUNS/$name; mkdir -p $RUNS $OUT/$name
 left=$(( ${DEADLINE:-$(( $(date +%s) + 560 ))} - $(date +%s) ))
 res=""; [ -f $R/config.json ] && res="resume=$R"
 echo "== $name: ${left}s left ${res}"
