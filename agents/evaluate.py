@@ -13,7 +13,7 @@ import os
 from mjx_push import xla_flags
 
 
-def _state_template(cfg):
+def _state_template(cfg, env):
     """ShapeDtypeStructs of a run's TrainState on this machine's first device, built without the
     devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run."""
     import jax
@@ -23,7 +23,6 @@ def _state_template(cfg):
     from agents.parallel import AXIS, local_config
     from agents.runner import seed_keys
     from agents.sweep import apply as apply_sweep
-    from mjx_push import make_env
 
     d = cfg.train.num_devices
     if d == 0:
@@ -31,7 +30,7 @@ def _state_template(cfg):
                          "the device count they used): set it there to that count")
     local = cfg.train if d == 1 else local_config(cfg.train, d)
     agent_cfg = cfg.agent if d == 1 else dataclasses.replace(cfg.agent, axis_name=AXIS)
-    trainer = make_train(local, make_env(cfg.env), make_agent(agent_cfg))
+    trainer = make_train(local, env, make_agent(agent_cfg))
     shapes = jax.eval_shape(lambda k: jax.vmap(trainer.prefill)(apply_sweep(jax.vmap(trainer.init)(k), cfg.sweep)),
                             seed_keys(cfg.seed, cfg.train.num_seeds))
     dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
@@ -39,22 +38,25 @@ def _state_template(cfg):
     return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
 
 
-def load_agent(run_dir: str):
+def load_agent(run_dir: str, env=None):
     """(RunConfig, agent state with a leading seed axis, env steps per seed) of the latest checkpoint,
     on this machine's first device, whatever devices the run trained on: a data-parallel run's
-    replicated parameters are taken from its first device and its env steps summed over devices."""
+    replicated parameters are taken from its first device and its env steps summed over devices.
+    `env`: the run's env if the caller has built it already (a push build settles MuJoCo for ~2 s)."""
     import jax
     import jax.numpy as jnp
 
     from agents.checkpoint import Checkpointer
     from agents.run_config import load_run_config
+    from mjx_push import make_env
 
     cfg = load_run_config(run_dir)
+    env = make_env(cfg.env) if env is None else env
     ck = Checkpointer(run_dir, cfg.checkpoint)
     try:
         if ck.latest() is None:
             raise ValueError(f"{run_dir} has no checkpoint under {ck.dir}")
-        agent, env_steps = ck.restore_agent(_state_template(cfg))
+        agent, env_steps = ck.restore_agent(_state_template(cfg, env))
     finally:
         ck.close()
     if cfg.train.num_devices == 1:
@@ -68,11 +70,13 @@ def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
 
     from agents import make_agent
     from agents.loop import make_train
+    from agents.run_config import load_run_config
     from mjx_push import make_env
 
-    cfg, agent_state, env_steps = load_agent(run_dir)
+    env = make_env(load_run_config(run_dir).env)
+    cfg, agent_state, env_steps = load_agent(run_dir, env)
     train_cfg = dataclasses.replace(cfg.train, eval_episodes=episodes, num_devices=1)
-    trainer = make_train(train_cfg, make_env(cfg.env), make_agent(cfg.agent))
+    trainer = make_train(train_cfg, env, make_agent(cfg.agent))
     keys = jax.random.split(jax.random.PRNGKey(seed), cfg.train.num_seeds)
     m = jax.device_get(jax.jit(jax.vmap(trainer.evaluate))(agent_state, keys))
     out = {

@@ -2,7 +2,7 @@
 # GPU work planned for session 3 (2026-12-14). One part per 10-minute device call:
 #   bash docs/gpu/session3.sh tqc      # TQC's full Table 2 run alone (measured on an H200: 72 s compile + 465 s
 #                                      # for 94.7% of the steps, so it needs a whole call)
-#   bash docs/gpu/session3.sh profile  # update-step profile: update_metrics mean / last, bf16 (~2 min)
+#   bash docs/gpu/session3.sh profile  # update-step profile: update_metrics mean / last, bf16 (~4 min)
 #   bash docs/gpu/session3.sh noise    # SAC at Table 1 with / without the report's N(0, 0.2^2) action noise, 5 + 5 seeds
 #   bash docs/gpu/session3.sh tasks    # SAC preset=gpu_fast on FrankaSlide and FrankaPickAndPlace (issue 9)
 # Start each call with the wheel install of docs/BENCHMARKS.md (carry .whl) and DEADLINE=$(( $(date +%s) + 585 )).
@@ -18,11 +18,11 @@ T1="train.update_unroll=4"
 case "${1:-}" in
   tqc)
     bash docs/gpu/table2.sh table2_tqc algo=tqc $T1 ;;
-  profile)
-    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 --unroll 4 --trace"
-    timeout 90 $P --label update_metrics_mean
-    timeout 90 $P --label update_metrics_last train.update_metrics=last
-    timeout 90 $P --matmul-precision bfloat16 --label update_metrics_last_bf16 train.update_metrics=last ;;
+  profile)  # session 4: 5 and 64 seeds each (issue 7's 100k target is summed over vmapped seeds)
+    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 64 --unroll 4"
+    timeout 120 $P --label update_metrics_mean
+    timeout 120 $P --label update_metrics_last train.update_metrics=last
+    timeout 120 $P --matmul-precision bfloat16 --label update_metrics_last_bf16 train.update_metrics=last ;;
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
