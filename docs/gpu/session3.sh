@@ -23,6 +23,11 @@ case "${1:-}" in
     timeout 120 $P --label update_metrics_mean
     timeout 120 $P --label update_metrics_last train.update_metrics=last
     timeout 120 $P --matmul-precision bfloat16 --label update_metrics_last_bf16 train.update_metrics=last ;;
+  profile_quick)  # what is left of a call after tqc: mean and last only, half of the time left each
+    left=$(( ${DEADLINE:-$(( $(date +%s) + 200 ))} - $(date +%s) - 5 )); [ $left -lt 60 ] && { echo "profile_quick: ${left}s left, skipped"; exit 0; }
+    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --seeds 5 64 --unroll 4"
+    timeout $(( left / 2 )) $P --label update_metrics_mean
+    timeout $(( left / 2 )) $P --label update_metrics_last train.update_metrics=last ;;
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
