@@ -85,8 +85,19 @@ def pool(runs):
     return out
 
 
+# Success rates are multiples of 1/(episodes x seeds) but arrive as float32 (0.47999998...), so a
+# mean of exactly 0.5 can sum to 0.49999999 in float64: thresholds are compared with this slack,
+# far below any real step of the rate, by both this table and the run's summary.json.
+REACH_TOL = 1e-6
+
+
+def reached(mean, thr):
+    """Whether a success rate (scalar or array) counts as having reached threshold `thr`."""
+    return np.asarray(mean) >= thr - REACH_TOL
+
+
 def _reach(steps, wall, mean, thr) -> str:
-    idx = np.nonzero(mean >= thr)[0]
+    idx = np.nonzero(reached(mean, thr))[0]
     if not len(idx):
         return "not reached"
     w = wall[idx[0]]

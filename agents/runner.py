@@ -23,7 +23,7 @@ from agents.logger import RunLogger
 from agents.loop import chunk_steps, make_train, prefill_steps
 from agents.memory import check_fits
 from agents.parallel import AXIS, combine_metrics, make_parallel_train
-from agents.plot import read_metrics
+from agents.plot import read_metrics, reached
 from agents.run_config import RunConfig, resolve_devices
 from agents.sweep import apply as apply_sweep
 from agents.sweep import as_dict as sweep_dict
@@ -155,7 +155,7 @@ def _mark_first(first: Dict[str, Any], success_mean: float, rec: Dict[str, Any])
     """Record in `first` the env steps and wall-clock at which success first reached 50%, 90% and 95%."""
     for thr in (0.5, 0.9, 0.95):
         key = f"first_{int(thr * 100)}"
-        if key not in first and success_mean >= thr:
+        if key not in first and reached(success_mean, thr):
             first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
 
 

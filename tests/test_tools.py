@@ -96,3 +96,25 @@ def test_wandb_offline_logging(tmp_path, monkeypatch):
     assert os.path.getsize(os.path.join(d, "wandb", offline, log)) > 0
     with pytest.raises(ValueError, match="wandb.mode"):
         run(cfg, str(tmp_path / "x"), tensorboard=False, wandb={"enabled": True, "mode": "cloud"})
+
+
+def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
+    """Seeds at 48/50/46/45/61 of 100 average exactly 50%, but their float32 rates sum to
+    0.49999999 in float64: the run's summary.json and the plot table must both count it as 50%
+    (session 4's TQC run had them one evaluation apart)."""
+    import numpy as np
+
+    from agents.plot import _reach
+    from agents.runner import _mark_first
+
+    # as the run's metrics.jsonl stores them (float32 means of 100 episodes, written as float64)
+    rates = [0.47999998927116394, 0.5, 0.4599999785423279, 0.44999998807907104, 0.6100000143051147]
+    mean32, mean64 = float(np.mean(np.asarray(rates, np.float32))), sum(rates) / len(rates)
+    assert mean64 < 0.5  # the edge case is real
+    first = {}
+    _mark_first(first, mean64, {"env_steps": 153_984, "wall_s": 202.0})
+    assert first["first_50"]["env_steps"] == 153_984
+    steps, wall = np.asarray([152_000, 153_984]), np.asarray([200.0, 202.0])
+    assert _reach(steps, wall, np.asarray([0.474, mean64]), 0.5) == "153,984 (202 s)"
+    assert _reach(steps, wall, np.asarray([0.474, mean32]), 0.5) == "153,984 (202 s)"
+    assert _reach(steps, wall, np.asarray([0.474, 0.499]), 0.5) == "not reached"  # a real miss stays a miss
