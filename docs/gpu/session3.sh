@@ -5,12 +5,14 @@
 #   bash docs/gpu/session3.sh profile  # update-step profile: update_metrics mean / last, bf16 (~4 min)
 #   bash docs/gpu/session3.sh noise    # SAC at Table 1 with / without the report's N(0, 0.2^2) action noise, 5 + 5 seeds
 #   bash docs/gpu/session3.sh tasks    # SAC preset=gpu_fast on FrankaSlide and FrankaPickAndPlace (issue 9)
+#   bash docs/gpu/session3.sh sac_lag  # SAC +-action noise, SAC with 1 critic, TQC dropping 12: 2e5 steps each
 # Start each call with the wheel install of docs/BENCHMARKS.md (carry .whl) and DEADLINE=$(( $(date +%s) + 585 )).
 # Session 3 ran only a first "tqc" (then with the profile after it, which its 30 s limits cut off):
 # it stopped at chunk 237 of 251, and its run directory was gone at the next call, so do not count
 # on .runs/ surviving between calls.
-# Session 4 (2026-12-14): tqc alone in a call with RUNS=/tmp/runs; tasks without the 1.6M-step cap
-# of gpu_fast (they stop at their share of the call: slide and pick-and-place are harder than push).
+# Session 4 (2026-12-14): tqc ran to the end alone in one call (RUNS=/tmp/runs, H100, 459 s), then
+# profile_quick's 5-seed rows; the tasks call that followed lost its machine mid-run. tasks now runs
+# without gpu_fast's 1.6M-step cap (each task stops at its share of the call).
 set -u
 export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
@@ -31,6 +33,13 @@ case "${1:-}" in
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
+  sac_lag)  # why SAC lags TQC (docs/RESULTS.md): 2e5 steps each at Table 1 settings (SAC 28.6%, TQC
+            # 55.6% there), ~200 s each with compile on an H100 (estimate from the Table 2 rates)
+    bash docs/gpu/table2.sh sac_noise6 algo=sac $T1 train.num_seeds=6 train.total_env_steps=200000 \
+      'sweep.exploration_noise=[0,0,0,0.2,0.2,0.2]'
+    bash docs/gpu/table2.sh sac_1critic algo=sac $T1 train.num_seeds=3 train.total_env_steps=200000 agent.n_critics=1
+    bash docs/gpu/table2.sh tqc_drop12 algo=tqc $T1 train.num_seeds=3 train.total_env_steps=200000 \
+      agent.top_quantiles_to_drop=12 ;;
   tasks)  # half of the call each: slide, then pick-and-place (SAC, preset=gpu_fast, 3 seeds)
     end=${DEADLINE:-$(( $(date +%s) + 560 ))}
     for task in slide pick_and_place; do
@@ -41,5 +50,5 @@ case "${1:-}" in
         tensorboard=false checkpoint.every_chunks=0 hydra.run.dir=$R > $OUT/${task}_fast/train.log 2>&1
       cp $R/config.json $R/metrics.jsonl $R/summary.json $OUT/${task}_fast/ 2>/dev/null; tail -2 $OUT/${task}_fast/train.log
     done ;;
-  *) echo "usage: $0 tqc|profile|noise|tasks"; exit 2 ;;
+  *) echo "usage: $0 tqc|profile|profile_quick|noise|sac_lag|tasks"; exit 2 ;;
 esac
