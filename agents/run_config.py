@@ -157,6 +157,29 @@ def load_run_config(run_dir: str) -> RunConfig:
         return build_config(json.load(f))
 
 
+def holds_run(run_dir: str) -> bool:
+    """Whether a directory already holds a run of this project (the config.json the runner writes)."""
+    import os
+
+    return os.path.exists(os.path.join(run_dir, "config.json"))
+
+
+def config_differences(given: RunConfig, stored: RunConfig) -> list:
+    """'section.key: stored X, given Y' for each setting where two run configs differ. A given
+    train.num_devices=0 ("all local devices") matches the count the stored run resolved it to."""
+
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+        return out
+
+    a, b = flat(dataclasses.asdict(given)), flat(dataclasses.asdict(stored))
+    if a.get("train.num_devices") == 0:
+        a["train.num_devices"] = b.get("train.num_devices")
+    return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+
+
 def resolve_devices(c: LoopConfig):
     """The devices a run trains on; raises ValueError naming train.num_devices or the setting
     that cannot be split over them (call before compiling)."""

@@ -13,7 +13,9 @@ wandb:
   enabled: false       # log to Weights & Biases too (needs `pip install wandb`)
   mode: offline        # offline (files under <run dir>/wandb; `wandb sync` later) | online | disabled
   project: mjx-push    # W&B project name
-resume: null           # a run directory to continue from its last checkpoint (uses that run's config)
+resume: null           # a run directory to continue from its last checkpoint (uses that run's config), or
+                       # auto: continue the run already in this job's own directory (same settings only;
+                       # for cluster requeues), else start one there. null refuses a directory holding a run
 sweep:                 # per-seed values, vmapped in one program (agents/sweep.py): null = not swept,
                        # else a list of train.num_seeds values, e.g. sweep.n_sampled_goal=[4,4,0,0]
   n_sampled_goal: null # HER relabels per real transition; 0 = no relabeling (no HER) for that seed

@@ -202,3 +202,46 @@ def _step_with_key(tc, env, agent, s, buf, k, p):
     batch, _ = her.sample(buf, k_batch, tc.batch_size, env.cfg, tc.her_strategy, p, rb.row_cdf(buf))
     s, m = agent.update(s, batch, k_upd)
     return s, {**m, "batch_reward": jnp.mean(batch.reward)}
+
+
+def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_path):
+    """A new run in a directory that holds one is refused (a cluster requeue or a reused
+    hydra.run.dir must not overwrite it); resume=auto starts a fresh directory, continues one that
+    holds a run with the same settings, and refuses other settings."""
+    d = str(tmp_path / "run")
+    base = ["env=point", "preset=cpu_smoke", f"hydra.run.dir={d}", "tensorboard=false"]
+    p = _train_py(*base, "resume=auto")  # nothing there yet: a new run
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "resumed" not in p.stdout and json.load(open(os.path.join(d, "summary.json")))["complete"]
+    metrics = open(os.path.join(d, "metrics.jsonl")).read()
+    ckpts = sorted(os.listdir(os.path.join(d, "checkpoints")))
+
+    p = _train_py(*base)  # a plain new run there: refused before anything is written
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "already holds a run" in p.stderr and f"resume={d}" in p.stderr
+    p = _train_py(*base, "resume=auto", "agent.actor_lr=0.01")  # other settings: refused, naming them
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "agent.actor_lr: stored 0.001, given 0.01" in p.stderr
+    assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
+    assert sorted(os.listdir(os.path.join(d, "checkpoints"))) == ckpts
+
+    p = _train_py(*base, "resume=auto")  # same settings: continues from the checkpoint, trains nothing again
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert f"resumed {d} from the checkpoint after chunk {ckpts[-1]}" in p.stdout + p.stderr
+    assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
+
+
+def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
+    """The cluster path of README: `-m hydra/launcher=submitit_slurm resume=auto ...`, here through
+    submitit's local launcher (the same plugin and job pickling, without a SLURM scheduler)."""
+    p = _train_py("-m", "hydra/launcher=submitit_local", "env=point", "preset=cpu_smoke", "seed=0,1",
+                  "resume=auto", "tensorboard=false", f"out_dir={tmp_path}")
+    assert p.returncode == 0, p.stdout + p.stderr
+    (sweep,) = os.listdir(os.path.join(tmp_path, "multirun"))
+    sweep = os.path.join(tmp_path, "multirun", sweep)
+    runs = sorted(r for r in os.listdir(sweep) if r.endswith(("_s0", "_s1")))
+    assert len(runs) == 2, os.listdir(sweep)
+    for seed, r in enumerate(runs):
+        summary = json.load(open(os.path.join(sweep, r, "summary.json")))
+        assert summary["complete"] and summary["env_steps"] >= 800
+        assert json.load(open(os.path.join(sweep, r, "config.json")))["seed"] == seed
