@@ -47,7 +47,7 @@ case "${1:-}" in
       left=$(( end - $(date +%s) )); [ $task = slide ] && left=$(( left / 2 ))
       timeout -s INT $left python3 train.py env=$task algo=sac preset=gpu_fast train.num_seeds=3 \
         train.total_env_steps=20480000 \
-        tensorboard=false checkpoint.every_chunks=0 hydra.run.dir=$R > $OUT/${task}_fast/train.log 2>&1
+        tensorboard=false checkpoint.every_chunks=0 hydra.run.dir=$R resume=auto > $OUT/${task}_fast/train.log 2>&1
       cp $R/config.json $R/metrics.jsonl $R/summary.json $OUT/${task}_fast/ 2>/dev/null; tail -2 $OUT/${task}_fast/train.log
     done ;;
   *) echo "usage: $0 tqc|profile|profile_quick|noise|sac_lag|tasks"; exit 2 ;;
