@@ -40,9 +40,9 @@ def _what_to_run(cfg: DictConfig, resume):
             raise ValueError(f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
                              f"pass the same overrides, or continue that run as it was with resume={run_dir}")
         return stored, run_dir, True
-    raise ValueError(f"{run_dir} already holds a run (its config.json): a new run there would overwrite its metrics "
-                     f"and checkpoints. Continue it with resume={run_dir} (or resume=auto with the same overrides), "
-                     f"or start the new run in another directory (hydra.run.dir=...)")
+    raise ValueError(f"{run_dir} already holds a run (its config.json): a new run there would overwrite its files. "
+                     f"Continue it with resume={run_dir} (its own stored settings) or resume=auto (only with the "
+                     f"same settings), or start the new run in another directory (hydra.run.dir=...)")
 
 
 @hydra.main(config_path="configs", config_name="config", version_base="1.3")

@@ -221,6 +221,7 @@ def main(argv=None):
                     r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides)
                 r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = a.label, os.environ.get("XLA_FLAGS", ""), rb.SEARCH_METHOD
+                r["device_kind"], r["jax"] = jax.devices()[0].device_kind, jax.__version__
                 print(f"| {algo} | {s} | {r['batch_size']} | {u} | {r['grad_steps_per_s']:,.0f} | "
                       f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | {r.get('kernels_per_step', float('nan')):.0f} | "
                       f"{r.get('kernel_us_per_step', float('nan')):.0f} | {r.get('busy_fraction', float('nan')):.2f} | "

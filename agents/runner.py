@@ -307,6 +307,7 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
         "train_s": time.time() - t_train,
         "wall_s": wall_offset + time.time() - t_start,
         "device": str(jax.devices()[0]),
+        "device_kind": jax.devices()[0].device_kind,  # the card's name, e.g. "NVIDIA H100 80GB HBM3"
         "jax": jax.__version__,
     }
     with open(os.path.join(run_dir, "summary.json"), "w") as f:

@@ -15,7 +15,9 @@ wandb:
   project: mjx-push    # W&B project name
 resume: null           # a run directory to continue from its last checkpoint (uses that run's config), or
                        # auto: continue the run already in this job's own directory (same settings only;
-                       # for cluster requeues), else start one there. null refuses a directory holding a run
+                       # for cluster requeues; needs a fixed hydra.run.dir or a multirun job dir, since the
+                       # default run dir is time-stamped), else start one there. null refuses a directory
+                       # holding a run. (A run dir literally named auto: resume=./auto)
 sweep:                 # per-seed values, vmapped in one program (agents/sweep.py): null = not swept,
                        # else a list of train.num_seeds values, e.g. sweep.n_sampled_goal=[4,4,0,0]
   n_sampled_goal: null # HER relabels per real transition; 0 = no relabeling (no HER) for that seed

@@ -101,7 +101,7 @@ def test_wandb_offline_logging(tmp_path, monkeypatch):
 def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     """Seeds at 48/50/46/45/61 of 100 average exactly 50%, but their float32 rates sum to
     0.49999999 in float64: the run's summary.json and the plot table must both count it as 50%
-    (session 4's TQC run had them one evaluation apart)."""
+    (session 4's TQC run had them three evaluations apart: 153,984 vs 159,936 steps)."""
     import numpy as np
 
     from agents.plot import _reach

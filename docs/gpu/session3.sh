@@ -33,8 +33,8 @@ case "${1:-}" in
   noise)
     bash docs/gpu/table2.sh sac_noise algo=sac $T1 train.num_seeds=10 \
       'sweep.exploration_noise=[0,0,0,0,0,0.2,0.2,0.2,0.2,0.2]' ;;
-  sac_lag)  # why SAC lags TQC (docs/RESULTS.md): 2e5 steps each at Table 1 settings (SAC 28.6%, TQC
-            # 55.6% there), ~200 s each with compile on an H100 (estimate from the Table 2 rates)
+  sac_lag)  # why SAC lags TQC (docs/RESULTS.md): 2e5 steps each at Table 1 settings (the Table 2
+            # runs: SAC 25.4%, TQC 57.0% at 201,600), ~200 s each with compile on an H100 (estimate from the Table 2 rates)
     bash docs/gpu/table2.sh sac_noise6 algo=sac $T1 train.num_seeds=6 train.total_env_steps=200000 \
       'sweep.exploration_noise=[0,0,0,0.2,0.2,0.2]'
     bash docs/gpu/table2.sh sac_1critic algo=sac $T1 train.num_seeds=3 train.total_env_steps=200000 agent.n_critics=1
