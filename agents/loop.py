@@ -122,25 +122,20 @@ def make_update(cfg: LoopConfig, env_cfg, agent, n_updates: int) -> Callable:
         a, m = agent.update(a, batch, k_upd)
         return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
-    def update_mean(agent_state, buf, key, relabel_prob):
+    def scan(fn, a, keys):
+        return jax.lax.scan(fn, a, keys, unroll=max(1, min(cfg.update_unroll, keys.shape[0])))
+
+    def update(agent_state, buf, key, relabel_prob):
         cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
-        unroll = max(1, min(cfg.update_unroll, n_updates))
-        agent_state, m = jax.lax.scan(lambda a, k: step(a, k, buf, relabel_prob, cdf), agent_state,
-                                      jax.random.split(key, n_updates), unroll=unroll)
-        return agent_state, jax.tree.map(jnp.mean, m)
-
-    def update_last(agent_state, buf, key, relabel_prob):
-        cdf = rb.row_cdf(buf)
         keys = jax.random.split(key, n_updates)
-        if n_updates > 1:
-            def body(a, k):
-                return step(a, k, buf, relabel_prob, cdf)[0], None  # metrics unused: traced away
-
-            unroll = max(1, min(cfg.update_unroll, n_updates - 1))
-            agent_state, _ = jax.lax.scan(body, agent_state, keys[:-1], unroll=unroll)
+        if cfg.update_metrics == "mean":
+            agent_state, m = scan(lambda a, k: step(a, k, buf, relabel_prob, cdf), agent_state, keys)
+            return agent_state, jax.tree.map(jnp.mean, m)
+        if n_updates > 1:  # "last": metrics unused in these n-1 steps, so traced away
+            agent_state, _ = scan(lambda a, k: (step(a, k, buf, relabel_prob, cdf)[0], None), agent_state, keys[:-1])
         return step(agent_state, keys[-1], buf, relabel_prob, cdf)
 
-    return update_last if cfg.update_metrics == "last" else update_mean
+    return update
 
 
 def make_train(cfg: LoopConfig, env, agent) -> Trainer:
