@@ -38,20 +38,25 @@ def _state_template(cfg, env):
     return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
 
 
-def load_agent(run_dir: str, env=None):
+def load_agent(run_dir: str):
     """(RunConfig, agent state with a leading seed axis, env steps per seed) of the latest checkpoint,
     on this machine's first device, whatever devices the run trained on: a data-parallel run's
-    replicated parameters are taken from its first device and its env steps summed over devices.
-    `env`: the run's env if the caller has built it already (a push build settles MuJoCo for ~2 s)."""
-    import jax
-    import jax.numpy as jnp
-
-    from agents.checkpoint import Checkpointer
+    replicated parameters are taken from its first device and its env steps summed over devices."""
     from agents.run_config import load_run_config
     from mjx_push import make_env
 
     cfg = load_run_config(run_dir)
-    env = make_env(cfg.env) if env is None else env
+    return (cfg, *_restore_agent(run_dir, cfg, make_env(cfg.env)))
+
+
+def _restore_agent(run_dir: str, cfg, env):
+    """load_agent's (agent state, env steps) for a run whose config and env are built already
+    (a push env build settles MuJoCo for ~2 s, so a caller that needs the env builds it once)."""
+    import jax
+    import jax.numpy as jnp
+
+    from agents.checkpoint import Checkpointer
+
     ck = Checkpointer(run_dir, cfg.checkpoint)
     try:
         if ck.latest() is None:
@@ -60,8 +65,8 @@ def load_agent(run_dir: str, env=None):
     finally:
         ck.close()
     if cfg.train.num_devices == 1:
-        return cfg, agent, env_steps
-    return cfg, jax.tree.map(lambda x: x[0], agent), jnp.sum(env_steps, axis=0)
+        return agent, env_steps
+    return jax.tree.map(lambda x: x[0], agent), jnp.sum(env_steps, axis=0)
 
 
 def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
@@ -73,8 +78,9 @@ def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
     from agents.run_config import load_run_config
     from mjx_push import make_env
 
-    env = make_env(load_run_config(run_dir).env)
-    cfg, agent_state, env_steps = load_agent(run_dir, env)
+    cfg = load_run_config(run_dir)
+    env = make_env(cfg.env)
+    agent_state, env_steps = _restore_agent(run_dir, cfg, env)
     train_cfg = dataclasses.replace(cfg.train, eval_episodes=episodes, num_devices=1)
     trainer = make_train(train_cfg, env, make_agent(cfg.agent))
     keys = jax.random.split(jax.random.PRNGKey(seed), cfg.train.num_seeds)
