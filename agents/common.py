@@ -17,11 +17,17 @@ METRIC_KEYS = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "ta
                "log_prob", "critic_grad_norm", "actor_grad_norm")
 
 
-def make_optimizer(lr: float, max_grad_norm) -> optax.GradientTransformation:
-    """Adam(lr), preceded by a global-norm clip when max_grad_norm is not None."""
-    if max_grad_norm is None:
-        return optax.adam(lr)
-    return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.adam(lr))
+def make_optimizer(lr, cfg: AgentConfig) -> optax.GradientTransformation:
+    """Adam(lr), preceded by a global-norm clip when cfg.max_grad_norm is not None.
+
+    cfg.flat_optimizer: run the optimizer on all parameters concatenated into one vector
+    (optax.flatten), so that its element-wise maths is a few large kernels instead of a few per
+    parameter array; the same numbers up to float rounding, a different opt_state layout.
+    """
+    opt = optax.adam(lr)
+    if cfg.max_grad_norm is not None:
+        opt = optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), opt)
+    return optax.flatten(opt) if cfg.flat_optimizer else opt
 
 
 def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):

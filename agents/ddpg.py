@@ -52,8 +52,8 @@ def init(key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
         critic_params=critic_params,
         target_actor_params=common.copy_tree(actor_params),
         target_critic_params=common.copy_tree(critic_params),
-        actor_opt_state=common.make_optimizer(cfg.actor_lr, cfg.max_grad_norm).init(actor_params),
-        critic_opt_state=common.make_optimizer(cfg.critic_lr, cfg.max_grad_norm).init(critic_params),
+        actor_opt_state=common.make_optimizer(cfg.actor_lr, cfg).init(actor_params),
+        critic_opt_state=common.make_optimizer(cfg.critic_lr, cfg).init(critic_params),
         log_alpha=None,
         alpha_opt_state=None,
         normalizer=normalizer.init(spec.obs_size),
@@ -96,7 +96,7 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
 
     (c_loss, q), c_grads = jax.value_and_grad(critic_loss_fn, has_aux=True)(state.critic_params)
     hp = state.hparams
-    critic_opt = common.make_optimizer(hp["critic_lr"], cfg.max_grad_norm)
+    critic_opt = common.make_optimizer(hp["critic_lr"], cfg)
     critic_params, critic_opt_state = common.apply_gradients(
         critic_opt, state.critic_params, state.critic_opt_state, c_grads, cfg.axis_name)
 
@@ -105,7 +105,7 @@ def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfi
         return actor_loss(critic.apply(critic_params, obs, actor.apply(params, obs))[0])
 
     a_loss, a_grads = jax.value_and_grad(actor_loss_fn)(state.actor_params)
-    actor_opt = common.make_optimizer(hp["actor_lr"], cfg.max_grad_norm)
+    actor_opt = common.make_optimizer(hp["actor_lr"], cfg)
     actor_params, actor_opt_state = common.apply_gradients(
         actor_opt, state.actor_params, state.actor_opt_state, a_grads, cfg.axis_name)
     if cfg.policy_delay > 1:

@@ -69,8 +69,8 @@ def stochastic_init(key: jax.Array, spec: Spec, cfg: AgentConfig, n_quantiles: O
         critic_params=critic_params,
         target_actor_params=None,
         target_critic_params=common.copy_tree(critic_params),
-        actor_opt_state=common.make_optimizer(cfg.actor_lr, cfg.max_grad_norm).init(actor_params),
-        critic_opt_state=common.make_optimizer(cfg.critic_lr, cfg.max_grad_norm).init(critic_params),
+        actor_opt_state=common.make_optimizer(cfg.actor_lr, cfg).init(actor_params),
+        critic_opt_state=common.make_optimizer(cfg.critic_lr, cfg).init(critic_params),
         log_alpha=log_alpha,
         alpha_opt_state=optax.adam(cfg.alpha_lr).init(log_alpha),
         normalizer=normalizer.init(spec.obs_size),
@@ -129,7 +129,7 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
 
     (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
     hp = state.hparams
-    critic_opt = common.make_optimizer(hp["critic_lr"], cfg.max_grad_norm)
+    critic_opt = common.make_optimizer(hp["critic_lr"], cfg)
     critic_params, critic_opt_state = common.apply_gradients(
         critic_opt, state.critic_params, state.critic_opt_state, c_grads, cfg.axis_name)
 
@@ -140,7 +140,7 @@ def stochastic_update(state: AgentState, batch: Transition, key: jax.Array, cfg:
         return actor_loss_fn(critic.apply(critic_params, obs, action), log_prob, alpha), log_prob
 
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
-    actor_opt = common.make_optimizer(hp["actor_lr"], cfg.max_grad_norm)
+    actor_opt = common.make_optimizer(hp["actor_lr"], cfg)
     actor_params, actor_opt_state = common.apply_gradients(
         actor_opt, state.actor_params, state.actor_opt_state, a_grads, cfg.axis_name)
 

@@ -87,6 +87,7 @@ class AgentConfig:
     norm_clip: float = 5.0  # normalised inputs clipped to +-norm_clip (std units)
     norm_eps: float = 0.01  # floor on the running std, input units
     max_grad_norm: Optional[float] = None  # global-norm gradient clip per optimizer; None = off
+    flat_optimizer: bool = False  # Adam over all parameters as one flat vector (fewer GPU kernels)
     policy_delay: int = 1  # critic updates per actor (and alpha) update
     log_std_min: float = -20.0  # lower clip of the SAC/TQC actor log std (SB3 convention)
     log_std_max: float = 2.0  # upper clip of the SAC/TQC actor log std
@@ -138,8 +139,9 @@ def validate_agent_config(cfg: AgentConfig) -> None:
     if not (_is_int(cfg.top_quantiles_to_drop) and 0 <= cfg.top_quantiles_to_drop < cfg.n_quantiles):
         _fail("top_quantiles_to_drop", cfg.top_quantiles_to_drop,
               f"it must be an integer in [0, n_quantiles - 1] = [0, {cfg.n_quantiles - 1}]")
-    if not isinstance(cfg.normalize_obs, bool):
-        _fail("normalize_obs", cfg.normalize_obs, "it must be true or false")
+    for name in ("normalize_obs", "flat_optimizer"):
+        if not isinstance(getattr(cfg, name), bool):
+            _fail(name, getattr(cfg, name), "it must be true or false")
     if cfg.max_grad_norm is not None and not (_is_num(cfg.max_grad_norm) and cfg.max_grad_norm > 0):
         _fail("max_grad_norm", cfg.max_grad_norm, "it must be null (off) or a finite number > 0")
     if not (_is_int(cfg.policy_delay) and cfg.policy_delay >= 1):

@@ -28,6 +28,15 @@ sweep:                 # per-seed values, vmapped in one program (agents/sweep.p
   tau: null
   exploration_noise: null  # Gaussian action noise added to training actions
 
+agent:                 # settings every algorithm reads; configs/algo/<algo>.yaml sets the rest (agents/types.py)
+  max_grad_norm: null  # global-norm gradient clip per optimizer; null = off
+  policy_delay: 1      # critic updates per actor (and alpha) update
+  normalize_obs: true  # normalise agent inputs with running mean/std
+  obs_clip: 200.0      # raw inputs clipped to +-obs_clip before statistics and normalisation
+  norm_clip: 5.0       # normalised inputs clipped to +-norm_clip (std units)
+  norm_eps: 0.01       # floor on the running std, input units
+  flat_optimizer: false  # Adam over all parameters as one flat vector (speed only; checkpoints not interchangeable)
+
 checkpoint:
   every_chunks: 10     # save after every N chunks (evaluations) and at the end; 0 = only at the end
   keep: 3              # checkpoints kept

@@ -318,6 +318,29 @@ def test_policy_delay_and_no_normalization():
     assert float(s2.normalizer.count) == 0.0  # normalize_obs=False skips the statistics
 
 
+@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("max_grad_norm", [None, 0.5])
+def test_flat_optimizer_takes_the_same_steps(algo, max_grad_norm):
+    """agent.flat_optimizer=true (one Adam over the concatenated parameters) reaches the same
+    parameters as per-array Adam, clip included; only the opt_state layout differs."""
+    states = {}
+    for flat in (False, True):
+        agent = agents.make_agent(tiny_cfg(algo, flat_optimizer=flat, max_grad_norm=max_grad_norm))
+        s = jax.jit(lambda k: agent.init(k, SPEC))(jax.random.key(0))
+        update = jax.jit(agent.update)
+        for i in range(3):
+            s, _ = update(s, make_batch(i), jax.random.key(10 + i))
+        states[flat] = s
+    for name in ("actor_params", "critic_params"):
+        a, b = getattr(states[False], name), getattr(states[True], name)
+        assert jax.tree.structure(a) == jax.tree.structure(b)
+        for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+            np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-4, atol=1e-5)
+    # the flat state holds one vector per moment, not one per parameter array
+    n_leaves = lambda t: len(jax.tree.leaves(t))
+    assert n_leaves(states[True].critic_opt_state) < n_leaves(states[False].critic_opt_state)
+
+
 # ----------------------------------------------------------------------------- config
 
 
@@ -325,6 +348,7 @@ def test_policy_delay_and_no_normalization():
     ("algo", "ppo"), ("hidden_sizes", ()), ("hidden_sizes", (8, 0)), ("gamma", 1.5), ("tau", 0.0),
     ("actor_lr", -1e-3), ("alpha_lr", 0.0), ("n_critics", 0), ("top_quantiles_to_drop", 25),
     ("policy_delay", 0), ("log_std_max", -30.0), ("max_grad_norm", 0.0), ("normalize_obs", "yes"),
+    ("flat_optimizer", 1),
     ("target_entropy", float("nan")), ("exploration_noise", -0.1), ("norm_eps", 0.0),
 ])
 def test_bad_config_raises_naming_field(field, value):

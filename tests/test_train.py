@@ -245,3 +245,25 @@ def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
         summary = json.load(open(os.path.join(sweep, r, "summary.json")))
         assert summary["complete"] and summary["env_steps"] >= 800
         assert json.load(open(os.path.join(sweep, r, "config.json")))["seed"] == seed
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
+def test_every_agent_setting_the_algorithm_reads_can_be_overridden(algo):
+    """Each AgentConfig field the algorithm uses is in the composed config, so that
+    `python train.py agent.<key>=...` works without Hydra's `+` (runner's advice to set
+    agent.max_grad_norm once named a key the CLI refused); keys the algorithm ignores are left out."""
+    import dataclasses
+
+    from hydra import compose, initialize_config_dir
+
+    from agents.types import AgentConfig
+
+    sac_only = {"alpha_lr", "init_alpha", "target_entropy", "n_critics", "log_std_min", "log_std_max"}
+    unused = {"axis_name"} | {"ddpg": sac_only | {"n_quantiles", "top_quantiles_to_drop", "huber_kappa"},
+                              "sac": {"n_quantiles", "top_quantiles_to_drop", "huber_kappa"}, "tqc": set()}[algo]
+    with initialize_config_dir(config_dir=os.path.join(ROOT, "configs"), version_base=None):
+        cfg = compose("config", overrides=[f"algo={algo}", "agent.max_grad_norm=1.0", "agent.flat_optimizer=true"])
+    fields = {f.name for f in dataclasses.fields(AgentConfig)}
+    assert set(cfg.agent) == fields - unused
+    built = build_config({k: v for k, v in dict(cfg).items() if k in ("env", "agent", "train")})
+    assert built.agent.max_grad_norm == 1.0 and built.agent.flat_optimizer

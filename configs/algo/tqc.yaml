@@ -13,3 +13,6 @@ top_quantiles_to_drop: 2       # dropped per critic from the pooled target atoms
 init_alpha: 1.0                # initial entropy coefficient (auto-tuned)
 target_entropy: null           # null -> -action_dim
 exploration_noise: 0.0         # Gaussian action noise added to training actions
+log_std_min: -20.0             # lower clip of the actor's log std
+log_std_max: 2.0               # upper clip of the actor's log std
+huber_kappa: 1.0               # quantile Huber threshold, return units
