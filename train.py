@@ -9,6 +9,9 @@
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
 import sys
 
 from mjx_push import xla_flags
@@ -20,15 +23,25 @@ from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
 
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
+
+
 def _what_to_run(cfg: DictConfig, resume):
     """(RunConfig, run dir, resuming) for resume=null (a new run; refused in a directory that already
-    holds one, so nothing is overwritten), resume=<run dir> (continue that run with its own config)
-    and resume=auto (continue the run in this job's own directory if there is one, e.g. after a
-    cluster requeue, and only with the same settings; else start it there)."""
+    holds one, so nothing is overwritten), resume=<run dir> (continue that run with its own config;
+    refused when the command line also gives settings that differ from it) and resume=auto
+    (continue the run in this job's own directory if there is one, e.g. after a cluster requeue,
+    and only with the same settings; else start it there)."""
     from agents.run_config import config_differences, config_from_hydra, holds_run, load_run_config
 
     if resume and resume != "auto":
-        return load_run_config(resume), resume, True
+        stored = load_run_config(resume, key="resume")
+        diff = _given_differences(config_from_hydra(OmegaConf.to_container(cfg, resolve=True)), stored)
+        if diff:
+            raise ValueError(f"resume={resume} continues that run with its stored settings, but the command line also "
+                             f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them in "
+                             f"another directory")
+        return stored, resume, True
     run_dir = HydraConfig.get().runtime.output_dir
     given = config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
     if not holds_run(run_dir):
@@ -45,34 +58,101 @@ def _what_to_run(cfg: DictConfig, resume):
                      f"same settings), or start the new run in another directory (hydra.run.dir=...)")
 
 
+def _given_differences(given, stored) -> list:
+    """config_differences limited to the settings this command line names: its dotted keys, and
+    for algo=/env=/preset= the keys that choice sets (the rest of ``given`` is defaults)."""
+    from agents import overrides
+    from agents.run_config import config_differences
+
+    named = set()
+    for key, value in overrides.plain(HydraConfig.get().overrides.task):
+        if key == "algo":
+            named.add("agent.algo")
+        elif key == "env":
+            named.add("env.task")
+        elif key == "preset":
+            named |= overrides.keys_set_by(os.path.join(CONFIG_DIR, "preset", f"{value}.yaml"))
+        else:
+            named.add(key)
+    return [d for d in config_differences(given, stored) if d.split(":", 1)[0] in named]
+
+
+def _is_complete(run_dir: str) -> bool:
+    try:
+        with open(os.path.join(run_dir, "summary.json")) as f:
+            return bool(json.load(f).get("complete"))
+    except (OSError, ValueError):
+        return False
+
+
+def _remove_if_empty(path: str) -> None:
+    """Remove a run directory Hydra made for this command when nothing but its own records
+    (.hydra/, train.log) went into it (a refused config, or resume=<another dir>)."""
+    from agents.run_config import holds_run
+
+    if os.path.isdir(path) and not holds_run(path) and set(os.listdir(path)) <= {".hydra", "train.log"}:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+class _Tee:
+    """Progress to the terminal and, appended, to <run dir>/train.log."""
+
+    def __init__(self, stream, path: str):
+        self.stream, self.file = stream, open(path, "a")
+
+    def write(self, s):
+        self.stream.write(s)
+        self.file.write(s)
+
+    def flush(self):
+        self.stream.flush()
+        self.file.flush()
+
+
 @hydra.main(config_path="configs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     from agents.run_config import resolve_devices
 
     resume = cfg.get("resume")
+    hydra_dir = HydraConfig.get().runtime.output_dir
     try:
         run_cfg, run_dir, resuming = _what_to_run(cfg, resume)
         resolve_devices(run_cfg.train)  # device count and divisibility, before any compile
     except ValueError as e:  # before any compile
+        _remove_if_empty(hydra_dir)
         print(f"config error: {e}", file=sys.stderr)
         sys.exit(2)
+    if os.path.abspath(run_dir) != os.path.abspath(hydra_dir):
+        _remove_if_empty(hydra_dir)  # resume=<dir>: the run's own directory gets the records
+    if resuming and _is_complete(run_dir):
+        print(f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)", flush=True)
+        return
     from agents.runner import run
 
     print(f"run directory: {run_dir}", flush=True)
-    summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=resuming,
-                  wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)
+    os.makedirs(run_dir, exist_ok=True)
+    stream = _Tee(sys.stdout, os.path.join(run_dir, "train.log"))
+    try:
+        summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=resuming,
+                      stream=stream, wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)
+    except KeyboardInterrupt:  # Ctrl-C before training started (compile, prefill): nothing to save yet
+        print(f"interrupted before the first chunk; nothing was trained. Start again with the same command"
+              f"{'' if not resuming else f' (resume={run_dir} continues from its last checkpoint)'}.",
+              file=sys.stderr, flush=True)
+        sys.exit(130)
     if summary["final_eval_success_mean"] is None:  # no chunk ran (e.g. nothing left to resume)
-        print(f"done: nothing to train; summary in {run_dir}/summary.json", flush=True)
+        print(f"done: nothing to train; summary in {run_dir}/summary.json", file=stream, flush=True)
         return
     print(
         f"{'stopped' if summary['stopped_by'] else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "
         f"after {summary['env_steps']:,} env steps in {summary['wall_s']:.0f}s; summary in {run_dir}/summary.json",
-        flush=True,
+        file=stream, flush=True,
     )
     if summary["sweep"]:
         for label, g in summary["final_eval_success_by_group"].items():
-            print(f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}", flush=True)
+            print(f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}",
+                  file=stream, flush=True)
     if summary["stopped_by"]:  # checkpointed and resumable; not finished: exit as the signal would
         import signal
 
@@ -80,4 +160,10 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    from agents.overrides import check
+
+    error = check(sys.argv[1:], CONFIG_DIR)  # misspelled keys, unknown choices: before Hydra makes a run dir
+    if error:
+        print(f"config error: {error}", file=sys.stderr)
+        sys.exit(2)
     main()

@@ -122,4 +122,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from agents import cli
+
+    sys.exit(cli.run(main))

@@ -9,6 +9,7 @@ import argparse
 import dataclasses
 import json
 import os
+import sys
 
 from mjx_push import xla_flags
 
@@ -36,6 +37,11 @@ def _state_template(cfg, env):
     dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
     lead = () if d == 1 else (d,)
     return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
+
+
+def check_seed_index(seed_index: int, num_seeds: int) -> None:
+    if not 0 <= seed_index < num_seeds:
+        raise ValueError(f"--seed-index={seed_index} is not allowed; the run has {num_seeds} seed(s) (0..{num_seeds - 1})")
 
 
 def load_agent(run_dir: str):
@@ -117,4 +123,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from agents import cli
+
+    sys.exit(cli.run(main))

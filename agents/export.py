@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 
 import jax
 import numpy as np
@@ -64,13 +65,16 @@ def main(argv=None):
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed to export")
     p.add_argument("--out", default=None, help="output file (default <run dir>/policy_s<i>.msgpack)")
     a = p.parse_args(argv)
-    from agents.evaluate import load_agent
+    from agents.evaluate import check_seed_index, load_agent
 
     cfg, agent_state, _ = load_agent(a.run_dir)
+    check_seed_index(a.seed_index, cfg.train.num_seeds)
     out = a.out or f"{a.run_dir}/policy_s{a.seed_index}.msgpack"
     export_policy(agent_state, cfg.agent, out, a.seed_index)
     print(f"wrote {out}")
 
 
 if __name__ == "__main__":
-    main()
+    from agents import cli
+
+    sys.exit(cli.run(main))

@@ -83,17 +83,21 @@ class RunLogger:
             scalars = {k: v for k, v in flat.items() if isinstance(v, (int, float)) and v is not None}
             self._wandb.log(scalars, step=int(rec.get("env_steps", 0)))
 
-    def progress(self, rec: Dict[str, Any], total: int, start: float) -> None:
+    def progress(self, rec: Dict[str, Any], total: int, start: float, start_steps: int = 0) -> None:
+        """One progress line; ``start``/``start_steps``: wall time and env steps when this process
+        began training (after compile, and after the checkpoint a resumed run continues from), so
+        the ETA is this process's rate applied to the steps left."""
         done = int(rec["env_steps"])
         frac = min(done / max(total, 1), 1.0)
         elapsed = time.time() - start
-        eta = elapsed / frac * (1 - frac) if frac > 0 else float("nan")
+        rate = (done - start_steps) / elapsed if elapsed > 0 else 0.0
+        eta = max(total - done, 0) / rate if rate > 0 else float("nan")
         width = 20
         bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
         msg = (
             f"[{bar}] {done:>9,}/{total:,} env steps | eval success {rec['eval_success_mean']:.3f}"
             f" | train success {rec['train_success_mean']:.3f} | {rec['env_steps_per_s']:,.0f} env steps/s"
-            f" | {elapsed:6.0f}s elapsed, ETA {_fmt(eta)}"
+            f" | {elapsed:6.0f}s training, ETA {_fmt(eta)}"
         )
         print(msg, file=self.stream, flush=True)
 

@@ -14,6 +14,7 @@ import argparse
 import gzip
 import json
 import os
+import sys
 from collections import defaultdict
 
 import numpy as np
@@ -22,6 +23,8 @@ import numpy as np
 def read_metrics(run_dir: str):
     """The records of a run's metrics.jsonl (or metrics.jsonl.gz)."""
     path = os.path.join(run_dir, "metrics.jsonl")
+    if not os.path.exists(path) and not os.path.exists(path + ".gz"):
+        raise FileNotFoundError(f"{run_dir!r} holds no metrics.jsonl(.gz): it is not a run directory")
     f = open(path) if os.path.exists(path) else gzip.open(path + ".gz", "rt")
     with f:
         return [json.loads(l) for l in f if l.strip()]
@@ -118,7 +121,21 @@ def table(pooled) -> str:
     return "\n".join(lines)
 
 
-def plot(pooled, out: str, title: str = "FrankaPush, sparse reward + HER") -> None:
+TASK_NAMES = {"push": "FrankaPush", "slide": "FrankaSlide", "pick_and_place": "FrankaPickAndPlace",
+              "point": "PointReach"}
+
+
+def run_task(run_dir: str) -> str:
+    """The env.task a run directory trained on."""
+    with open(os.path.join(run_dir, "config.json")) as f:
+        return json.load(f)["env"]["task"]
+
+
+def default_title(tasks) -> str:
+    return ", ".join(TASK_NAMES.get(t, t) for t in dict.fromkeys(tasks)) + ", sparse reward + HER"
+
+
+def plot(pooled, out: str, title: str = default_title(["push"])) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -127,7 +144,7 @@ def plot(pooled, out: str, title: str = "FrankaPush, sparse reward + HER") -> No
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     for label, (steps, succ, _) in pooled.items():
         mean, std = succ.mean(1), succ.std(1)
-        (line,) = ax.plot(steps, mean, label=f"{label} ({succ.shape[1]} seeds)")
+        (line,) = ax.plot(steps, mean, label=f"{label} ({succ.shape[1]} seed{'s' if succ.shape[1] > 1 else ''})")
         ax.fill_between(steps, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1), color=line.get_color(), alpha=0.25)
         ax.fill_between(steps, succ.min(1), succ.max(1), color=line.get_color(), alpha=0.08)
     ax.set_xlabel("env steps (per seed)")
@@ -146,19 +163,24 @@ def main(argv=None):
     p.add_argument("run_dirs", nargs="+")
     p.add_argument("--out", default="curves.png")
     p.add_argument("--labels", nargs="*", default=None, help="one label per run dir (default: algorithm)")
-    p.add_argument("--title", default="FrankaPush, sparse reward + HER")
+    p.add_argument("--title", default=None, help="default: the runs' tasks, e.g. 'FrankaSlide, sparse reward + HER'")
     a = p.parse_args(argv)
     per_dir = [read_run_groups(d) for d in a.run_dirs]
+    tasks = [run_task(d) for d in a.run_dirs]
+    if len(set(tasks)) > 1:  # curves of several tasks: each label says its task
+        per_dir = [[(f"{TASK_NAMES.get(t, t)} {gl}", s, x, w) for gl, s, x, w in g] for t, g in zip(tasks, per_dir)]
     if a.labels:
         if len(a.labels) != len(per_dir):
             p.error(f"--labels has {len(a.labels)} entries; it needs one per run dir ({len(per_dir)})")
         per_dir = [[(l if len(g) == 1 else f"{l} {gl}", s, x, w) for gl, s, x, w in g] for l, g in zip(a.labels, per_dir)]
     runs = [r for g in per_dir for r in g]
     pooled = pool(runs)
-    plot(pooled, a.out, a.title)
+    plot(pooled, a.out, a.title or default_title(tasks))
     print(table(pooled))
     print(f"wrote {a.out}")
 
 
 if __name__ == "__main__":
-    main()
+    from agents import cli
+
+    sys.exit(cli.run(main))

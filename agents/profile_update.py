@@ -186,6 +186,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
             jax.block_until_ready(m)
             wall = time.perf_counter() - t
         k = gpu_kernel_stats(d, wall)
+        res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
         if k is not None:
             res.update({"kernels_per_step": k["kernels"] / steps, "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
                         "busy_fraction": k["busy_fraction"], "top_kernels_ms": k["top"]})
@@ -226,6 +227,8 @@ def main(argv=None):
                       f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | {r.get('kernels_per_step', float('nan')):.0f} | "
                       f"{r.get('kernel_us_per_step', float('nan')):.0f} | {r.get('busy_fraction', float('nan')):.2f} | "
                       f"{r['compile_s']} |", flush=True)
+                if "trace_dir" in r:
+                    print(f"#   trace: {r['trace_dir']}", flush=True)
                 if a.json:
                     with open(a.json, "a") as f:
                         f.write(json.dumps(r) + "\n")

@@ -145,14 +145,15 @@ def config_from_hydra(d: Mapping[str, Any]) -> RunConfig:
     return build_config({k: v for k, v in d.items() if k not in HOST_KEYS})
 
 
-def load_run_config(run_dir: str) -> RunConfig:
-    """The validated config a run directory was started with (its config.json)."""
+def load_run_config(run_dir: str, key: str = "run_dir") -> RunConfig:
+    """The validated config a run directory was started with (its config.json); ``key`` names the
+    argument that gave the directory in the error for one that holds no run."""
     import json
     import os
 
     path = os.path.join(run_dir, "config.json")
     if not os.path.exists(path):
-        raise ValueError(f"resume={run_dir!r} is not allowed; it must be a run directory holding config.json")
+        raise ValueError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
     with open(path) as f:
         return build_config(json.load(f))
 

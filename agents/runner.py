@@ -159,22 +159,36 @@ def _mark_first(first: Dict[str, Any], success_mean: float, rec: Dict[str, Any])
             first[key] = {"env_steps": rec["env_steps"], "wall_s": rec["wall_s"]}
 
 
+def _rounding_note(tc, steps_per_chunk: int) -> str:
+    """Says so when a chunk (the steps between evaluations) is not train.eval_every long: it is a
+    whole number of vector steps of num_envs envs each (and of episodes' update pattern)."""
+    if steps_per_chunk == tc.eval_every:
+        return ""
+    return f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"
+
+
+def _eval_keys(eval_base, chunk: int, num_seeds: int):
+    """The evaluation keys of chunk ``chunk``, one per seed."""
+    return jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, chunk), s))(jnp.arange(num_seeds))
+
+
 def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk, eval_base,
                   t_start, t_train, wall_offset, stop_after_chunks, stopper):
     """Chunks start_chunk..n_chunks-1: train, evaluate, log, check, checkpoint. Returns (last, rec)."""
     tc = cfg.train
     rec: Dict[str, Any] = {}
     last = start_chunk
+    steps0 = None  # env steps before this process's first chunk, for the ETA
     for i in range(start_chunk, n_chunks):
         tc0 = time.time()
         ts, m = chunk(ts)
-        eval_keys = jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, i), s))(jnp.arange(tc.num_seeds))
-        ev = fns["evaluate"](ts.agent, eval_keys)
+        ev = fns["evaluate"](ts.agent, _eval_keys(eval_base, i, tc.num_seeds))
         _wait_ready((m, ev))  # lets a signal's handler speak while the chunk runs
         m = jax.device_get({**m, **ev})
         now = time.time()
         rec = {"chunk": i + 1, **_summarise(m)}
         rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
+        steps0 = rec["env_steps"] - steps_per_chunk if steps0 is None else steps0
         rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
         rec["wall_s"] = wall_offset + now - t_start
         rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
@@ -196,7 +210,7 @@ def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, 
                 f"(chunk {ckpt.latest()}). Lower the learning rates or set agent.max_grad_norm, then resume "
                 f"from it with resume=<run dir>."
             )
-        log.progress(rec, tc.total_env_steps, t_train)
+        log.progress(rec, tc.total_env_steps, t_train, steps0)
         last = i + 1
         stop = (stop_after_chunks is not None and last >= stop_after_chunks) or stopper.signum is not None
         if ckpt.should_save(last, last == n_chunks or stop):
@@ -250,6 +264,8 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
     eval_base = jax.random.PRNGKey(cfg.seed + 1_000_003)
 
     t0 = time.time()
+    print(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...",
+          file=log.stream, flush=True)
     ts = fns["init"](seed_keys(cfg.seed, tc.num_seeds))
     ts = fns["prefill"](ts)
     start_chunk, first, wall_offset = 0, {}, 0.0
@@ -262,11 +278,15 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
         log.truncate(0)
         print(f"no checkpoint in {run_dir}: starting from scratch", file=log.stream, flush=True)
     chunk = fns["chunk"].lower(ts).compile()
+    # evaluation compiled here too, so that neither the first chunk's rate nor its ETA holds a compile
+    evaluate = fns["evaluate"].lower(ts.agent, _eval_keys(eval_base, 0, tc.num_seeds)).compile()
+    fns = {**fns, "evaluate": evaluate}
     jax.block_until_ready(ts)
     compile_s = time.time() - t0
     print(
         f"[{cfg.agent.algo}] {cfg.env.task}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
-        f"{steps_per_chunk} env steps; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}",
+        f"{steps_per_chunk} env steps{_rounding_note(tc, steps_per_chunk)}; compile+prefill {compile_s:.1f}s on "
+        f"{jax.devices()[0].platform}",
         file=log.stream,
         flush=True,
     )

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 # The GL backend must be chosen before anything imports mujoco.
 from mjx_push import render as _render  # noqa: F401  (sets MUJOCO_GL)
@@ -65,12 +66,10 @@ def load_checkpoint_policy(run_dir: str, seed_index: int = 0):
     import jax
 
     from agents import make_agent
-    from agents.evaluate import load_agent
+    from agents.evaluate import check_seed_index, load_agent
 
     cfg, agent_state, _ = load_agent(run_dir)
-    n = cfg.train.num_seeds
-    if not 0 <= seed_index < n:
-        raise ValueError(f"--seed-index={seed_index} is not allowed; the run has {n} seeds (0..{n - 1})")
+    check_seed_index(seed_index, cfg.train.num_seeds)
     agent = make_agent(cfg.agent)
     state = jax.tree.map(lambda x: x[seed_index], agent_state)
     key = jax.random.PRNGKey(0)
@@ -156,4 +155,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from agents import cli
+
+    sys.exit(cli.run(main))

@@ -64,6 +64,6 @@ hydra:
     dir: ${out_dir}/${now:%Y-%m-%d_%H-%M-%S}_${agent.algo}_${env.task}_s${seed}
   sweep:
     dir: ${out_dir}/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${agent.algo}_s${seed}
+    subdir: ${hydra.job.num}_${agent.algo}_${env.task}_s${seed}
   job:
     chdir: false

@@ -503,3 +503,16 @@ def test_same_seed_bit_identical_on_cpu_and_seeds_differ(tmp_path):
     ra, rb_, rc = _stable(a), _stable(b), _stable(c)
     assert len(ra) == 3 and ra == rb_  # every float compared exactly (JSON keeps full precision)
     assert [r["critic_loss"] for r in ra] != [r["critic_loss"] for r in rc]
+
+
+def test_ctrl_c_while_compiling_exits_cleanly(tmp_path):
+    """Ctrl-C before the first chunk (compile, prefill) has nothing to checkpoint: one line that says
+    so and how to start again, exit code 130, no traceback."""
+    log = tmp_path / "int.log"
+    p = _popen(["env=point", "preset=cpu_smoke", "tensorboard=false", f"hydra.run.dir={tmp_path / 'run'}"], log)
+    _wait_for(lambda: "compiling and prefilling" in open(log).read(), p, 300, "the compile message")
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=120)
+    text = open(log).read()
+    assert p.returncode == 130, text[-3000:]
+    assert "interrupted before the first chunk; nothing was trained" in text and "Traceback" not in text, text[-3000:]

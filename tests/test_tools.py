@@ -118,3 +118,39 @@ def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     assert _reach(steps, wall, np.asarray([0.474, mean64]), 0.5) == "153,984 (202 s)"
     assert _reach(steps, wall, np.asarray([0.474, mean32]), 0.5) == "153,984 (202 s)"
     assert _reach(steps, wall, np.asarray([0.474, 0.499]), 0.5) == "not reached"  # a real miss stays a miss
+
+
+@pytest.mark.parametrize("tool,args,message", [
+    ("evaluate", ["{missing}"], "run_dir='{missing}' is not allowed; it must be a run directory holding config.json"),
+    ("export", ["{run}", "--seed-index", "2"], "--seed-index=2 is not allowed; the run has 2 seed(s) (0..1)"),
+    ("plot", ["{missing}"], "holds no metrics.jsonl(.gz): it is not a run directory"),
+])
+def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args, message, run_dir, tmp_path, capsys):
+    import importlib
+
+    from agents import cli
+
+    fill = lambda s: s.format(missing=str(tmp_path / "nothing"), run=run_dir)
+    main = importlib.import_module(f"agents.{tool}").main
+    assert cli.run(main, [fill(a) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and fill(message) in err and "Traceback" not in err
+
+
+def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
+    """A slide run's figure is not titled FrankaPush; runs of several tasks are told apart."""
+    import shutil
+
+    from agents import plot
+
+    other = str(tmp_path / "slide_run")
+    shutil.copytree(run_dir, other)
+    cfg = json.load(open(os.path.join(other, "config.json")))
+    cfg["env"]["task"] = "slide"
+    json.dump(cfg, open(os.path.join(other, "config.json"), "w"))
+    seen = {}
+    monkeypatch.setattr(plot, "plot", lambda pooled, out, title: seen.update(title=title, labels=list(pooled)))
+    plot.main([other, "--out", str(tmp_path / "a.png")])
+    assert seen["title"] == "FrankaSlide, sparse reward + HER"
+    plot.main([run_dir, other, "--out", str(tmp_path / "b.png")])
+    assert seen["title"].startswith("PointReach, FrankaSlide") and seen["labels"] == ["PointReach SAC", "FrankaSlide SAC"]

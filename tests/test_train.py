@@ -225,9 +225,21 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
     assert sorted(os.listdir(os.path.join(d, "checkpoints"))) == ckpts
 
-    p = _train_py(*base, "resume=auto")  # same settings: continues from the checkpoint, trains nothing again
+    p = _train_py(*base, "resume=auto")  # same settings, a finished run: nothing to train, nothing compiled
     assert p.returncode == 0, p.stdout + p.stderr
-    assert f"resumed {d} from the checkpoint after chunk {ckpts[-1]}" in p.stdout + p.stderr
+    assert "is already complete; nothing to train" in p.stdout and "compil" not in p.stdout
+    assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
+
+    # resume=<dir> with a setting that differs from the stored run is refused (it used to be
+    # silently ignored); settings equal to the stored ones are fine. Hydra's own time-stamped
+    # directory under out_dir is removed, since the run's records go to <dir>.
+    out = str(tmp_path / "out")
+    p = _train_py(f"resume={d}", "train.total_env_steps=2000", f"out_dir={out}")
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "train.total_env_steps: stored 800, given 2000" in p.stderr and "drop them" in p.stderr
+    p = _train_py(f"resume={d}", "env=point", "train.total_env_steps=800", f"out_dir={out}")
+    assert p.returncode == 0 and "already complete" in p.stdout, p.stdout + p.stderr
+    assert not os.path.exists(out) or os.listdir(out) == [], os.listdir(out)
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
 
 
@@ -267,3 +279,36 @@ def test_every_agent_setting_the_algorithm_reads_can_be_overridden(algo):
     assert set(cfg.agent) == fields - unused
     built = build_config({k: v for k, v in dict(cfg).items() if k in ("env", "agent", "train")})
     assert built.agent.max_grad_norm == 1.0 and built.agent.flat_optimizer
+
+
+@pytest.mark.parametrize("args,message", [
+    (["train.num_env=4"], "train.num_env is not a setting; did you mean train.num_envs"),
+    (["agent.actorlr=1"], "did you mean agent.actor_lr"),
+    (["agent.n_quantiles=10"], "agent.n_quantiles is read only by algo=tqc, not by algo=sac"),
+    (["-m", "algo=tqc,ddpg", "agent.alpha_lr=0.1"], "agent.alpha_lr is read only by algo=sac|tqc, not by algo=ddpg"),
+    (["algo=ppo"], "algo='ppo' is not allowed; choose one of ['ddpg', 'sac', 'tqc']"),
+    (["env=foo"], "env='foo' is not allowed; choose one of ['pick_and_place', 'point', 'push', 'slide']"),
+    (["seeds=3"], "seeds is not a setting; did you mean seed"),
+])
+def test_misspelled_overrides_are_named_before_hydra(args, message):
+    from agents.overrides import check
+
+    assert message in check(args, os.path.join(ROOT, "configs"))
+
+
+@pytest.mark.parametrize("args", [
+    ["algo=tqc", "agent.n_quantiles=10", "train.num_envs=8"], ["+agent.anything=1"], ["hydra.run.dir=x", "-m"],
+    ["--cfg", "job", "env=slide", "agent.max_grad_norm=1"], ["algo=choice(sac,tqc)"], ["preset=gpu_fast", "seed=3"],
+])
+def test_valid_overrides_pass_the_check(args):
+    from agents.overrides import check
+
+    assert check(args, os.path.join(ROOT, "configs")) is None
+
+
+def test_train_py_misspelled_key_exits_2_without_a_run_directory(tmp_path):
+    p = _train_py("train.num_env=4", f"out_dir={tmp_path}")
+    assert p.returncode == 2 and "did you mean train.num_envs" in p.stderr, p.stdout + p.stderr
+    p = _train_py("train.batch_size=-1", f"out_dir={tmp_path}")  # a bad value, found after Hydra made the dir
+    assert p.returncode == 2 and "train.batch_size" in p.stderr, p.stdout + p.stderr
+    assert os.listdir(tmp_path) == []

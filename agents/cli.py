@@ -1,0 +1,17 @@
+"""The command-line entry of the tools (agents.evaluate, export, video, plot, benchmark, ...):
+a mistake in what the user gave (a path that is not a run, a seed index the run does not have, a
+config value) is one line on stderr and exit code 2, not a traceback."""
+
+from __future__ import annotations
+
+import sys
+
+
+def run(main, argv=None) -> int:
+    """Call ``main(argv)``; its ValueError (config checks, a path that is not a run) and FileNotFoundError become
+    ``error: <message>`` and exit code 2. Returns main's exit code (0 when it returns None)."""
+    try:
+        return int(main(argv) or 0)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
