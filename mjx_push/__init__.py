@@ -1,5 +1,23 @@
 """mjx_push: goal-conditioned manipulation tasks on MJX, batched and jitted."""
 
+import contextlib as _contextlib
+import io as _io
+
+
+def _import_mjx_quietly() -> None:
+    """Import mujoco.mjx once, without the two lines it prints on every start when the optional
+    MuJoCo Warp backend is not installed ("Failed to import warp: ..."; env.impl=jax needs
+    neither). Anything else it prints is passed on."""
+    out = _io.StringIO()
+    with _contextlib.redirect_stdout(out):
+        import mujoco.mjx  # noqa: F401
+    for line in out.getvalue().splitlines():
+        if not line.startswith(("Failed to import warp:", "Failed to import mujoco_warp:")):
+            print(line)
+
+
+_import_mjx_quietly()
+
 from mjx_push.config import EnvConfig
 from mjx_push.goals import compute_reward, goal_distance, is_success
 from mjx_push.types import EnvState

@@ -312,3 +312,11 @@ def test_train_py_misspelled_key_exits_2_without_a_run_directory(tmp_path):
     p = _train_py("train.batch_size=-1", f"out_dir={tmp_path}")  # a bad value, found after Hydra made the dir
     assert p.returncode == 2 and "train.batch_size" in p.stderr, p.stdout + p.stderr
     assert os.listdir(tmp_path) == []
+
+
+def test_importing_the_env_prints_nothing():
+    """mujoco.mjx prints "Failed to import warp" on every start where the optional Warp backend is
+    missing; the package imports it quietly so a run's output starts with the run."""
+    p = subprocess.run([sys.executable, "-c", "import mjx_push.push"], cwd=ROOT, capture_output=True, text=True,
+                       env={**os.environ, "JAX_PLATFORMS": "cpu"}, timeout=120)
+    assert p.returncode == 0 and p.stdout == "", p.stdout + p.stderr
