@@ -34,16 +34,16 @@ def _what_to_run(cfg: DictConfig, resume):
     and only with the same settings; else start it there)."""
     from agents.run_config import config_differences, config_from_hydra, holds_run, load_run_config
 
+    given = config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
     if resume and resume != "auto":
         stored = load_run_config(resume, key="resume")
-        diff = _given_differences(config_from_hydra(OmegaConf.to_container(cfg, resolve=True)), stored)
+        diff = config_differences(given, stored, only=_named_settings())
         if diff:
             raise ValueError(f"resume={resume} continues that run with its stored settings, but the command line also "
                              f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them in "
                              f"another directory")
         return stored, resume, True
     run_dir = HydraConfig.get().runtime.output_dir
-    given = config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
     if not holds_run(run_dir):
         return given, run_dir, False
     if resume == "auto":
@@ -58,11 +58,10 @@ def _what_to_run(cfg: DictConfig, resume):
                      f"same settings), or start the new run in another directory (hydra.run.dir=...)")
 
 
-def _given_differences(given, stored) -> list:
-    """config_differences limited to the settings this command line names: its dotted keys, and
-    for algo=/env=/preset= the keys that choice sets (the rest of ``given`` is defaults)."""
+def _named_settings() -> set:
+    """The dotted keys of the settings this command line names: its own dotted keys, and for
+    algo=/env=/preset= the keys that choice sets (the rest of the composed config is defaults)."""
     from agents import overrides
-    from agents.run_config import config_differences
 
     named = set()
     for key, value in overrides.plain(HydraConfig.get().overrides.task):
@@ -74,7 +73,7 @@ def _given_differences(given, stored) -> list:
             named |= overrides.keys_set_by(os.path.join(CONFIG_DIR, "preset", f"{value}.yaml"))
         else:
             named.add(key)
-    return [d for d in config_differences(given, stored) if d.split(":", 1)[0] in named]
+    return named
 
 
 def _is_complete(run_dir: str) -> bool:

@@ -165,9 +165,10 @@ def holds_run(run_dir: str) -> bool:
     return os.path.exists(os.path.join(run_dir, "config.json"))
 
 
-def config_differences(given: RunConfig, stored: RunConfig) -> list:
-    """'section.key: stored X, given Y' for each setting where two run configs differ. A given
-    train.num_devices=0 ("all local devices") matches the count the stored run resolved it to."""
+def config_differences(given: RunConfig, stored: RunConfig, only=None) -> list:
+    """'section.key: stored X, given Y' for each setting where two run configs differ (of the
+    dotted keys in ``only``, when given). A given train.num_devices=0 ("all local devices")
+    matches the count the stored run resolved it to."""
 
     def flat(d, prefix=""):
         out = {}
@@ -178,7 +179,8 @@ def config_differences(given: RunConfig, stored: RunConfig) -> list:
     a, b = flat(dataclasses.asdict(given)), flat(dataclasses.asdict(stored))
     if a.get("train.num_devices") == 0:
         a["train.num_devices"] = b.get("train.num_devices")
-    return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+    keys = sorted(set(a) | set(b)) if only is None else sorted((set(a) | set(b)) & set(only))
+    return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in keys if a.get(k) != b.get(k)]
 
 
 def resolve_devices(c: LoopConfig):
