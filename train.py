@@ -126,11 +126,13 @@ def main(cfg: DictConfig) -> None:
     if resuming and _is_complete(run_dir):
         print(f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)", flush=True)
         return
+    from agents import compile_cache
     from agents.runner import run
 
     print(f"run directory: {run_dir}", flush=True)
     os.makedirs(run_dir, exist_ok=True)
     stream = _Tee(sys.stdout, os.path.join(run_dir, "train.log"))
+    compile_cache.enable(cfg.get("compile_cache"), stream=stream)
     try:
         summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=resuming,
                       stream=stream, wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)

@@ -137,7 +137,7 @@ def build_config(d: Mapping[str, Any]) -> RunConfig:
                      run_name=str(run_name or ""), sweep=sweep)
 
 
-HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume", "wandb")  # read by train.py, not part of a run
+HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume", "wandb", "compile_cache")  # read by train.py, not part of a run
 
 
 def config_from_hydra(d: Mapping[str, Any]) -> RunConfig:

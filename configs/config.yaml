@@ -9,6 +9,9 @@ seed: 0                # base PRNG seed; vmapped seed i uses fold_in(PRNGKey(see
 run_name: ""           # free-form label stored with the run
 out_dir: runs          # where run directories go
 tensorboard: true      # write TensorBoard event files under <run dir>/tb
+compile_cache: "${oc.env:MJX_PUSH_COMPILE_CACHE,'~/.cache/mjx-push/jax'}"  # JAX's persistent compilation cache:
+                       # a rerun / resume / sweep job with the same shapes reads its programs from here instead
+                       # of compiling them again (agents/compile_cache.py); null = off
 wandb:
   enabled: false       # log to Weights & Biases too (needs `pip install wandb`)
   mode: offline        # offline (files under <run dir>/wandb; `wandb sync` later) | online | disabled

@@ -1,8 +1,13 @@
 """Shared test configuration. The XLA flag must be set before JAX is imported (see xla_flags)."""
 
+import os
+
 import mjx_push.xla_flags
 
 mjx_push.xla_flags.configure()
+# train.py subprocesses compile from scratch unless a test asks for the persistent compilation cache
+# (configs/config.yaml compile_cache): no test reads programs another test or an earlier run left.
+os.environ["MJX_PUSH_COMPILE_CACHE"] = ""
 
 import dataclasses  # noqa: E402
 from typing import Any, Callable  # noqa: E402

@@ -134,10 +134,13 @@ def test_train_py_sweep_of_each_algo_writes_run_directories(tmp_path):
 
 
 def test_train_py_push_cpu_smoke(tmp_path):
-    """The main job on FrankaPush itself, with the CPU smoke preset."""
-    p = _train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path}")
+    """The main job on FrankaPush itself, with the CPU smoke preset; its compiled programs go to the
+    persistent compilation cache given (the training chunk among them)."""
+    cache = tmp_path / "xla_cache"
+    p = _train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path / 'runs'}", f"compile_cache={cache}")
     assert p.returncode == 0, p.stdout + p.stderr
-    (run_dir,) = [os.path.join(tmp_path, d) for d in os.listdir(tmp_path)]
+    assert any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), os.listdir(cache)
+    (run_dir,) = [os.path.join(tmp_path, "runs", d) for d in os.listdir(tmp_path / "runs")]
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
     assert summary["task"] == "push" and summary["complete"] and summary["env_steps"] >= 800
     assert os.listdir(os.path.join(run_dir, "checkpoints"))
@@ -320,3 +323,16 @@ def test_importing_the_env_prints_nothing():
     p = subprocess.run([sys.executable, "-c", "import mjx_push.push"], cwd=ROOT, capture_output=True, text=True,
                        env={**os.environ, "JAX_PLATFORMS": "cpu"}, timeout=120)
     assert p.returncode == 0 and p.stdout == "", p.stdout + p.stderr
+
+
+def test_an_unusable_compile_cache_warns_and_is_left_off(tmp_path, capsys):
+    from agents import compile_cache
+
+    before = jax.config.jax_compilation_cache_dir
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert compile_cache.enable(str(blocker / "cache")) is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "compile_cache=" in err and "compiling without the cache" in err
+    assert compile_cache.enable(None) is None and compile_cache.enable("") is None
+    assert jax.config.jax_compilation_cache_dir == before  # the process's JAX settings were left alone
