@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 7 experiment, planned 2026-12-14, NOT RUN YET: can the whole Table 2 (DDPG, SAC, TQC x 5
+# Issue 7 experiment (run in session 6, 2026-12-14; results in docs/BENCHMARKS.md): can the whole Table 2 (DDPG, SAC, TQC x 5
 # seeds, Table 1 settings) share one GPU as three concurrent processes?
 #
 #   bash docs/gpu/table2_mps.sh SECONDS plain mps
