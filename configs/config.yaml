@@ -38,7 +38,7 @@ agent:                 # settings every algorithm reads; configs/algo/<algo>.yam
   obs_clip: 200.0      # raw inputs clipped to +-obs_clip before statistics and normalisation
   norm_clip: 5.0       # normalised inputs clipped to +-norm_clip (std units)
   norm_eps: 0.01       # floor on the running std, input units
-  flat_optimizer: false  # Adam over all parameters as one flat vector (speed only; checkpoints not interchangeable)
+  flat_optimizer: false  # Adam over all parameters as one flat vector: CPU +5%, H100 3-5% slower; checkpoints not interchangeable
 
 checkpoint:
   every_chunks: 10     # save after every N chunks (evaluations) and at the end; 0 = only at the end
