@@ -15,6 +15,7 @@ import os
 import sys
 import time
 
+from agents.errors import UsageError
 from mjx_push import xla_flags
 
 xla_flags.configure()
@@ -35,7 +36,10 @@ CONFIGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 def load_config(overrides):
     with initialize_config_dir(config_dir=CONFIGS, version_base="1.3"):
         cfg = compose(config_name="config", overrides=list(overrides))
-    return config_from_hydra(OmegaConf.to_container(cfg, resolve=False))
+    try:
+        return config_from_hydra(OmegaConf.to_container(cfg, resolve=False))
+    except ValueError as e:  # a bad value among the overrides
+        raise UsageError(str(e)) from e
 
 
 def _time(f, *args, reps):

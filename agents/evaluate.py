@@ -11,6 +11,7 @@ import json
 import os
 import sys
 
+from agents.errors import UsageError
 from mjx_push import xla_flags
 
 
@@ -27,7 +28,7 @@ def _state_template(cfg, env):
 
     d = cfg.train.num_devices
     if d == 0:
-        raise ValueError("train.num_devices=0 in the run's config.json (runs from before 2026-12-14 did not store "
+        raise UsageError("train.num_devices=0 in the run's config.json (runs from before 2026-12-14 did not store "
                          "the device count they used): set it there to that count")
     local = cfg.train if d == 1 else local_config(cfg.train, d)
     agent_cfg = cfg.agent if d == 1 else dataclasses.replace(cfg.agent, axis_name=AXIS)
@@ -41,7 +42,7 @@ def _state_template(cfg, env):
 
 def check_seed_index(seed_index: int, num_seeds: int) -> None:
     if not 0 <= seed_index < num_seeds:
-        raise ValueError(f"--seed-index={seed_index} is not allowed; the run has {num_seeds} seed(s) (0..{num_seeds - 1})")
+        raise UsageError(f"--seed-index={seed_index} is not allowed; the run has {num_seeds} seed(s) (0..{num_seeds - 1})")
 
 
 def load_agent(run_dir: str):
@@ -66,7 +67,7 @@ def _restore_agent(run_dir: str, cfg, env):
     ck = Checkpointer(run_dir, cfg.checkpoint)
     try:
         if ck.latest() is None:
-            raise ValueError(f"{run_dir} has no checkpoint under {ck.dir}")
+            raise UsageError(f"{run_dir} has no checkpoint under {ck.dir}")
         agent, env_steps = ck.restore_agent(_state_template(cfg, env))
     finally:
         ck.close()

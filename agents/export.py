@@ -16,6 +16,7 @@ import numpy as np
 from flax import serialization
 
 from agents import make_agent
+from agents.errors import UsageError
 from agents.types import AgentConfig, Spec
 
 FORMAT = "mjx-push-policy-v1"
@@ -43,7 +44,7 @@ def load_policy(path: str):
     with open(path, "rb") as f:
         payload = serialization.msgpack_restore(f.read())
     if payload.get("format") != FORMAT:
-        raise ValueError(f"{path} is not an exported mjx-push policy (format {payload.get('format')!r})")
+        raise UsageError(f"{path} is not an exported mjx-push policy (format {payload.get('format')!r})")
     cfg = AgentConfig(**json.loads(payload["config"]))
     spec = Spec(*json.loads(payload["spec"]))
     agent = make_agent(cfg)

@@ -151,11 +151,17 @@ def load_run_config(run_dir: str, key: str = "run_dir") -> RunConfig:
     import json
     import os
 
+    from agents.errors import UsageError
+
     path = os.path.join(run_dir, "config.json")
     if not os.path.exists(path):
-        raise ValueError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
+        raise UsageError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
     with open(path) as f:
-        return build_config(json.load(f))
+        stored = json.load(f)
+    try:
+        return build_config(stored)
+    except ValueError as e:  # a config.json this version no longer accepts (edited, or from another version)
+        raise UsageError(f"{path}: {e}") from e
 
 
 def holds_run(run_dir: str) -> bool:

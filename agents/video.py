@@ -19,6 +19,7 @@ import sys
 
 # The GL backend must be chosen before anything imports mujoco.
 from mjx_push import render as _render  # noqa: F401  (sets MUJOCO_GL)
+from agents.errors import UsageError
 from mjx_push import xla_flags
 
 
@@ -116,7 +117,7 @@ def make_video(
     else:
         env_cfg, policy = load_checkpoint_policy(run_dir, seed_index)
     if env_cfg.task != "push":
-        raise ValueError(f"env.task={env_cfg.task!r} cannot be rendered; only 'push' has a scene")
+        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; only 'push' has a scene")
     env = make_env(env_cfg)
     trajs = rollout(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))

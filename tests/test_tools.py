@@ -137,6 +137,26 @@ def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args,
     assert err.startswith("error: ") and fill(message) in err and "Traceback" not in err
 
 
+def test_a_value_error_that_is_not_the_users_keeps_its_traceback(capsys):
+    """cli.run shortens only the tools' input errors: a ValueError from a bug (here raised the way JAX
+    raises one for mismatched pytrees) must not turn into an 'error:' line that hides where it came from."""
+    from agents import cli
+    from agents.errors import UsageError
+
+    def buggy(argv):
+        return jax.tree.map(lambda a, b: a, {"actor": 1}, {"critic": 1})
+
+    with pytest.raises(ValueError, match="pytree structure"):
+        cli.run(buggy, [])
+    assert "error:" not in capsys.readouterr().err
+
+    def bad_input(argv):
+        raise UsageError("--thing=3 is not allowed; it must be 0 or 1")
+
+    assert cli.run(bad_input, []) == 2
+    assert capsys.readouterr().err == "error: --thing=3 is not allowed; it must be 0 or 1\n"
+
+
 def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
     """A slide run's figure is not titled FrankaPush; runs of several tasks are told apart."""
     import shutil
