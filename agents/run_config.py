@@ -156,11 +156,10 @@ def load_run_config(run_dir: str, key: str = "run_dir") -> RunConfig:
     path = os.path.join(run_dir, "config.json")
     if not os.path.exists(path):
         raise UsageError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
-    with open(path) as f:
-        stored = json.load(f)
     try:
-        return build_config(stored)
-    except ValueError as e:  # a config.json this version no longer accepts (edited, or from another version)
+        with open(path) as f:
+            return build_config(json.load(f))
+    except ValueError as e:  # not JSON (a damaged file), or settings this version no longer accepts
         raise UsageError(f"{path}: {e}") from e
 
 
