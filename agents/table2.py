@@ -1,0 +1,173 @@
+"""The report's Table 2 in one command: DDPG, SAC and TQC at Table 1 settings, as three train.py
+processes started together on one machine, then the table and the figure.
+
+    python -m agents.table2                        # runs/table2/{ddpg,sac,tqc}, then runs/table2/table2.png
+    python -m agents.table2 --out runs/t2 train.total_env_steps=200000   # overrides go to all three runs
+    python -m agents.table2 --sequential           # one after the other (e.g. on a CPU)
+
+On an NVIDIA GPU the three processes share the card through the CUDA Multi-Process Service when
+``nvidia-cuda-mps-control`` is installed (their small kernels then run side by side: 1.7x one process
+alone on an H100, docs/BENCHMARKS.md); ``--no-mps`` time-slices them instead. Each process gets
+``XLA_PYTHON_CLIENT_MEM_FRACTION=0.28`` of the GPU memory unless that variable is set.
+
+Each run has its own directory ``<out>/<algo>`` (its train.log holds the progress) and runs with
+``resume=auto``: Ctrl-C or SIGTERM stops all three after their chunk in progress, with a checkpoint,
+and the same command again continues them (a finished run is not retrained).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ALGOS = ("ddpg", "sac", "tqc")
+MEM_FRACTION = "0.28"  # of the GPU memory per process (JAX would preallocate 75% each)
+
+
+def table1_overrides(num_seeds: int) -> list:
+    """Table 1 settings (configs/config.yaml's defaults) with docs/RESULTS.md's Table 2 deviations:
+    64 envs per seed at the same update-to-data ratio, seeds vmapped, the update loop unrolled by 4."""
+    return ["train.num_envs=64", f"train.num_seeds={num_seeds}", "train.update_unroll=4"]
+
+
+def run_args(algo: str, out: str, num_seeds: int, overrides: list) -> list:
+    """train.py's arguments for one algorithm's run; an override of the user's replaces the default
+    of the same key."""
+    given = {o.split("=", 1)[0] for o in overrides}
+    base = [o for o in table1_overrides(num_seeds) if o.split("=", 1)[0] not in given]
+    return [f"algo={algo}", *base, *overrides, f"hydra.run.dir={os.path.join(out, algo)}", "resume=auto"]
+
+
+def _start_mps(out: str, env: dict, stream) -> bool:
+    """Start a CUDA MPS daemon of our own (pipe and log directories under ``out``); True if it runs.
+    Its clients are the processes given ``env``."""
+    ctl = shutil.which("nvidia-cuda-mps-control")
+    if ctl is None or shutil.which("nvidia-smi") is None:
+        return False
+    pipe, log = os.path.join(out, ".mps", "pipe"), os.path.join(out, ".mps", "log")
+    os.makedirs(pipe, exist_ok=True)
+    os.makedirs(log, exist_ok=True)
+    env.update(CUDA_MPS_PIPE_DIRECTORY=pipe, CUDA_MPS_LOG_DIRECTORY=log)
+    p = subprocess.run([ctl, "-d"], env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        print(f"note: the CUDA MPS daemon did not start ({(p.stderr or p.stdout).strip()}); the runs time-slice "
+              f"the GPU instead", file=stream, flush=True)
+        env.pop("CUDA_MPS_PIPE_DIRECTORY")
+        env.pop("CUDA_MPS_LOG_DIRECTORY")
+        return False
+    return True
+
+
+def _stop_mps(env: dict) -> None:
+    subprocess.run(["nvidia-cuda-mps-control"], input="quit\n", env=env, capture_output=True, text=True)
+
+
+def _last_progress(run_dir: str) -> str:
+    """The last progress line of a run's train.log ('' before there is one)."""
+    try:
+        with open(os.path.join(run_dir, "train.log")) as f:
+            lines = [l.rstrip() for l in f if l.startswith(("[", "compiling", "done", "stopped")) and "INFO" not in l]
+    except OSError:
+        return ""
+    return lines[-1] if lines else ""
+
+
+def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, mps: bool,
+           poll_s: float = 30.0, stream=sys.stdout) -> int:
+    """Run train.py for each algorithm (together, or one after the other), print their progress
+    every ``poll_s`` seconds, and return the exit code: 0 when all finished, 128 + signal when the
+    user stopped them (the same call continues them), 1 when one failed."""
+    os.makedirs(out, exist_ok=True)
+    env = dict(os.environ)
+    env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", MEM_FRACTION if not sequential else "0.75")
+    mps_on = mps and not sequential and _start_mps(out, env, stream)
+    print(f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
+          f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log",
+          file=stream, flush=True)
+    procs, codes, stop = {}, {}, []
+
+    def on_signal(signum, _frame):  # forwarded once per signal; train.py checkpoints on the first
+        stop.append(signum)
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    start = time.time()
+    try:
+        queue = list(algos)
+        while (queue and not stop) or any(p.poll() is None for p in procs.values()):
+            while queue and not stop and (not sequential or all(p.poll() is not None for p in procs.values())):
+                algo = queue.pop(0)
+                log = open(os.path.join(out, f"{algo}.out"), "a")  # train.py's own stdout/stderr
+                procs[algo] = subprocess.Popen([sys.executable, os.path.join(ROOT, "train.py"),
+                                                *run_args(algo, out, num_seeds, overrides)],
+                                               cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                               start_new_session=True)  # the terminal's Ctrl-C reaches us only
+            t = time.time()
+            while time.time() - t < poll_s and any(p.poll() is None for p in procs.values()):
+                time.sleep(0.5)
+            print(f"-- {time.time() - start:,.0f}s", file=stream, flush=True)
+            for algo, p in procs.items():
+                state = "running" if p.poll() is None else f"exit {p.returncode}"
+                print(f"  {algo:4s} {state:8s} {_last_progress(os.path.join(out, algo))[:150]}", file=stream,
+                      flush=True)
+        codes = {a: p.returncode for a, p in procs.items()}
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if mps_on:
+            _stop_mps(env)
+    print(f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}", file=stream, flush=True)
+    failed = {a: c for a, c in codes.items() if c not in (0, 128 + signal.SIGINT, 128 + signal.SIGTERM)}
+    if failed:
+        for a, c in failed.items():
+            print(f"table2: the {a} run failed (exit {c}); see {os.path.join(out, a + '.out')}", file=stream,
+                  flush=True)
+        return 1
+    if stop or any(c != 0 for c in codes.values()) or len(codes) < len(algos):
+        print("table2: stopped; the runs that were training saved a checkpoint of their last chunk. The same "
+              "command continues them.", file=stream, flush=True)
+        return 128 + (stop[0] if stop else signal.SIGINT)
+    from agents import plot
+
+    plot.main([*(os.path.join(out, a) for a in algos), "--out", os.path.join(out, "table2.png")])
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("overrides", nargs="*", help="Hydra-style overrides for all three runs, as for train.py")
+    p.add_argument("--out", default="runs/table2", help="parent directory of the three run directories")
+    p.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
+    p.add_argument("--seeds", type=int, default=5, help="vmapped seeds per algorithm (Table 2: 5)")
+    p.add_argument("--sequential", action="store_true", help="one run after the other instead of together")
+    p.add_argument("--no-mps", action="store_true", help="do not start a CUDA MPS daemon")
+    p.add_argument("--poll", type=float, default=30.0, help="seconds between progress lines")
+    a = p.parse_args(argv)
+    if a.seeds < 1:
+        p.error(f"--seeds={a.seeds} is not allowed; it must be >= 1")
+    bad = [o for o in a.overrides if "=" not in o or o.split("=", 1)[0] in ("algo", "resume", "hydra.run.dir")]
+    if bad:
+        p.error(f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume and "
+                f"hydra.run.dir (this tool sets those per run)")
+    from agents.overrides import check
+
+    error = check([f"algo={a.algos[0]}", *a.overrides], os.path.join(ROOT, "configs"))
+    if error:
+        from agents.errors import UsageError
+
+        raise UsageError(error)
+    return launch(a.algos, a.out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
+
+
+if __name__ == "__main__":
+    from agents import cli
+
+    sys.exit(cli.run(main))
