@@ -85,12 +85,13 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
     user stopped them (the same call continues them), 1 when one failed."""
     os.makedirs(out, exist_ok=True)
     env = dict(os.environ)
-    env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", MEM_FRACTION if not sequential else "0.75")
+    if not sequential:
+        env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", MEM_FRACTION)
     mps_on = mps and not sequential and _start_mps(out, env, stream)
     print(f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
           f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log",
           file=stream, flush=True)
-    procs, codes, stop = {}, {}, []
+    procs, logs, codes, stop = {}, [], {}, []
 
     def on_signal(signum, _frame):  # forwarded once per signal; train.py checkpoints on the first
         stop.append(signum)
@@ -106,6 +107,7 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             while queue and not stop and (not sequential or all(p.poll() is not None for p in procs.values())):
                 algo = queue.pop(0)
                 log = open(os.path.join(out, f"{algo}.out"), "a")  # train.py's own stdout/stderr
+                logs.append(log)
                 procs[algo] = subprocess.Popen([sys.executable, os.path.join(ROOT, "train.py"),
                                                 *run_args(algo, out, num_seeds, overrides)],
                                                cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
@@ -122,6 +124,8 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        for f in logs:
+            f.close()
         if mps_on:
             _stop_mps(env)
     print(f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}", file=stream, flush=True)
@@ -164,7 +168,7 @@ def main(argv=None) -> int:
         from agents.errors import UsageError
 
         raise UsageError(error)
-    return launch(a.algos, a.out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
+    return launch(list(dict.fromkeys(a.algos)), a.out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
 
 
 if __name__ == "__main__":
