@@ -3,11 +3,12 @@
 # Start each call with the wheel install of docs/BENCHMARKS.md and DEADLINE=$(( $(date +%s) + 585 )).
 #   bash docs/gpu/session6.sh warm    # carry [".whl"]: the compile cache on the GPU. Each Table 2 program
 #                                     # (DDPG, SAC, TQC; 64 envs x 5 seeds) compiled cold, alone, then again
-#                                     # from the cache; the cache comes back as $OUT/xla_cache (the compile
+#                                     # from the cache; the cache comes back as $OUT/xla_cache.tgz (untar it
+#                                     # into .xla_cache/, git-ignored, for the next call; the compile
 #                                     # key does not depend on train.total_env_steps: checked on the CPU)
-#   bash docs/gpu/session6.sh table2  # carry [".whl", ".xla_cache"] (copy $OUT/xla_cache there first): the
-#                                     # whole Table 2 as three processes under MPS, to the end, from that cache;
-#                                     # prints the wall-clock from the first start to the last end
+#   bash docs/gpu/session6.sh table2  # carry [".whl", ".xla_cache"] (untar xla_cache.tgz there first): the
+#                                     # whole Table 2 through `python -m agents.table2` (three processes under
+#                                     # MPS) from that cache, to the end; it prints the whole wall-clock
 # Session 6 measured the same MPS setup without a cache: 14.4k env steps/s summed, compile 160-176 s,
 # ~12.1-12.5 min projected for the whole Table 2 (docs/BENCHMARKS.md). Both parts use
 # train.update_metrics=last (+7.9% update rate on an H100, session 4), which changes only what is logged.
@@ -26,30 +27,22 @@ case "${1:-}" in
         [ $(( end - $(date +%s) )) -lt 90 ] && { echo "$pass $algo: too little time left, skipped"; continue; }
         rm -rf /tmp/warm_${pass}_$algo
         timeout 200 python3 train.py algo=$algo $T2 train.total_env_steps=$STEPS compile_cache=$C \
-          hydra.run.dir=/tmp/warm_${pass}_$algo > $OUT/warm_${pass}_$algo.log 2>&1; rc=$?
-        echo "| $pass | $algo | $(grep -o 'compile+prefill [0-9.]*s' $OUT/warm_${pass}_$algo.log) | rc=$rc |"
+          hydra.run.dir=/tmp/warm_${pass}_$algo > /tmp/warm_${pass}_$algo.log 2>&1; rc=$?
+        echo "| $pass | $algo | $(grep -o 'compile+prefill [0-9.]*s' /tmp/warm_${pass}_$algo.log) | rc=$rc |"
       done
     done
     du -sh $C; ls $C | sed 's/-[0-9a-f]*-cache$//' | sort | uniq -c
-    cp -r $C $OUT/xla_cache ;;
-  table2)
+    tar czf $OUT/xla_cache.tgz -C $(dirname $C) $(basename $C); ls -la $OUT/xla_cache.tgz ;;  # one file: $OUT returns
+                                                                   # at most 8, 16 MiB each
+  table2)  # through the product's own launcher, agents.table2 (MPS, progress, Ctrl-C -> checkpoints)
     C=$PWD/.xla_cache; [ -d $C ] && echo "cache: $(du -sh $C | cut -f1) carried" || echo "cache: none carried (cold compile)"
-    export XLA_PYTHON_CLIENT_MEM_FRACTION=0.28 CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
-    mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
-    nvidia-cuda-mps-control -d || { echo "mps: the daemon did not start"; exit 1; }
-    start=$(date +%s); left=$(( end - start - 15 )); pids=()
+    left=$(( end - $(date +%s) - 20 ))
+    timeout -s INT $left python3 -m agents.table2 --out .runs/t2 --algos $ALGOS --poll 60 $T2 compile_cache=$C \
+      > $OUT/table2.log 2>&1; echo "agents.table2 rc=$?"
+    grep -E "^table2:|^\|" $OUT/table2.log
     for algo in $ALGOS; do
-      R=.runs/t2mps_$algo; rm -rf $R; mkdir -p $OUT/t2mps_$algo
-      ( timeout -s INT $left python3 train.py algo=$algo $T2 compile_cache=$C hydra.run.dir=$R \
-          > $OUT/t2mps_$algo/train.log 2>&1; rc=$?; echo "$algo ended at +$(( $(date +%s) - start )) s rc=$rc" ) &
-      pids+=($!)
-    done
-    wait "${pids[@]}"
-    echo "whole Table 2: $(( $(date +%s) - start )) s from the first start to the last end"
-    echo quit | nvidia-cuda-mps-control
-    for algo in $ALGOS; do
-      R=.runs/t2mps_$algo; cp $R/config.json $R/metrics.jsonl $R/summary.json $OUT/t2mps_$algo/ 2>/dev/null
-      grep -o 'compile+prefill [0-9.]*s' $OUT/t2mps_$algo/train.log; tail -1 $OUT/t2mps_$algo/train.log
+      R=.runs/t2/$algo; mkdir -p $OUT/t2_$algo; cp $R/metrics.jsonl $R/summary.json $OUT/t2_$algo/ 2>/dev/null  # 7 files in all
+      grep -o 'compile+prefill [0-9.]*s' $R/train.log; tail -1 $R/train.log
     done ;;
   *) echo "usage: $0 warm|table2"; exit 2 ;;
 esac
