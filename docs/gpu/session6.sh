@@ -9,6 +9,8 @@
 #   bash docs/gpu/session6.sh table2  # carry [".whl", ".xla_cache"] (untar xla_cache.tgz there first): the
 #                                     # whole Table 2 through `python -m agents.table2` (three processes under
 #                                     # MPS) from that cache, to the end; it prints the whole wall-clock
+#   bash docs/gpu/session6.sh profile # carry [".whl"]: SAC update rate with bfloat16 matmuls (update_metrics=last),
+#                                     # 5 and 64 seeds (~5 min)
 # Session 6 measured the same MPS setup without a cache: 14.4k env steps/s summed, compile 160-176 s,
 # ~12.1-12.5 min projected for the whole Table 2 (docs/BENCHMARKS.md). Both parts use
 # train.update_metrics=last (+7.9% update rate on an H100, session 4), which changes only what is logged.
@@ -44,5 +46,11 @@ case "${1:-}" in
       R=.runs/t2/$algo; mkdir -p $OUT/t2_$algo; cp $R/metrics.jsonl $R/summary.json $OUT/t2_$algo/ 2>/dev/null  # 7 files in all
       grep -o 'compile+prefill [0-9.]*s' $R/train.log; tail -1 $R/train.log
     done ;;
-  *) echo "usage: $0 warm|table2"; exit 2 ;;
+  profile)  # issue 7's unmeasured learner levers: bfloat16 matmuls, with update_metrics=last, at 5 and 64 seeds
+    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --unroll 4 train.update_metrics=last"
+    for seeds in 5 64; do
+      timeout 90 $P --seeds $seeds --label last_f32_$seeds
+      timeout 90 $P --seeds $seeds --matmul-precision bfloat16 --label last_bf16_$seeds
+    done ;;
+  *) echo "usage: $0 warm|table2|profile"; exit 2 ;;
 esac
