@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -124,13 +125,30 @@ def main(cfg: DictConfig) -> None:
     if os.path.abspath(run_dir) != os.path.abspath(hydra_dir):
         _remove_if_empty(hydra_dir)  # resume=<dir>: the run's own directory gets the records
     if resuming and _is_complete(run_dir):
-        print(f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)", flush=True)
+        msg = f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)"
+        print(msg, flush=True)
+        with open(os.path.join(run_dir, "train.log"), "a") as f:  # where a launcher looks for the last word
+            f.write(msg + "\n")
         return
+    from agents import run_lock
+
+    lock = contextlib.ExitStack()
+    try:
+        lock.enter_context(run_lock.held(run_dir))  # one training process per run directory
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    with lock:
+        _train(cfg, run_cfg, run_dir, resuming)
+
+
+def _train(cfg: DictConfig, run_cfg, run_dir: str, resuming: bool) -> None:
+    """Train (or continue) the run in ``run_dir``, whose lock the caller holds; print the outcome and
+    exit as a signal would when one stopped it."""
     from agents import compile_cache
     from agents.runner import run
 
     print(f"run directory: {run_dir}", flush=True)
-    os.makedirs(run_dir, exist_ok=True)
     stream = _Tee(sys.stdout, os.path.join(run_dir, "train.log"))
     compile_cache.enable(cfg.get("compile_cache"), stream=stream)
     try:
@@ -140,7 +158,10 @@ def main(cfg: DictConfig) -> None:
         print(f"interrupted before the first chunk; nothing was trained. Start again with the same command"
               f"{'' if not resuming else f' (resume={run_dir} continues from its last checkpoint)'}.",
               file=sys.stderr, flush=True)
-        sys.exit(130)
+        stream.flush()
+        # At once, without the interpreter's teardown: with a compile cut short, XLA's threads can
+        # crash it (agents.table2 saw exit -11 after this line), and there is nothing to save.
+        os._exit(130)
     if summary["final_eval_success_mean"] is None:  # no chunk ran (e.g. nothing left to resume)
         print(f"done: nothing to train; summary in {run_dir}/summary.json", file=stream, flush=True)
         return

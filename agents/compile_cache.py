@@ -17,17 +17,19 @@ from __future__ import annotations
 import os
 import sys
 
+OFF = ("null", "none", "off", "false", "0")  # values that turn the cache off (e.g. from MJX_PUSH_COMPILE_CACHE)
+
 
 
 def enable(path: str | None, *, min_compile_secs: float = 1.0, stream=None) -> str | None:
     """Point JAX's persistent compilation cache at ``path`` (``~`` expanded); return the directory
-    used, or None when off (``path`` empty or None: JAX's own ``JAX_COMPILATION_CACHE_DIR``, if set,
-    still applies) or unusable (a one-line warning on ``stream``, default stderr).
+    used, or None when off (``path`` empty, None or one of ``OFF``: JAX's own ``JAX_COMPILATION_CACHE_DIR``,
+    if set, still applies) or unusable (a one-line warning on ``stream``, default stderr).
 
     Programs that compiled in less than ``min_compile_secs`` are not stored. Call before the first
     compile; JAX reads the setting when it first uses the cache.
     """
-    if not path:
+    if not path or str(path).strip().lower() in OFF:
         return None
     import jax
 

@@ -158,8 +158,12 @@ def load_run_config(run_dir: str, key: str = "run_dir") -> RunConfig:
         raise UsageError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
     try:
         with open(path) as f:
-            return build_config(json.load(f))
-    except ValueError as e:  # not JSON (a damaged file), or settings this version no longer accepts
+            stored = json.load(f)
+        missing = [k for k in ("env", "agent", "train") if not isinstance(stored, dict) or k not in stored]
+        if missing:
+            raise ValueError(f"it is not a run's config (no {', '.join(missing)} section)")
+        return build_config(stored)
+    except ValueError as e:  # not JSON (a damaged file), not a run's config, or settings this version no longer accepts
         raise UsageError(f"{path}: {e}") from e
 
 

@@ -242,6 +242,30 @@ def matmul_precision(name: str):
     return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(name)
 
 
+def compile_at_once(lowered: Dict[str, Any]) -> Dict[str, Any]:
+    """``{name: lowered.compile()}``, the compiles running side by side in threads (XLA releases the
+    GIL while it compiles). Daemon threads, joined with a timeout, so that Ctrl-C still ends the
+    process at once; the first compile error is raised."""
+    out, errors = {}, []
+
+    def work(name, low):
+        try:
+            out[name] = low.compile()
+        except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=item, daemon=True, name=f"compile-{item[0]}")
+               for item in lowered.items()]
+    for t in threads:
+        t.start()
+    for t in threads:
+        while t.is_alive():
+            t.join(0.1)
+    if errors:
+        raise errors[0]
+    return out
+
+
 def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_chunks, wandb) -> Dict[str, Any]:
     t_start = time.time()
     if cfg.train.num_devices == 0:  # "all local devices": store the count, which the state's layout depends on
@@ -267,7 +291,12 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
     print(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...",
           file=log.stream, flush=True)
     ts = fns["init"](seed_keys(cfg.seed, tc.num_seeds))
-    ts = fns["prefill"](ts)
+    # prefill, chunk and evaluation traced against init's state (prefill and chunk return a state of
+    # the same shapes and shardings), then compiled at once; evaluation compiled here too, so that
+    # neither the first chunk's rate nor its ETA holds a compile
+    compiled = compile_at_once({"prefill": fns["prefill"].lower(ts), "chunk": fns["chunk"].lower(ts),
+                                "evaluate": fns["evaluate"].lower(ts.agent, _eval_keys(eval_base, 0, tc.num_seeds))})
+    ts = compiled["prefill"](ts)
     start_chunk, first, wall_offset = 0, {}, 0.0
     if resume and ckpt.latest() is not None:
         ts, meta = ckpt.restore(ts)
@@ -277,10 +306,8 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
     elif resume:
         log.truncate(0)
         print(f"no checkpoint in {run_dir}: starting from scratch", file=log.stream, flush=True)
-    chunk = fns["chunk"].lower(ts).compile()
-    # evaluation compiled here too, so that neither the first chunk's rate nor its ETA holds a compile
-    evaluate = fns["evaluate"].lower(ts.agent, _eval_keys(eval_base, 0, tc.num_seeds)).compile()
-    fns = {**fns, "evaluate": evaluate}
+    chunk = compiled["chunk"]
+    fns = {**fns, "evaluate": compiled["evaluate"]}
     jax.block_until_ready(ts)
     compile_s = time.time() - t0
     print(

@@ -26,6 +26,7 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIG_DIR = os.path.join(ROOT, "configs")
 ALGOS = ("ddpg", "sac", "tqc")
 MEM_FRACTION = "0.28"  # of the GPU memory per process (JAX would preallocate 75% each)
 
@@ -42,6 +43,36 @@ def run_args(algo: str, out: str, num_seeds: int, overrides: list) -> list:
     given = {o.split("=", 1)[0] for o in overrides}
     base = [o for o in table1_overrides(num_seeds) if o.split("=", 1)[0] not in given]
     return [f"algo={algo}", *base, *overrides, f"hydra.run.dir={os.path.join(out, algo)}", "resume=auto"]
+
+
+def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
+    """Everything train.py would refuse, found before any run starts (UsageError): a misspelled key or
+    a bad value for any of the algorithms, or a run already in ``<out>/<algo>`` that was started with
+    other settings (resume=auto would refuse to continue it)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from agents.errors import UsageError
+    from agents.overrides import check
+    from agents.run_config import config_differences, config_from_hydra, holds_run, load_run_config
+
+    for algo in algos:
+        args = run_args(algo, out, num_seeds, overrides)[:-2]  # without hydra.run.dir and resume
+        error = check(args, CONFIG_DIR)
+        if error:
+            raise UsageError(error)
+        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+            cfg = compose(config_name="config", overrides=args)
+        try:
+            given = config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
+        except ValueError as e:
+            raise UsageError(f"algo={algo}: {e}") from e
+        run_dir = os.path.join(out, algo)
+        if holds_run(run_dir):
+            diff = config_differences(given, load_run_config(run_dir))
+            if diff:
+                raise UsageError(f"{run_dir} holds a run started with other settings ({'; '.join(diff)}): give the "
+                                 f"same settings to continue that table, or another --out for a new one")
 
 
 def _start_mps(out: str, env: dict, stream) -> bool:
@@ -68,6 +99,16 @@ def _stop_mps(env: dict) -> None:
     subprocess.run(["nvidia-cuda-mps-control"], input="quit\n", env=env, capture_output=True, text=True)
 
 
+def _error_line(path: str) -> str:
+    """': <the last error line>' of a run's output file, or ''."""
+    try:
+        with open(path) as f:
+            lines = [l.strip() for l in f if l.startswith(("config error:", "error:")) or "Error:" in l]
+    except OSError:
+        return ""
+    return f": {lines[-1]}" if lines else ""
+
+
 def _last_progress(run_dir: str) -> str:
     """The last progress line of a run's train.log ('' before there is one)."""
     try:
@@ -76,6 +117,15 @@ def _last_progress(run_dir: str) -> str:
     except OSError:
         return ""
     return lines[-1] if lines else ""
+
+
+def _say(stream, msg: str) -> None:
+    """Print a line; a terminal gone (SIGHUP, a dropped ssh) must not stop the launcher from waiting
+    for its runs to checkpoint."""
+    try:
+        print(msg, file=stream, flush=True)
+    except OSError:
+        pass
 
 
 def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, mps: bool,
@@ -88,9 +138,8 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
     if not sequential:
         env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", MEM_FRACTION)
     mps_on = mps and not sequential and _start_mps(out, env, stream)
-    print(f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
-          f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log",
-          file=stream, flush=True)
+    _say(stream, f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
+                 f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log")
     procs, logs, codes, stop = {}, [], {}, []
 
     def on_signal(signum, _frame):  # forwarded once per signal; train.py checkpoints on the first
@@ -99,7 +148,8 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # SIGHUP too: a closed terminal or a dropped ssh must not leave the runs training unwatched
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     start = time.time()
     try:
         queue = list(algos)
@@ -115,11 +165,10 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             t = time.time()
             while time.time() - t < poll_s and any(p.poll() is None for p in procs.values()):
                 time.sleep(0.5)
-            print(f"-- {time.time() - start:,.0f}s", file=stream, flush=True)
+            _say(stream, f"-- {time.time() - start:,.0f}s")
             for algo, p in procs.items():
                 state = "running" if p.poll() is None else f"exit {p.returncode}"
-                print(f"  {algo:4s} {state:8s} {_last_progress(os.path.join(out, algo))[:150]}", file=stream,
-                      flush=True)
+                _say(stream, f"  {algo:4s} {state:8s} {_last_progress(os.path.join(out, algo))[:150]}")
         codes = {a: p.returncode for a, p in procs.items()}
     finally:
         for s, h in old.items():
@@ -128,16 +177,17 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             f.close()
         if mps_on:
             _stop_mps(env)
-    print(f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}", file=stream, flush=True)
-    failed = {a: c for a, c in codes.items() if c not in (0, 128 + signal.SIGINT, 128 + signal.SIGTERM)}
+    _say(stream, f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}")
+    # after a stop every run that did not finish counts as stopped: its last checkpoint (atomic) stands
+    failed = {} if stop else {a: c for a, c in codes.items() if c != 0}
     if failed:
         for a, c in failed.items():
-            print(f"table2: the {a} run failed (exit {c}); see {os.path.join(out, a + '.out')}", file=stream,
-                  flush=True)
+            log = os.path.join(out, a + ".out")
+            _say(stream, f"table2: the {a} run failed (exit {c}){_error_line(log)}; its output: {log}")
         return 1
     if stop or any(c != 0 for c in codes.values()) or len(codes) < len(algos):
-        print("table2: stopped; the runs that were training saved a checkpoint of their last chunk. The same "
-              "command continues them.", file=stream, flush=True)
+        _say(stream, "table2: stopped; the runs that were training saved a checkpoint of their last chunk. "
+                     "The same command continues them.")
         return 128 + (stop[0] if stop else signal.SIGINT)
     from agents import plot
 
@@ -157,18 +207,16 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.seeds < 1:
         p.error(f"--seeds={a.seeds} is not allowed; it must be >= 1")
-    bad = [o for o in a.overrides if "=" not in o or o.split("=", 1)[0] in ("algo", "resume", "hydra.run.dir")]
+    if a.poll <= 0:
+        p.error(f"--poll={a.poll} is not allowed; it must be > 0 (seconds)")
+    own = ("algo", "resume", "hydra.run.dir", "train.num_seeds")
+    bad = [o for o in a.overrides if "=" not in o or o.split("=", 1)[0] in own]
     if bad:
-        p.error(f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume and "
-                f"hydra.run.dir (this tool sets those per run)")
-    from agents.overrides import check
-
-    error = check([f"algo={a.algos[0]}", *a.overrides], os.path.join(ROOT, "configs"))
-    if error:
-        from agents.errors import UsageError
-
-        raise UsageError(error)
-    return launch(list(dict.fromkeys(a.algos)), a.out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
+        p.error(f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume, hydra.run.dir "
+                f"(this tool sets those per run) and train.num_seeds (use --seeds)")
+    algos = list(dict.fromkeys(a.algos))
+    check_runs(algos, a.out, a.seeds, a.overrides)
+    return launch(algos, a.out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
 
 
 if __name__ == "__main__":

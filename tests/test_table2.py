@@ -35,7 +35,38 @@ def _training(run_dir) -> bool:
         return False
 
 
+@pytest.mark.parametrize("algos,overrides,message", [
+    (["ddpg", "sac", "tqc"], ["train.batch_size=-1"], "algo=ddpg: train.batch_size=-1 is not allowed"),
+    (["tqc", "sac"], ["agent.n_quantiles=10"], "agent.n_quantiles is read only by algo=tqc"),  # tqc's key, not sac's
+])
+def test_check_runs_refuses_what_any_run_would_refuse(algos, overrides, message, tmp_path):
+    import re
+
+    from agents.errors import UsageError
+    from agents.table2 import check_runs
+
+    with pytest.raises(UsageError, match=re.escape(message)):
+        check_runs(algos, str(tmp_path), 5, overrides)
+    assert not os.listdir(tmp_path)  # nothing started
+
+
+def test_check_runs_refuses_other_settings_for_a_table_already_there(tmp_path):
+    import dataclasses
+
+    from agents.benchmark import load_config
+    from agents.errors import UsageError
+    from agents.table2 import check_runs, run_args
+
+    stored = load_config(run_args("ddpg", str(tmp_path), 5, [])[:-2])  # as train.py composes it
+    os.makedirs(tmp_path / "ddpg")
+    json.dump(dataclasses.asdict(stored), open(tmp_path / "ddpg" / "config.json", "w"))
+    check_runs(["ddpg"], str(tmp_path), 5, [])  # the same settings: it continues
+    with pytest.raises(UsageError, match=r"train\.num_envs: stored 64, given 8.*another --out"):
+        check_runs(["ddpg"], str(tmp_path), 5, ["train.num_envs=8"])
+
+
 def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command_finishes_them(tmp_path):
+    """Stopped by SIGHUP (the terminal closed), which the launcher handles as Ctrl-C and SIGTERM."""
     out = tmp_path / "t2"
     cmd = [sys.executable, "-m", "agents.table2", "--out", str(out), "--algos", "ddpg", "sac", "--seeds", "1",
            "--poll", "1", "env=point", "preset=cpu_smoke", "train.num_envs=4", "train.total_env_steps=12000",
@@ -46,9 +77,9 @@ def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command
     deadline = time.time() + 400
     while time.time() < deadline and not all(_training(out / a) for a in ("ddpg", "sac")) and p.poll() is None:
         time.sleep(0.5)
-    p.send_signal(signal.SIGINT)
+    p.send_signal(signal.SIGHUP)
     text = p.communicate(timeout=300)[0]
-    assert p.returncode == 130, text
+    assert p.returncode == 128 + signal.SIGHUP, text
     assert "The same command continues them" in text
     for algo in ("ddpg", "sac"):
         s = json.load(open(out / algo / "summary.json"))

@@ -125,6 +125,7 @@ def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     ("export", ["{run}", "--seed-index", "2"], "--seed-index=2 is not allowed; the run has 2 seed(s) (0..1)"),
     ("plot", ["{missing}"], "holds no metrics.jsonl(.gz): it is not a run directory"),
     ("export", ["{damaged}"], "config.json: Expecting property name enclosed in double quotes"),
+    ("evaluate", ["{not_a_config}"], "config.json: it is not a run's config (no env, agent, train section)"),
 ])
 def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args, message, run_dir, tmp_path, capsys):
     import importlib
@@ -134,7 +135,11 @@ def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args,
     damaged = tmp_path / "damaged"
     damaged.mkdir()
     (damaged / "config.json").write_text("{not json")
-    fill = lambda s: s.format(missing=str(tmp_path / "nothing"), run=run_dir, damaged=str(damaged))
+    not_a_config = tmp_path / "not_a_config"
+    not_a_config.mkdir()
+    (not_a_config / "config.json").write_text("[1, 2]")
+    fill = lambda s: s.format(missing=str(tmp_path / "nothing"), run=run_dir, damaged=str(damaged),
+                              not_a_config=str(not_a_config))
     main = importlib.import_module(f"agents.{tool}").main
     assert cli.run(main, [fill(a) for a in args]) == 2
     err = capsys.readouterr().err

@@ -335,4 +335,21 @@ def test_an_unusable_compile_cache_warns_and_is_left_off(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compile_cache=" in err and "compiling without the cache" in err
     assert compile_cache.enable(None) is None and compile_cache.enable("") is None
+    assert all(compile_cache.enable(v) is None for v in ("null", "None", "off"))  # MJX_PUSH_COMPILE_CACHE=null
+    assert not os.path.exists("null")
     assert jax.config.jax_compilation_cache_dir == before  # the process's JAX settings were left alone
+
+
+def test_a_second_process_is_refused_a_run_directory_in_use(tmp_path):
+    """Two writers would interleave metrics.jsonl and mix checkpoints of two histories."""
+    from agents import run_lock
+
+    run_dir = tmp_path / "run"
+    with run_lock.held(str(run_dir)):
+        p = _train_py("env=point", "preset=cpu_smoke", f"hydra.run.dir={run_dir}", "resume=auto")
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert f"error: {run_dir} is in use: another process (pid {os.getpid()}) is training that run" in p.stderr
+    assert not (run_dir / "config.json").exists()  # nothing of a run written (Hydra's own train.log aside)
+    assert "run directory:" not in (run_dir / "train.log").read_text()
+    with run_lock.held(str(run_dir)):  # released: the same process, or the next one, takes it again
+        pass

@@ -1,0 +1,47 @@
+"""One training process per run directory.
+
+Two processes writing one run (a second terminal, a launcher started again while its first runs
+still train, a requeued job whose old copy is still alive) would interleave metrics.jsonl and mix
+checkpoints of two histories. ``held(run_dir)`` takes an exclusive ``flock`` on
+``<run_dir>/.train.lock`` for as long as the run trains; a second process is refused at once, naming
+the process that holds it. The kernel drops the lock when its holder ends in any way (crash, kill
+-9), so a lock is never left stale. Where ``fcntl`` does not exist (Windows) there is no lock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+
+from agents.errors import UsageError
+
+LOCK_NAME = ".train.lock"
+
+
+@contextlib.contextmanager
+def held(run_dir: str):
+    """Hold ``run_dir``'s training lock inside the ``with`` block; raise UsageError if another process
+    holds it."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    os.makedirs(run_dir, exist_ok=True)
+    path = os.path.join(run_dir, LOCK_NAME)
+    f = open(path, "a+")
+    try:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            holder = f.read().strip() or "unknown"
+            raise UsageError(f"{run_dir} is in use: another process (pid {holder}) is training that run. Wait for it "
+                             f"to end or stop it (kill -INT {holder}: it saves a checkpoint), then run again")
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        yield
+    finally:
+        f.close()  # releases the lock
