@@ -11,36 +11,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 
-from agents.errors import UsageError
 from mjx_push import xla_flags
 
 xla_flags.configure()
 
 import jax  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
 
 from agents import make_agent  # noqa: E402
 from agents.loop import _policy_input, chunk_steps, make_train, make_update, updates_per_step  # noqa: E402
-from agents.run_config import config_from_hydra  # noqa: E402
+from agents.run_config import compose_config as load_config  # noqa: E402  (the name profile_update imports)
 from agents.runner import seed_keys  # noqa: E402
 from mjx_push import make_env  # noqa: E402
-
-CONFIGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
-
-
-def load_config(overrides):
-    with initialize_config_dir(config_dir=CONFIGS, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=list(overrides))
-    try:
-        return config_from_hydra(OmegaConf.to_container(cfg, resolve=False))
-    except ValueError as e:  # a bad value among the overrides
-        raise UsageError(str(e)) from e
-
 
 def _time(f, *args, reps):
     out = f(*args)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from typing import Any, Mapping
 
 from agents.her import STRATEGIES as HER_STRATEGIES
@@ -143,6 +144,25 @@ HOST_KEYS = ("hydra", "preset", "out_dir", "tensorboard", "resume", "wandb", "co
 def config_from_hydra(d: Mapping[str, Any]) -> RunConfig:
     """build_config of a composed Hydra config (a plain dict), without the host-only keys."""
     return build_config({k: v for k, v in d.items() if k not in HOST_KEYS})
+
+
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
+
+
+def compose_config(overrides, config_dir: str = CONFIG_DIR) -> RunConfig:
+    """The validated config ``train.py <overrides>`` would run, composed by Hydra outside a Hydra app
+    (the tools'); a bad value is a UsageError."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from agents.errors import UsageError
+
+    with initialize_config_dir(config_dir=config_dir, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=list(overrides))
+    try:
+        return config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
+    except ValueError as e:
+        raise UsageError(str(e)) from e
 
 
 def load_run_config(run_dir: str, key: str = "run_dir") -> RunConfig:

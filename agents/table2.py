@@ -26,7 +26,6 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CONFIG_DIR = os.path.join(ROOT, "configs")
 ALGOS = ("ddpg", "sac", "tqc")
 MEM_FRACTION = "0.28"  # of the GPU memory per process (JAX would preallocate 75% each)
 
@@ -49,23 +48,18 @@ def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
     """Everything train.py would refuse, found before any run starts (UsageError): a misspelled key or
     a bad value for any of the algorithms, or a run already in ``<out>/<algo>`` that was started with
     other settings (resume=auto would refuse to continue it)."""
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
-
     from agents.errors import UsageError
     from agents.overrides import check
-    from agents.run_config import config_differences, config_from_hydra, holds_run, load_run_config
+    from agents.run_config import CONFIG_DIR, compose_config, config_differences, holds_run, load_run_config
 
     for algo in algos:
         args = run_args(algo, out, num_seeds, overrides)[:-2]  # without hydra.run.dir and resume
         error = check(args, CONFIG_DIR)
         if error:
             raise UsageError(error)
-        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-            cfg = compose(config_name="config", overrides=args)
         try:
-            given = config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
-        except ValueError as e:
+            given = compose_config(args)
+        except UsageError as e:
             raise UsageError(f"algo={algo}: {e}") from e
         run_dir = os.path.join(out, algo)
         if holds_run(run_dir):

@@ -53,11 +53,11 @@ def test_check_runs_refuses_what_any_run_would_refuse(algos, overrides, message,
 def test_check_runs_refuses_other_settings_for_a_table_already_there(tmp_path):
     import dataclasses
 
-    from agents.benchmark import load_config
+    from agents.run_config import compose_config
     from agents.errors import UsageError
     from agents.table2 import check_runs, run_args
 
-    stored = load_config(run_args("ddpg", str(tmp_path), 5, [])[:-2])  # as train.py composes it
+    stored = compose_config(run_args("ddpg", str(tmp_path), 5, [])[:-2])  # as train.py composes it
     os.makedirs(tmp_path / "ddpg")
     json.dump(dataclasses.asdict(stored), open(tmp_path / "ddpg" / "config.json", "w"))
     check_runs(["ddpg"], str(tmp_path), 5, [])  # the same settings: it continues
