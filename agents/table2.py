@@ -81,8 +81,8 @@ def _start_mps(out: str, env: dict, stream) -> bool:
     env.update(CUDA_MPS_PIPE_DIRECTORY=pipe, CUDA_MPS_LOG_DIRECTORY=log)
     p = subprocess.run([ctl, "-d"], env=env, capture_output=True, text=True)
     if p.returncode != 0:
-        print(f"note: the CUDA MPS daemon did not start ({(p.stderr or p.stdout).strip()}); the runs time-slice "
-              f"the GPU instead", file=stream, flush=True)
+        _say(stream, f"note: the CUDA MPS daemon did not start ({(p.stderr or p.stdout).strip()}); the runs "
+                     f"time-slice the GPU instead")
         env.pop("CUDA_MPS_PIPE_DIRECTORY")
         env.pop("CUDA_MPS_LOG_DIRECTORY")
         return False
@@ -134,7 +134,7 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
     mps_on = mps and not sequential and _start_mps(out, env, stream)
     _say(stream, f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
                  f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log")
-    procs, logs, codes, stop = {}, [], {}, []
+    procs, logs, stop = {}, [], []
 
     def on_signal(signum, _frame):  # forwarded once per signal; train.py checkpoints on the first
         stop.append(signum)
@@ -163,7 +163,6 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             for algo, p in procs.items():
                 state = "running" if p.poll() is None else f"exit {p.returncode}"
                 _say(stream, f"  {algo:4s} {state:8s} {_last_progress(os.path.join(out, algo))[:150]}")
-        codes = {a: p.returncode for a, p in procs.items()}
     finally:
         for s, h in old.items():
             signal.signal(s, h)
@@ -172,17 +171,16 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
         if mps_on:
             _stop_mps(env)
     _say(stream, f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}")
-    # after a stop every run that did not finish counts as stopped: its last checkpoint (atomic) stands
-    failed = {} if stop else {a: c for a, c in codes.items() if c != 0}
+    if stop:  # every run that did not finish counts as stopped: its last checkpoint (atomic) stands
+        _say(stream, "table2: stopped; the runs that were training saved a checkpoint of their last chunk. "
+                     "The same command continues them.")
+        return 128 + stop[0]
+    failed = {a: p.returncode for a, p in procs.items() if p.returncode != 0}
     if failed:
         for a, c in failed.items():
             log = os.path.join(out, a + ".out")
             _say(stream, f"table2: the {a} run failed (exit {c}){_error_line(log)}; its output: {log}")
         return 1
-    if stop or any(c != 0 for c in codes.values()) or len(codes) < len(algos):
-        _say(stream, "table2: stopped; the runs that were training saved a checkpoint of their last chunk. "
-                     "The same command continues them.")
-        return 128 + (stop[0] if stop else signal.SIGINT)
     from agents import plot
 
     plot.main([*(os.path.join(out, a) for a in algos), "--out", os.path.join(out, "table2.png")])
