@@ -2,8 +2,11 @@
 
     python -m agents.benchmark algo=sac env=push train.num_envs=64 --chunks 3
 
-Reports, for one config: compile time, env steps/s of pure rollouts (policy + env + buffer insert),
-gradient steps/s of pure updates (HER sampling + update), and env steps/s of the full training chunk.
+Reports, for one config: compile time, env steps/s of pure rollouts (policy + env, no buffer),
+gradient steps/s of pure updates (HER sampling + update), env steps/s of the full training chunk,
+the time of one evaluation (``train.eval_episodes`` episodes per seed, run after every chunk) and
+what share of a run's time that is. ``--trace`` adds, per piece, the GPU kernels of one call, their
+time and the fraction of the call the GPU was busy (the rest is host round trips and launch gaps).
 Overrides use the same keys as train.py (dotted, YAML values).
 """
 
@@ -11,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -21,6 +25,7 @@ xla_flags.configure()
 import jax  # noqa: E402
 
 from agents import make_agent  # noqa: E402
+from agents.gpu_trace import traced  # noqa: E402
 from agents.loop import _policy_input, chunk_steps, make_train, make_update, updates_per_step  # noqa: E402
 from agents.run_config import compose_config as load_config  # noqa: E402  (the name profile_update imports)
 from agents.runner import seed_keys  # noqa: E402
@@ -36,7 +41,21 @@ def _time(f, *args, reps):
     return (time.perf_counter() - t) / reps, out
 
 
-def bench(cfg, chunks: int):
+def _put_stats(res, name, k):
+    if k is not None:  # None on a CPU: the trace has no GPU kernels
+        res[f"{name}_kernels"] = k["kernels"]
+        res[f"{name}_kernel_ms"] = 1e3 * k["kernel_s"]
+        res[f"{name}_gpu_busy"] = k["busy_fraction"]
+        res[f"{name}_top_kernels_ms"] = k["top"]
+
+
+def _trace_into(res, name, trace, f, *args):
+    """With ``trace``: one more call of ``f`` under the profiler; its GPU kernel stats go to ``res``."""
+    if trace:
+        _put_stats(res, name, traced(f, *args)[1])
+
+
+def bench(cfg, chunks: int, trace: bool = False):
     tc = cfg.train
     env, agent = make_env(cfg.env), make_agent(cfg.agent)
     trainer = make_train(tc, env, agent)
@@ -70,10 +89,23 @@ def bench(cfg, chunks: int):
         f = f.lower(ts).compile()
         res[f"{name}_compile_s"] = time.perf_counter() - t
         dt, _ = _time(f, ts, reps=chunks)
+        res[f"{name}_s"] = dt
         if name == "rollout":
             res["rollout_env_steps_per_s"] = S * N * n_chunk / dt
         else:
             res["update_grad_steps_per_s"] = S * n_chunk * n_upd / dt
+        _trace_into(res, name, trace, f, ts)
+
+    # The evaluation after every chunk: eval_episodes episodes per seed, episode_length vector steps.
+    keys = seed_keys(1, S)
+    f = jax.jit(jax.vmap(trainer.evaluate))
+    t = time.perf_counter()
+    f = f.lower(ts.agent, keys).compile()
+    res["evaluate_compile_s"] = time.perf_counter() - t
+    dt, _ = _time(f, ts.agent, keys, reps=chunks)
+    res["evaluate_s"] = dt
+    res["evaluate_env_steps_per_s"] = S * tc.eval_episodes * env.episode_length / dt
+    _trace_into(res, "evaluate", trace, f, ts.agent, keys)
 
     f = jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0)
     t = time.perf_counter()
@@ -86,8 +118,15 @@ def bench(cfg, chunks: int):
         ts, m = f(ts)
     jax.block_until_ready(m)
     dt = (time.perf_counter() - t) / chunks
+    res["chunk_s"] = dt
     res["train_env_steps_per_s"] = S * N * n_chunk / dt
     res["train_grad_steps_per_s"] = S * n_chunk * n_upd / dt
+    # What a run does per chunk: the chunk, then the evaluation (the runner waits for both).
+    res["eval_share_of_run"] = res["evaluate_s"] / (dt + res["evaluate_s"])
+    res["run_env_steps_per_s"] = S * N * n_chunk / (dt + res["evaluate_s"])
+    if trace:
+        (ts, _), k, _ = traced(f, ts)
+        _put_stats(res, "chunk", k)
     res["device"] = str(jax.devices()[0])
     res["jax"] = jax.__version__
     return res
@@ -98,11 +137,14 @@ def main(argv=None):
     p.add_argument("overrides", nargs="*", help="Hydra-style overrides, as for train.py")
     p.add_argument("--chunks", type=int, default=3, help="timed repetitions")
     p.add_argument("--json", default=None, help="append the result as one JSON line to this file")
+    p.add_argument("--trace", action="store_true",
+                   help="also profile one call of each piece: GPU kernels, kernel time and busy fraction (GPU only)")
     a = p.parse_args(argv)
-    res = bench(load_config(a.overrides), a.chunks)
+    res = bench(load_config(a.overrides), a.chunks, a.trace)
     import mujoco
 
     res["mujoco"] = mujoco.__version__
+    res["xla_flags"] = os.environ.get("XLA_FLAGS", "")
     print(json.dumps(res, indent=1))
     if a.json:
         with open(a.json, "a") as f:

@@ -22,12 +22,10 @@ from __future__ import annotations
 
 import argparse
 import collections
-import glob
 import json
 import os
 import re
 import sys
-import tempfile
 import time
 
 from mjx_push import xla_flags
@@ -40,6 +38,7 @@ import jax.numpy as jnp  # noqa: E402
 from agents import buffer as rb  # noqa: E402
 from agents import make_agent  # noqa: E402
 from agents.benchmark import load_config  # noqa: E402
+from agents.gpu_trace import traced  # noqa: E402
 from agents.her import relabel_prob_for  # noqa: E402
 from agents.loop import make_update  # noqa: E402
 from agents.runner import matmul_precision, seed_keys  # noqa: E402
@@ -111,38 +110,6 @@ def body_op_counts(hlo: str) -> collections.Counter:
     return counts
 
 
-def gpu_kernel_stats(trace_dir: str, wall_s: float):
-    """Kernel count, kernel time and busy fraction on the first GPU, from a profiler trace."""
-    from jax.profiler import ProfileData
-
-    files = glob.glob(os.path.join(trace_dir, "**", "*.xplane.pb"), recursive=True)
-    if not files:
-        return None
-    pd = ProfileData.from_file(files[0])
-    events = []
-    for plane in pd.planes:
-        if not plane.name.startswith("/device:GPU:0"):
-            continue
-        for line in plane.lines:
-            if line.name.startswith("Stream"):
-                events += [(e.name, e.start_ns, e.duration_ns) for e in line.events]
-    if not events:
-        return None
-    events.sort(key=lambda e: e[1])
-    busy, end = 0.0, -1.0
-    for _, s, d in events:  # union of the kernel intervals
-        e = s + d
-        if e > end:
-            busy += e - max(s, end)
-            end = e
-    by_name = collections.Counter()
-    for n, _, d in events:
-        by_name[n] += d
-    return {"kernels": len(events), "kernel_s": sum(e[2] for e in events) * 1e-9, "busy_s": busy * 1e-9,
-            "busy_fraction": busy * 1e-9 / wall_s,
-            "top": [(n[:80], round(t * 1e-6, 3)) for n, t in by_name.most_common(8)]}
-
-
 def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra):
     cfg = load_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
     tc, env = cfg.train, make_env(cfg.env)
@@ -179,13 +146,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
         "ops": {k: v / per_iter for k, v in ops.most_common()},
     }
     if trace:
-        d = tempfile.mkdtemp(prefix="profile_update_")
-        with jax.profiler.trace(d):
-            t = time.perf_counter()
-            agents_, m = compiled(agents_, bufs, keys, relabel)
-            jax.block_until_ready(m)
-            wall = time.perf_counter() - t
-        k = gpu_kernel_stats(d, wall)
+        (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel)
         res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
         if k is not None:
             res.update({"kernels_per_step": k["kernels"] / steps, "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
