@@ -5,7 +5,8 @@
 Reports, for one config: compile time, env steps/s of pure rollouts (policy + env, no buffer),
 gradient steps/s of pure updates (HER sampling + update), env steps/s of the full training chunk,
 the time of one evaluation (``train.eval_episodes`` episodes per seed, run after every chunk) and
-what share of a run's time that is. ``--trace`` adds, per piece, the GPU kernels of one call, their
+what share of a run's time that is, and the chunk with ``train.eval_in_chunk`` (the evaluation riding
+along in it: the run's rate is then that chunk's alone). ``--trace`` adds, per piece, the GPU kernels of one call, their
 time and the fraction of the call the GPU was busy (the rest is host round trips and launch gaps).
 Overrides use the same keys as train.py (dotted, YAML values).
 """
@@ -127,6 +128,23 @@ def bench(cfg, chunks: int, trace: bool = False):
     if trace:
         (ts, _), k, _ = traced(f, ts)
         _put_stats(res, "chunk", k)
+
+    # train.eval_in_chunk: the chunk evaluates the policy it starts from, its eval envs riding along.
+    f = jax.jit(jax.vmap(trainer.train_chunk_eval), donate_argnums=0)
+    t = time.perf_counter()
+    f = f.lower(ts, keys).compile()
+    res["chunk_eval_compile_s"] = time.perf_counter() - t
+    ts, _, _ = f(ts, keys)
+    jax.block_until_ready(ts)
+    t = time.perf_counter()
+    for _ in range(chunks):
+        ts, m, ev = f(ts, keys)
+    jax.block_until_ready((m, ev))
+    res["chunk_eval_s"] = (time.perf_counter() - t) / chunks
+    res["run_env_steps_per_s_eval_in_chunk"] = S * N * n_chunk / res["chunk_eval_s"]
+    if trace:
+        (ts, _, _), k, _ = traced(f, ts, keys)
+        _put_stats(res, "chunk_eval", k)
     res["device"] = str(jax.devices()[0])
     res["jax"] = jax.__version__
     return res

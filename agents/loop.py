@@ -7,6 +7,8 @@
     train_chunk(ts)        -> (TrainState, metrics)   ``chunk_steps`` vector env steps, each followed
                                                       by ``updates_per_step`` gradient steps
     evaluate(agent, key)   -> metrics           deterministic policy, ``eval_episodes`` episodes
+    train_chunk_eval(ts, key) -> (TrainState, metrics, eval metrics)   train_chunk, and evaluate(ts.agent,
+                                                      key) of the policy it starts from, done during it
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class LoopConfig:
     update_unroll: int = 1  # gradient steps per iteration of the compiled update loop (lax.scan unroll)
     matmul_precision: str = "default"  # float32 matmuls: default | bfloat16 | tensorfloat32 | float32
     update_metrics: str = "mean"  # mean (of every gradient step) | last (last step only: fewer ops, longer compile)
+    eval_in_chunk: bool = False  # evaluate each policy during the next chunk, its eval envs stepped with the training envs
 
 
 def chunk_steps(cfg: LoopConfig) -> int:
@@ -82,6 +85,14 @@ class Trainer(NamedTuple):
     evaluate: Callable
     venv: Any
     spec: Spec
+    train_chunk_eval: Callable = None
+
+
+def eval_extra_steps(n_chunk: int, episode_length: int):
+    """(q, r): train_chunk_eval steps its eval envs q more times after every vector env step (alone,
+    not riding along), and once more after each of the first r, so that its episodes end inside the
+    chunk when the chunk has fewer vector steps than an episode: n_chunk + q * n_chunk + r >= T."""
+    return divmod(max(0, episode_length - n_chunk), n_chunk)
 
 
 def _policy_input(obs: dict) -> jax.Array:
@@ -150,8 +161,9 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         relabel_prob = jnp.asarray(her.relabel_prob_for(cfg.n_sampled_goal), jnp.float32)
         return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, relabel_prob)
 
-    def env_step(ts: TrainState, action):
-        nxt = venv.step(ts.env, action)
+    def env_step(ts: TrainState, action, nxt=None):
+        """ts after the vector env step ``action`` (``nxt``: that step's result, when already taken)."""
+        nxt = venv.step(ts.env, action) if nxt is None else nxt
         done = nxt.terminated | nxt.truncated
         buf = rb.add(ts.buffer, ts.env.obs, action, nxt.info["final_obs"], done, nxt.info["nonfinite"])
         stats = {
@@ -174,19 +186,23 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
 
     update = make_update(cfg, env.cfg, agent, n_upd)
 
-    def train_chunk(ts: TrainState):
-        def body(ts, _):
-            key, k_act, k_upd = jax.random.split(ts.key, 3)
-            action = agent.act(ts.agent, _policy_input(ts.env.obs), k_act, False)
-            ts, stats = env_step(ts.replace(key=key), action)
-            agent_state, m = update(ts.agent, ts.buffer, k_upd, ts.relabel_prob)
-            ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
-            return ts, {**m, **stats}
+    def train_step(ts: TrainState, stepper):
+        """One vector env step and its gradient steps. ``stepper(ts, action) -> (ts, stats, aux)`` takes
+        the env step; returns (ts, metrics, aux)."""
+        key, k_act, k_upd = jax.random.split(ts.key, 3)
+        action = agent.act(ts.agent, _policy_input(ts.env.obs), k_act, False)
+        ts, stats, aux = stepper(ts.replace(key=key), action)
+        agent_state, m = update(ts.agent, ts.buffer, k_upd, ts.relabel_prob)
+        ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
+        return ts, {**m, **stats}, aux
 
-        ts, m = jax.lax.scan(body, ts, None, length=n_chunk)
+    def plain_step(ts, action):
+        return (*env_step(ts, action), None)
+
+    def chunk_metrics(ts: TrainState, m):
         sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions")}
         means = {k: jnp.mean(v) for k, v in m.items() if k not in sums}
-        metrics = {
+        return {
             **means,
             "train_episodes": sums["episodes"],
             "train_success": sums["successes"] / jnp.maximum(sums["episodes"], 1.0),
@@ -197,24 +213,58 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
             "grad_steps": ts.grad_steps,
             "buffer_size": rb.size(ts.buffer),
         }
-        return ts, metrics
 
-    def evaluate(agent_state, key):
-        state = jax.vmap(env.reset)(jax.random.split(key, cfg.eval_episodes))
+    def train_chunk(ts: TrainState):
+        ts, m = jax.lax.scan(lambda ts, _: train_step(ts, plain_step)[:2], ts, None, length=n_chunk)
+        return ts, chunk_metrics(ts, m)
+
+    # Evaluation: eval_episodes episodes of the deterministic policy; finished episodes stay frozen.
+    def eval_start(key):
         n = cfg.eval_episodes
+        return jax.vmap(env.reset)(jax.random.split(key, n)), jnp.zeros((n,), bool), jnp.zeros((n,), bool)
 
-        def body(carry, _):
-            state, done, success = carry
-            action = agent.act(agent_state, _policy_input(state.obs), key, True)
-            nxt = jax.vmap(env.step)(state, action)
-            success = success | (~done & nxt.info["is_success"])
-            state = select_slots(done, state, nxt)  # finished episodes stay frozen
-            done = done | nxt.terminated | nxt.truncated
-            return (state, done, success), None
+    def eval_action(agent_state, ev, key):
+        return agent.act(agent_state, _policy_input(ev[0].obs), key, True)
 
-        init = (state, jnp.zeros((n,), bool), jnp.zeros((n,), bool))
-        (state, _, success), _ = jax.lax.scan(body, init, None, length=env.episode_length)
+    def eval_advance(ev, nxt):
+        state, done, success = ev
+        success = success | (~done & nxt.info["is_success"])
+        return select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success
+
+    def eval_alone(agent_state, ev, key):
+        return eval_advance(ev, jax.vmap(env.step)(ev[0], eval_action(agent_state, ev, key)))
+
+    def eval_metrics(ev):
+        state, _, success = ev
         dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
         return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
 
-    return Trainer(cfg, init, prefill, train_chunk, evaluate, venv, spec)
+    def evaluate(agent_state, key):
+        ev = jax.lax.scan(lambda ev, _: (eval_alone(agent_state, ev, key), None), eval_start(key), None,
+                          length=env.episode_length)[0]
+        return eval_metrics(ev)
+
+    q, r = eval_extra_steps(n_chunk, env.episode_length)
+
+    def train_chunk_eval(ts: TrainState, key):
+        policy = ts.agent  # the policy this chunk starts from is the one evaluated
+
+        def body(carry, j):
+            ts, ev = carry
+
+            def stepper(ts, action):  # the training envs and the eval envs in one env.step call
+                nxt, ev_nxt = venv.step_with(ts.env, action, ev[0], eval_action(policy, ev, key))
+                return (*env_step(ts, action, nxt), ev_nxt)
+
+            ts, m, ev_nxt = train_step(ts, stepper)
+            ev = eval_advance(ev, ev_nxt)
+            for _ in range(q):
+                ev = eval_alone(policy, ev, key)
+            if r:  # a host round trip on a GPU, for r eval steps fewer than always q + 1
+                ev = jax.lax.cond(j < r, lambda ev: eval_alone(policy, ev, key), lambda ev: ev, ev)
+            return (ts, ev), m
+
+        (ts, ev), m = jax.lax.scan(body, (ts, eval_start(key)), jnp.arange(n_chunk))
+        return ts, chunk_metrics(ts, m), eval_metrics(ev)
+
+    return Trainer(cfg, init, prefill, train_chunk, evaluate, venv, spec, train_chunk_eval)

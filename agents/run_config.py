@@ -53,6 +53,11 @@ def validate_loop_config(c: LoopConfig, episode_length: int) -> None:
     _int("train.update_unroll", c.update_unroll, 1)
     if c.update_metrics not in UPDATE_METRICS:
         _fail("train.update_metrics", c.update_metrics, f"choose one of {UPDATE_METRICS}")
+    if not isinstance(c.eval_in_chunk, bool):
+        _fail("train.eval_in_chunk", c.eval_in_chunk, "choose true or false")
+    if c.eval_in_chunk and c.num_devices != 1:
+        _fail("train.eval_in_chunk", c.eval_in_chunk,
+              f"it needs train.num_devices=1 (got {c.num_devices}); on several devices the evaluation runs after the chunk")
     if c.matmul_precision not in MATMUL_PRECISIONS:
         _fail("train.matmul_precision", c.matmul_precision, f"choose one of {MATMUL_PRECISIONS}")
     if c.her_strategy not in HER_STRATEGIES:

@@ -38,7 +38,8 @@ def seed_keys(seed: int, num_seeds: int) -> jax.Array:
 
 
 def build(cfg: RunConfig):
-    """The compiled pieces of a run: (trainer, jitted init/prefill/chunk/evaluate).
+    """The compiled pieces of a run: (trainer, jitted init/prefill/chunk/evaluate); with
+    ``train.eval_in_chunk`` the chunk is ``train_chunk_eval`` (it takes the evaluation keys too).
 
     On one device the trainer is vmapped over seeds; with ``train.num_devices != 1`` it is
     data-parallel over the devices (agents.parallel) and vmapped over seeds on each, and the
@@ -52,7 +53,8 @@ def build(cfg: RunConfig):
         fns = {
             "init": jax.jit(lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg.sweep)),
             "prefill": jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
-            "chunk": jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
+            "chunk": jax.jit(jax.vmap(trainer.train_chunk_eval if cfg.train.eval_in_chunk else trainer.train_chunk),
+                             donate_argnums=0),
             "evaluate": jax.jit(jax.vmap(trainer.evaluate)),
         }
         return trainer, fns
@@ -172,49 +174,79 @@ def _eval_keys(eval_base, chunk: int, num_seeds: int):
     return jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(eval_base, chunk), s))(jnp.arange(num_seeds))
 
 
+def _finish(cfg, rec, ev, first, log, total, t_train, steps0) -> None:
+    """Adds a chunk's evaluation ``ev`` to its record ``rec``; marks, writes and reports it. Raises
+    FloatingPointError (after writing it) when the evaluation is not finite."""
+    rec.update(_summarise(ev))
+    _mark_first(first, rec["eval_success_mean"], rec)
+    if cfg.sweep:  # each group of seeds with the same swept values gets its own thresholds too
+        by_group = first.setdefault("by_group", {})
+        for label, g in _by_group(rec["eval_success"], cfg).items():
+            _mark_first(by_group.setdefault(label, {}), g["mean"], rec)
+    log.write(rec)
+    log.progress(rec, total, t_train, steps0)
+    bad = [k for k in ev if not np.all(np.isfinite(np.asarray(ev[k])))]
+    if bad:
+        raise FloatingPointError(f"non-finite evaluation metrics {bad} at chunk {rec['chunk']} (env step "
+                                 f"{rec['env_steps']}); the run stops here. Lower the learning rates or set "
+                                 f"agent.max_grad_norm, then resume from its last checkpoint with resume=<run dir>.")
+
+
 def _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk, eval_base,
-                  t_start, t_train, wall_offset, stop_after_chunks, stopper):
-    """Chunks start_chunk..n_chunks-1: train, evaluate, log, check, checkpoint. Returns (last, rec)."""
+                  t_start, t_train, wall_offset, stop_after_chunks, stopper, pending=None):
+    """Chunks start_chunk..n_chunks-1: train, evaluate, log, check, checkpoint. Returns (last, rec).
+
+    With ``train.eval_in_chunk`` the chunk evaluates the policy it starts from (the previous chunk's),
+    so a chunk's record is written after the next chunk; ``pending`` is the record waiting for its
+    evaluation (it goes into every checkpoint's metadata), and at the end or a stop it gets a
+    separate evaluation, so that a stopped run's log is complete up to its checkpoint."""
     tc = cfg.train
     rec: Dict[str, Any] = {}
     last = start_chunk
     steps0 = None  # env steps before this process's first chunk, for the ETA
     for i in range(start_chunk, n_chunks):
         tc0 = time.time()
-        ts, m = chunk(ts)
-        ev = fns["evaluate"](ts.agent, _eval_keys(eval_base, i, tc.num_seeds))
+        if tc.eval_in_chunk:  # ev: of the policy after chunk i-1 (for i = 0: after prefill, not kept)
+            ts, m, ev = chunk(ts, _eval_keys(eval_base, max(i - 1, 0), tc.num_seeds))
+        else:
+            ts, m = chunk(ts)
+            ev = fns["evaluate"](ts.agent, _eval_keys(eval_base, i, tc.num_seeds))
         _wait_ready((m, ev))  # lets a signal's handler speak while the chunk runs
-        m = jax.device_get({**m, **ev})
+        m, ev = jax.device_get((m, ev))
         now = time.time()
-        rec = {"chunk": i + 1, **_summarise(m)}
-        rec["env_steps"] = int(np.asarray(m["env_steps"])[0])
-        steps0 = rec["env_steps"] - steps_per_chunk if steps0 is None else steps0
-        rec["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
-        rec["wall_s"] = wall_offset + now - t_start
-        rec["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
-        _mark_first(first, rec["eval_success_mean"], rec)
-        if cfg.sweep:  # each group of seeds with the same swept values gets its own thresholds too
-            by_group = first.setdefault("by_group", {})
-            for label, g in _by_group(rec["eval_success"], cfg).items():
-                _mark_first(by_group.setdefault(label, {}), g["mean"], rec)
+        new = {"chunk": i + 1, **_summarise(m)}
+        new["env_steps"] = int(np.asarray(m["env_steps"])[0])
+        steps0 = new["env_steps"] - steps_per_chunk if steps0 is None else steps0
+        new["grad_steps"] = int(np.asarray(m["grad_steps"])[0])
+        new["wall_s"] = wall_offset + now - t_start
+        new["env_steps_per_s"] = steps_per_chunk * tc.num_seeds / max(now - tc0, 1e-9)
         # Checked before this chunk's checkpoint is written: a diverged state is never saved.
         bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]
         if "nonfinite_params" in m and np.any(np.asarray(m["nonfinite_params"]) > 0) and "nonfinite_params" not in bad:
             bad.append("nonfinite_params")
-        log.write(rec)
-        if bad:
-            ckpt.mgr.wait_until_finished()  # an earlier chunk's async save completes first
-            raise FloatingPointError(
-                f"non-finite training metrics or parameters {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
-                f"the run stops here and this chunk is not saved; the last good checkpoint in {ckpt.dir} is kept "
-                f"(chunk {ckpt.latest()}). Lower the learning rates or set agent.max_grad_norm, then resume "
-                f"from it with resume=<run dir>."
-            )
-        log.progress(rec, tc.total_env_steps, t_train, steps0)
+        if tc.eval_in_chunk and pending is not None:
+            rec = pending
+            _finish(cfg, rec, ev, first, log, tc.total_env_steps, t_train, steps0)
+        pending = new
         last = i + 1
         stop = (stop_after_chunks is not None and last >= stop_after_chunks) or stopper.signum is not None
+        if not tc.eval_in_chunk or bad or last == n_chunks or stop:  # this chunk's evaluation, now
+            if tc.eval_in_chunk:
+                ev = jax.device_get(fns["evaluate"](ts.agent, _eval_keys(eval_base, i, tc.num_seeds)))
+            rec, pending = pending, None
+            if bad:
+                log.write({**rec, **_summarise(ev)})
+                ckpt.mgr.wait_until_finished()  # an earlier chunk's async save completes first
+                raise FloatingPointError(
+                    f"non-finite training metrics or parameters {bad} at chunk {i + 1} (env step {rec['env_steps']}); "
+                    f"the run stops here and this chunk is not saved; the last good checkpoint in {ckpt.dir} is kept "
+                    f"(chunk {ckpt.latest()}). Lower the learning rates or set agent.max_grad_norm, then resume "
+                    f"from it with resume=<run dir>."
+                )
+            _finish(cfg, rec, ev, first, log, tc.total_env_steps, t_train, steps0)
         if ckpt.should_save(last, last == n_chunks or stop):
-            ckpt.save(last, ts, {"chunk": last, "first": first, "wall_s": rec["wall_s"]})
+            meta = {"chunk": last, "first": first, "wall_s": new["wall_s"]}
+            ckpt.save(last, ts, meta if pending is None else {**meta, "pending": pending})
         if stop:
             break
     return last, rec
@@ -294,14 +326,17 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
     # prefill, chunk and evaluation traced against init's state (prefill and chunk return a state of
     # the same shapes and shardings), then compiled at once; evaluation compiled here too, so that
     # neither the first chunk's rate nor its ETA holds a compile
-    compiled = compile_at_once({"prefill": fns["prefill"].lower(ts), "chunk": fns["chunk"].lower(ts),
-                                "evaluate": fns["evaluate"].lower(ts.agent, _eval_keys(eval_base, 0, tc.num_seeds))})
+    keys0 = _eval_keys(eval_base, 0, tc.num_seeds)
+    compiled = compile_at_once({"prefill": fns["prefill"].lower(ts),
+                                "chunk": fns["chunk"].lower(*((ts, keys0) if tc.eval_in_chunk else (ts,))),
+                                "evaluate": fns["evaluate"].lower(ts.agent, keys0)})
     ts = compiled["prefill"](ts)
-    start_chunk, first, wall_offset = 0, {}, 0.0
+    start_chunk, first, wall_offset, pending = 0, {}, 0.0, None
     if resume and ckpt.latest() is not None:
         ts, meta = ckpt.restore(ts)
         start_chunk, first, wall_offset = int(meta["chunk"]), dict(meta["first"]), float(meta["wall_s"])
-        log.truncate(start_chunk)
+        pending = meta.get("pending")  # eval_in_chunk: the checkpoint's chunk's record, still without its evaluation
+        log.truncate(start_chunk - (pending is not None))
         print(f"resumed {run_dir} from the checkpoint after chunk {start_chunk}", file=log.stream, flush=True)
     elif resume:
         log.truncate(0)
@@ -322,7 +357,7 @@ def _run(cfg: RunConfig, run_dir: str, tensorboard, stream, resume, stop_after_c
     with stopper.installed():  # also around the wait for the last (asynchronous) checkpoint write
         try:
             last, rec = _train_chunks(cfg, fns, chunk, ts, ckpt, log, first, start_chunk, n_chunks, steps_per_chunk,
-                                      eval_base, t_start, t_train, wall_offset, stop_after_chunks, stopper)
+                                      eval_base, t_start, t_train, wall_offset, stop_after_chunks, stopper, pending)
         finally:
             ckpt.close()
             log.close()

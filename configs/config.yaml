@@ -61,6 +61,9 @@ train:
   update_unroll: 1             # gradient steps per iteration of the compiled update loop (speed only)
   matmul_precision: default    # float32 matmuls: default (GPU: TF32) | bfloat16 | tensorfloat32 | float32
   update_metrics: mean         # mean: metrics of every gradient step | last: of the last one per env step (fewer ops)
+  eval_in_chunk: false         # evaluate each policy during the next chunk, its eval envs stepped together with the
+                               # training envs (one env.step call: nearly free at small GPU batches); its log line
+                               # comes one chunk later. Same episodes and keys as after the chunk (agents/loop.py)
 
 hydra:
   run:

@@ -39,15 +39,30 @@ class VecEnv:
         return state.replace(info={**state.info, "final_obs": state.obs})
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
+        self._check(action)
+        return self._reset_finished(jax.vmap(self.env.step)(_raw(state), action))
+
+    def step_with(self, state: EnvState, action: jax.Array, others: EnvState, others_action: jax.Array):
+        """``step`` of the ``num_envs`` slots and one step of ``others`` (a batch of raw env states, e.g.
+        ``jax.vmap(env.reset)``'s, which are not reset when they end), in one vmapped ``env.step`` call:
+        on an accelerator at small batch an env step costs about the same for a few more envs, so
+        another batch rides along nearly for free. Returns (the slots' next state, the others' next)."""
+        self._check(action)
+        n = self.num_envs
+        both = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), _raw(state), others)
+        stepped = jax.vmap(self.env.step)(both, jnp.concatenate([action, others_action]))
+        mine = jax.tree.map(lambda x: x[:n], stepped)
+        return self._reset_finished(mine), jax.tree.map(lambda x: x[n:], stepped)
+
+    def _check(self, action: jax.Array) -> None:
         if action.shape != (self.num_envs, self.action_size):
             raise ValueError(
                 f"action has shape {action.shape}; expected (num_envs, action_size) = "
                 f"({self.num_envs}, {self.action_size})"
             )
-        info = {k: v for k, v in state.info.items() if k != "final_obs"}
-        stepped = jax.vmap(self.env.step)(state.replace(info=info), action)
+
+    def _reset_finished(self, stepped: EnvState) -> EnvState:
         done = stepped.terminated | stepped.truncated
-        # Each slot's key is advanced by its own step/reset; split off a reset key per slot.
         keys = jax.vmap(jax.random.split)(stepped.key)  # (N, 2, ...)
         fresh = jax.vmap(self.env.reset)(keys[:, 1])
         fresh = fresh.replace(
@@ -60,3 +75,8 @@ class VecEnv:
         stepped = stepped.replace(key=keys[:, 0])
         out = select_slots(done, fresh, stepped)
         return out.replace(info={**out.info, "final_obs": stepped.obs})
+
+
+def _raw(state: EnvState) -> EnvState:
+    """A slot state as the single env made it (without the wrapper's ``final_obs``)."""
+    return state.replace(info={k: v for k, v in state.info.items() if k != "final_obs"})

@@ -46,12 +46,12 @@ import json, sys
 for line in open(sys.argv[1]):
     r = json.loads(line)
     print(f"-- XLA_FLAGS={r.get('xla_flags', '')[:40]!r}")
-    for k in ("rollout", "update", "evaluate", "chunk"):
+    for k in ("rollout", "update", "evaluate", "chunk", "chunk_eval"):
         print(f"  {k:9s} {1e3 * r[k + '_s']:9.1f} ms  compile {r[k + '_compile_s']:5.1f} s  kernels {r.get(k + '_kernels', '-')}"
               f"  kernel ms {r.get(k + '_kernel_ms', float('nan')):8.1f}  busy {r.get(k + '_gpu_busy', float('nan')):.2f}")
         print("     top", r.get(k + "_top_kernels_ms", [])[:4])
     print(f"  eval share of run {r['eval_share_of_run']:.3f}  run env steps/s {r['run_env_steps_per_s']:,.0f}  "
-          f"train env steps/s {r['train_env_steps_per_s']:,.0f}")
+          f"train env steps/s {r['train_env_steps_per_s']:,.0f}  with eval_in_chunk {r['run_env_steps_per_s_eval_in_chunk']:,.0f}")
 PY
     bash $0 warm ;;
   warm)  # the Table 2 programs compiled alone into $PWD/.xla_cache (kept on a warm machine; also $OUT/xla_cache.tgz)
