@@ -30,8 +30,10 @@ case "${1:-}" in
     ms() { awk -F'|' '/^\| 320 /{gsub(/ /,"",$6); print $6}' $1; }  # ms per control step from the table
     echo "== env step, batch 320: default"; timeout 60 $B | tee $OUT/env_default.txt
     echo "== env step, batch 320: command buffers incl. WHILE"; XLA_FLAGS=$CB timeout 60 $B | tee $OUT/env_cb.txt
-    echo "== env step, batch 320: 2 Newton iterations (bound)"; timeout 60 $B --solver-iterations 2 | tail -1
-    echo "== env step, batch 320: 1 Newton iteration (bound: no solver loop)"; timeout 60 $B --solver-iterations 1 | tail -1
+    if [ -z "${QUICK:-}" ]; then  # QUICK=1: without these two bounds and without the warm part
+      echo "== env step, batch 320: 2 Newton iterations (bound)"; timeout 60 $B --solver-iterations 2 | tail -1
+      echo "== env step, batch 320: 1 Newton iteration (bound: no solver loop)"; timeout 60 $B --solver-iterations 1 | tail -1
+    fi
     gain=$(python3 -c "print(int(100 * (1 - float('$(ms $OUT/env_cb.txt)') / float('$(ms $OUT/env_default.txt)'))))" 2>/dev/null || echo 0)
     echo "command buffers: env step ${gain}% faster"
     J=$OUT/bench.jsonl; variants=(""); [ "$gain" -ge 10 ] && variants+=("$CB")  # the whole program only if the env gains
@@ -53,7 +55,7 @@ for line in open(sys.argv[1]):
     print(f"  eval share of run {r['eval_share_of_run']:.3f}  run env steps/s {r['run_env_steps_per_s']:,.0f}  "
           f"train env steps/s {r['train_env_steps_per_s']:,.0f}  with eval_in_chunk {r['run_env_steps_per_s_eval_in_chunk']:,.0f}")
 PY
-    bash $0 warm ;;
+    [ -z "${QUICK:-}" ] && bash $0 warm ;;
   warm)  # the Table 2 programs compiled alone into $PWD/.xla_cache (kept on a warm machine; also $OUT/xla_cache.tgz)
     C=$PWD/.xla_cache
     for algo in $ALGOS; do
