@@ -3,6 +3,7 @@
 # seeds, Table 1 settings) share one GPU as three concurrent processes?
 #
 #   bash docs/gpu/table2_mps.sh SECONDS plain mps
+#   T2_EXTRA="train.eval_in_chunk=true" bash docs/gpu/table2_mps.sh SECONDS mps   # extra overrides for all three
 #
 # For each mode it starts the three runs at once (64 envs x 5 seeds each, train.update_unroll=4),
 # stops them after SECONDS with SIGINT (they checkpoint), and prints each process's median env
@@ -28,7 +29,7 @@ for mode in "$@"; do
   for algo in ddpg sac tqc; do
     R=.runs/${mode}_$algo; rm -rf $R; mkdir -p $OUT/${mode}_$algo
     timeout -s INT $secs python3 train.py algo=$algo train.num_envs=64 train.num_seeds=5 train.update_unroll=4 \
-      tensorboard=false checkpoint.every_chunks=0 checkpoint.save_buffer=false hydra.run.dir=$R > $OUT/${mode}_$algo/train.log 2>&1 &
+      tensorboard=false checkpoint.every_chunks=0 checkpoint.save_buffer=false ${T2_EXTRA:-} hydra.run.dir=$R > $OUT/${mode}_$algo/train.log 2>&1 &
     pids+=($!)
   done
   wait "${pids[@]}"
