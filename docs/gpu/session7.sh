@@ -37,17 +37,19 @@ case "${1:-}" in
     gain=$(python3 -c "print(int(100 * (1 - float('$(ms $OUT/env_cb.txt)') / float('$(ms $OUT/env_default.txt)'))))" 2>/dev/null || echo 0)
     echo "command buffers: env step ${gain}% faster"
     J=$OUT/bench.jsonl; variants=(""); [ "$gain" -ge 10 ] && variants+=("$CB")  # the whole program only if the env gains
-    for flags in "${variants[@]}"; do
-      [ $(left) -lt 150 ] && { echo "agents.benchmark XLA_FLAGS=$flags: too little time left, skipped"; continue; }
-      echo "== SAC Table 2 program pieces, XLA_FLAGS='$flags'"
-      XLA_FLAGS=$flags timeout $(( $(left) - 10 )) python3 -m agents.benchmark algo=sac $T2 --chunks 2 --trace --json $J \
-        > $OUT/bench_$([ -n "$flags" ] && echo cb || echo default).log 2>&1; echo "rc=$?"
+    for algo in ${BENCH_ALGOS:-sac}; do
+      for flags in "${variants[@]}"; do
+        [ $(left) -lt 150 ] && { echo "agents.benchmark $algo XLA_FLAGS=$flags: too little time left, skipped"; continue; }
+        echo "== $algo Table 2 program pieces, XLA_FLAGS='$flags'"
+        XLA_FLAGS=$flags timeout $(( $(left) - 10 )) python3 -m agents.benchmark algo=$algo $T2 --chunks 2 --trace \
+          --json $J > $OUT/bench_${algo}_$([ -n "$flags" ] && echo cb || echo default).log 2>&1; echo "rc=$?"
+      done
     done
     python3 - $J <<'PY'
 import json, sys
 for line in open(sys.argv[1]):
     r = json.loads(line)
-    print(f"-- XLA_FLAGS={r.get('xla_flags', '')[:40]!r}")
+    print(f"-- {r['algo']} XLA_FLAGS={r.get('xla_flags', '')[:40]!r}")
     for k in ("rollout", "update", "evaluate", "chunk", "chunk_eval"):
         print(f"  {k:9s} {1e3 * r[k + '_s']:9.1f} ms  compile {r[k + '_compile_s']:5.1f} s  kernels {r.get(k + '_kernels', '-')}"
               f"  kernel ms {r.get(k + '_kernel_ms', float('nan')):8.1f}  busy {r.get(k + '_gpu_busy', float('nan')):.2f}")
