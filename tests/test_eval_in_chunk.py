@@ -39,20 +39,22 @@ def test_the_extra_eval_steps_end_every_episode_inside_the_chunk_and_no_later(n_
     assert n_chunk + q * n_chunk + r == max(T, n_chunk)
 
 
-def test_step_with_steps_both_batches_as_apart(push_env):
-    vec = VecEnv(push_env, 2)
+def test_step_with_steps_both_batches_as_apart():
+    env = make_env(_cfg().env)  # the point task: its physics does not depend on the batch
+    vec = VecEnv(env, 2)
     state = vec.reset(jax.random.PRNGKey(0))
-    others = jax.vmap(push_env.reset)(jax.random.split(jax.random.PRNGKey(1), 3))
-    a = jax.random.uniform(jax.random.PRNGKey(2), (2, 3), minval=-1, maxval=1)
-    b = jax.random.uniform(jax.random.PRNGKey(3), (3, 3), minval=-1, maxval=1)
-    mine, theirs = jax.jit(vec.step_with)(state, a, others, b)
-    alone, theirs_alone = jax.jit(vec.step)(state, a), jax.jit(jax.vmap(push_env.step))(others, b)
-    assert jax.tree.structure(mine) == jax.tree.structure(alone) and "final_obs" in mine.info
-    assert jax.tree.structure(theirs) == jax.tree.structure(theirs_alone) and "final_obs" not in theirs.info
-    # MJX's results depend on the batch at float level (its solver runs for the whole batch), so close only
-    for x, y in ((mine, alone), (theirs, theirs_alone)):
-        for k in ("observation", "achieved_goal"):
-            np.testing.assert_allclose(x.obs[k], y.obs[k], atol=1e-3)
+    others = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(1), 3))
+    a = jax.random.uniform(jax.random.PRNGKey(2), (2, env.action_size), minval=-1, maxval=1)
+    b = jax.random.uniform(jax.random.PRNGKey(3), (3, env.action_size), minval=-1, maxval=1)
+    step_with, step, raw_step = jax.jit(vec.step_with), jax.jit(vec.step), jax.jit(jax.vmap(env.step))
+    for _ in range(env.episode_length + 2):  # past the end of an episode: the slots reset, the others do not
+        (state, others), alone, others_alone = step_with(state, a, others, b), step(state, a), raw_step(others, b)
+        for x, y in ((state, alone), (others, others_alone)):
+            assert jax.tree.structure(x) == jax.tree.structure(y)
+            for u, v in zip(jax.tree.leaves(x), jax.tree.leaves(y)):
+                np.testing.assert_allclose(u, v, rtol=1e-6, atol=1e-7)
+        state, others = alone, others_alone
+    assert "final_obs" in state.info and "final_obs" not in others.info
     with pytest.raises(ValueError, match="num_envs, action_size"):
         vec.step_with(state, b, others, b)
 
