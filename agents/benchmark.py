@@ -56,7 +56,7 @@ def _trace_into(res, name, trace, f, *args):
         _put_stats(res, name, traced(f, *args)[1])
 
 
-def bench(cfg, chunks: int, trace: bool = False):
+def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     tc = cfg.train
     env, agent = make_env(cfg.env), make_agent(cfg.agent)
     trainer = make_train(tc, env, agent)
@@ -84,7 +84,7 @@ def bench(cfg, chunks: int, trace: bool = False):
     def updates(ts):
         return update(ts.agent, ts.buffer, ts.key, ts.relabel_prob)[0]
 
-    for name, fn in (("rollout", rollout), ("update", updates)):
+    for name, fn in (("rollout", rollout), ("update", updates)) if pure else ():
         f = jax.jit(jax.vmap(fn))
         t = time.perf_counter()
         f = f.lower(ts).compile()
@@ -157,8 +157,10 @@ def main(argv=None):
     p.add_argument("--json", default=None, help="append the result as one JSON line to this file")
     p.add_argument("--trace", action="store_true",
                    help="also profile one call of each piece: GPU kernels, kernel time and busy fraction (GPU only)")
+    p.add_argument("--no-pure", action="store_true",
+                   help="leave out the pure rollout and pure update pieces (time only what a run does per chunk)")
     a = p.parse_args(argv)
-    res = bench(load_config(a.overrides), a.chunks, a.trace)
+    res = bench(load_config(a.overrides), a.chunks, a.trace, not a.no_pure)
     import mujoco
 
     res["mujoco"] = mujoco.__version__

@@ -25,6 +25,9 @@ T2X="tensorboard=false checkpoint.every_chunks=0 checkpoint.save_buffer=false"
 T2=${T2:-"train.num_envs=64 train.num_seeds=5 train.update_unroll=4 train.update_metrics=last"}  # (CPU check: T2=preset=cpu_smoke)
 left() { echo $(( end - $(date +%s) )); }
 case "${1:-}" in
+  run_pieces)  # only what a run does per chunk, SAC, Table 2 shapes: chunk + evaluation vs the chunk with it inside
+    timeout $(( $(left) - 5 )) python3 -m agents.benchmark algo=sac $T2 --chunks 3 --no-pure --json $OUT/bench.jsonl \
+      | grep -E '"(chunk_s|evaluate_s|chunk_eval_s|eval_share_of_run|run_env_steps_per_s|run_env_steps_per_s_eval_in_chunk|train_env_steps_per_s|[a-z_]*compile_s|init_prefill_s|device|jax)"' ;;
   probe)
     B="python3 -m mjx_push.benchmark --batch-sizes 320 --steps 50 --repeats 3"
     ms() { awk -F'|' '/^\| 320 /{gsub(/ /,"",$6); print $6}' $1; }  # ms per control step from the table
@@ -87,5 +90,5 @@ PY
         timeout $(( $(left) - 5 )) $P --seeds $seeds --matmul-precision $prec --label ${prec}_$seeds
       done
     done ;;
-  *) echo "usage: $0 probe|warm|table2|profile"; exit 2 ;;
+  *) echo "usage: $0 probe|run_pieces|warm|table2|profile"; exit 2 ;;
 esac
