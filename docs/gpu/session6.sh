@@ -47,7 +47,7 @@ case "${1:-}" in
       grep -o 'compile+prefill [0-9.]*s' $R/train.log; tail -1 $R/train.log
     done ;;
   profile)  # issue 7's unmeasured learner levers: bfloat16 matmuls, with update_metrics=last, at 5 and 64 seeds
-    P="python3 -m agents.profile_update --steps 512 --json $OUT/profile.jsonl --algos sac --unroll 4 train.update_metrics=last"
+    P="python3 -m agents.profile_update train.update_metrics=last --steps 512 --json $OUT/profile.jsonl --algos sac --unroll 4"
     for seeds in 5 64; do
       timeout 90 $P --seeds $seeds --label last_f32_$seeds
       timeout 90 $P --seeds $seeds --matmul-precision bfloat16 --label last_bf16_$seeds
