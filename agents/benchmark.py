@@ -42,6 +42,18 @@ def _time(f, *args, reps):
     return (time.perf_counter() - t) / reps, out
 
 
+def _time_chunks(f, ts, *args, reps):
+    """Seconds per call of a chunk function that takes and donates the train state first: one warm-up
+    call, then ``reps`` timed calls, each on the state the last one returned. Returns (s, last output)."""
+    out = f(ts, *args)
+    jax.block_until_ready(out)
+    t = time.perf_counter()
+    for _ in range(reps):
+        out = f(out[0], *args)
+    jax.block_until_ready(out)
+    return (time.perf_counter() - t) / reps, out
+
+
 def _put_stats(res, name, k):
     if k is not None:  # None on a CPU: the trace has no GPU kernels
         res[f"{name}_kernels"] = k["kernels"]
@@ -112,13 +124,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     t = time.perf_counter()
     f = f.lower(ts).compile()
     res["chunk_compile_s"] = time.perf_counter() - t
-    ts, _ = f(ts)
-    jax.block_until_ready(ts)
-    t = time.perf_counter()
-    for _ in range(chunks):
-        ts, m = f(ts)
-    jax.block_until_ready(m)
-    dt = (time.perf_counter() - t) / chunks
+    dt, (ts, _) = _time_chunks(f, ts, reps=chunks)
     res["chunk_s"] = dt
     res["train_env_steps_per_s"] = S * N * n_chunk / dt
     res["train_grad_steps_per_s"] = S * n_chunk * n_upd / dt
@@ -134,13 +140,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     t = time.perf_counter()
     f = f.lower(ts, keys).compile()
     res["chunk_eval_compile_s"] = time.perf_counter() - t
-    ts, _, _ = f(ts, keys)
-    jax.block_until_ready(ts)
-    t = time.perf_counter()
-    for _ in range(chunks):
-        ts, m, ev = f(ts, keys)
-    jax.block_until_ready((m, ev))
-    res["chunk_eval_s"] = (time.perf_counter() - t) / chunks
+    res["chunk_eval_s"], (ts, _, _) = _time_chunks(f, ts, keys, reps=chunks)
     res["run_env_steps_per_s_eval_in_chunk"] = S * N * n_chunk / res["chunk_eval_s"]
     if trace:
         (ts, _, _), k, _ = traced(f, ts, keys)

@@ -85,7 +85,7 @@ class Trainer(NamedTuple):
     evaluate: Callable
     venv: Any
     spec: Spec
-    train_chunk_eval: Callable = None
+    train_chunk_eval: Callable
 
 
 def eval_extra_steps(n_chunk: int, episode_length: int):
@@ -161,9 +161,8 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         relabel_prob = jnp.asarray(her.relabel_prob_for(cfg.n_sampled_goal), jnp.float32)
         return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, relabel_prob)
 
-    def env_step(ts: TrainState, action, nxt=None):
-        """ts after the vector env step ``action`` (``nxt``: that step's result, when already taken)."""
-        nxt = venv.step(ts.env, action) if nxt is None else nxt
+    def env_step(ts: TrainState, action, nxt):
+        """ts after the vector env step ``action``, which reached ``nxt``: buffer, counters, stats."""
         done = nxt.terminated | nxt.truncated
         buf = rb.add(ts.buffer, ts.env.obs, action, nxt.info["final_obs"], done, nxt.info["nonfinite"])
         stats = {
@@ -178,7 +177,7 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         def body(ts, _):
             key, k_act = jax.random.split(ts.key)
             action = jax.random.uniform(k_act, (cfg.num_envs, env.action_size), minval=-1.0, maxval=1.0)
-            ts, _ = env_step(ts.replace(key=key), action)
+            ts, _ = env_step(ts.replace(key=key), action, venv.step(ts.env, action))
             return ts, None
 
         ts, _ = jax.lax.scan(body, ts, None, length=prefill_steps(cfg, env.episode_length))
@@ -186,18 +185,16 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
 
     update = make_update(cfg, env.cfg, agent, n_upd)
 
-    def train_step(ts: TrainState, stepper):
-        """One vector env step and its gradient steps. ``stepper(ts, action) -> (ts, stats, aux)`` takes
-        the env step; returns (ts, metrics, aux)."""
+    def train_step(ts: TrainState, step_envs):
+        """One vector env step and its gradient steps. ``step_envs(env_state, action) -> (next env state,
+        aux)`` takes the env step; returns (ts, metrics, aux)."""
         key, k_act, k_upd = jax.random.split(ts.key, 3)
         action = agent.act(ts.agent, _policy_input(ts.env.obs), k_act, False)
-        ts, stats, aux = stepper(ts.replace(key=key), action)
+        nxt, aux = step_envs(ts.env, action)
+        ts, stats = env_step(ts.replace(key=key), action, nxt)
         agent_state, m = update(ts.agent, ts.buffer, k_upd, ts.relabel_prob)
         ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
         return ts, {**m, **stats}, aux
-
-    def plain_step(ts, action):
-        return (*env_step(ts, action), None)
 
     def chunk_metrics(ts: TrainState, m):
         sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions")}
@@ -215,7 +212,8 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         }
 
     def train_chunk(ts: TrainState):
-        ts, m = jax.lax.scan(lambda ts, _: train_step(ts, plain_step)[:2], ts, None, length=n_chunk)
+        ts, m = jax.lax.scan(lambda ts, _: train_step(ts, lambda s, a: (venv.step(s, a), None))[:2], ts, None,
+                             length=n_chunk)
         return ts, chunk_metrics(ts, m)
 
     # Evaluation: eval_episodes episodes of the deterministic policy; finished episodes stay frozen.
@@ -252,11 +250,8 @@ def make_train(cfg: LoopConfig, env, agent) -> Trainer:
         def body(carry, j):
             ts, ev = carry
 
-            def stepper(ts, action):  # the training envs and the eval envs in one env.step call
-                nxt, ev_nxt = venv.step_with(ts.env, action, ev[0], eval_action(policy, ev, key))
-                return (*env_step(ts, action, nxt), ev_nxt)
-
-            ts, m, ev_nxt = train_step(ts, stepper)
+            # the training envs and the eval envs in one env.step call
+            ts, m, ev_nxt = train_step(ts, lambda s, a: venv.step_with(s, a, ev[0], eval_action(policy, ev, key)))
             ev = eval_advance(ev, ev_nxt)
             for _ in range(q):
                 ev = eval_alone(policy, ev, key)

@@ -63,6 +63,7 @@ class VecEnv:
 
     def _reset_finished(self, stepped: EnvState) -> EnvState:
         done = stepped.terminated | stepped.truncated
+        # Each slot's key is advanced by its own step/reset; split off a reset key per slot.
         keys = jax.vmap(jax.random.split)(stepped.key)  # (N, 2, ...)
         fresh = jax.vmap(self.env.reset)(keys[:, 1])
         fresh = fresh.replace(
