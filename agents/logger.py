@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -18,6 +19,43 @@ def _plain(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
+
+
+def complete_lines(f) -> List[str]:
+    """The non-blank lines of an append-only log file ``f`` that their writer finished. A last line
+    without its newline is left out: a record being written while it is read (a live plot, a test
+    that polls), or one cut off by a crash or a full disk."""
+    lines = f.read().splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines.pop()
+    return [l for l in lines if l.strip()]
+
+
+def read_records(path: str) -> List[Dict[str, Any]]:
+    """The finished records of a metrics.jsonl (see ``complete_lines``)."""
+    with open(path) as f:
+        return [json.loads(l) for l in complete_lines(f)]
+
+
+def _append(path: str, text: str) -> None:
+    """Appends ``text`` with one write call (a loop only if the OS writes part of it): a process
+    killed between two records leaves whole lines, and readers never see half of a short one."""
+    data = memoryview(text.encode())
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        while data:
+            data = data[os.write(fd, data):]
+    finally:
+        os.close(fd)
+
+
+def _csv_text(fields: List[str], rows, header: bool = False) -> str:
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
+    if header:
+        w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
 
 
 class RunLogger:
@@ -44,35 +82,29 @@ class RunLogger:
     def truncate(self, chunk: int) -> None:
         """Drop records after ``chunk`` (those of a crashed run past its last checkpoint)."""
         if os.path.exists(self.jsonl_path):
-            keep = [l for l in open(self.jsonl_path) if l.strip() and json.loads(l).get("chunk", 0) <= chunk]
+            with open(self.jsonl_path) as f:
+                keep = [l for l in complete_lines(f) if json.loads(l).get("chunk", 0) <= chunk]
             with open(self.jsonl_path + ".tmp", "w") as f:
                 f.writelines(keep)
             os.replace(self.jsonl_path + ".tmp", self.jsonl_path)
         if os.path.exists(self.csv_path):
             with open(self.csv_path, newline="") as f:
-                rows = list(csv.DictReader(f))
+                rows = list(csv.DictReader(complete_lines(f)))
             if rows:
                 self._csv_fields = list(rows[0].keys())
                 with open(self.csv_path + ".tmp", "w", newline="") as f:
-                    w = csv.DictWriter(f, fieldnames=self._csv_fields)
-                    w.writeheader()
-                    w.writerows(r for r in rows if int(r.get("chunk", 0)) <= chunk)
+                    f.write(_csv_text(self._csv_fields, (r for r in rows if int(r.get("chunk", 0)) <= chunk), True))
                 os.replace(self.csv_path + ".tmp", self.csv_path)
 
     def write(self, record: Dict[str, Any]) -> None:
         rec = {k: _plain(v) for k, v in record.items()}
-        with open(self.jsonl_path, "a") as f:
-            f.write(json.dumps(rec) + "\n")
+        _append(self.jsonl_path, json.dumps(rec) + "\n")
         flat = {k: v for k, v in rec.items() if not isinstance(v, list)}
+        header = False
         if self._csv_fields is None:
             self._csv_fields = list(flat)
-            new = not os.path.exists(self.csv_path)
-            with open(self.csv_path, "a", newline="") as f:
-                w = csv.DictWriter(f, fieldnames=self._csv_fields, extrasaction="ignore")
-                if new:
-                    w.writeheader()
-        with open(self.csv_path, "a", newline="") as f:
-            csv.DictWriter(f, fieldnames=self._csv_fields, extrasaction="ignore").writerow(flat)
+            header = not os.path.exists(self.csv_path)
+        _append(self.csv_path, _csv_text(self._csv_fields, [flat], header))
         if self._tb is not None:
             step = int(rec.get("env_steps", 0))
             for k, v in flat.items():

@@ -19,6 +19,8 @@ from collections import defaultdict
 
 import numpy as np
 
+from agents.logger import complete_lines
+
 
 def read_metrics(run_dir: str):
     """The records of a run's metrics.jsonl (or metrics.jsonl.gz)."""
@@ -26,8 +28,8 @@ def read_metrics(run_dir: str):
     if not os.path.exists(path) and not os.path.exists(path + ".gz"):
         raise FileNotFoundError(f"{run_dir!r} holds no metrics.jsonl(.gz): it is not a run directory")
     f = open(path) if os.path.exists(path) else gzip.open(path + ".gz", "rt")
-    with f:
-        return [json.loads(l) for l in f if l.strip()]
+    with f:  # a run still training may be writing its last line: only finished ones are read
+        return [json.loads(l) for l in complete_lines(f)]
 
 
 def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:

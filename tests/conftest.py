@@ -5,9 +5,18 @@ import os
 import mjx_push.xla_flags
 
 mjx_push.xla_flags.configure()
-# train.py subprocesses compile from scratch unless a test asks for the persistent compilation cache
-# (configs/config.yaml compile_cache): no test reads programs another test or an earlier run left.
-os.environ["MJX_PUSH_COMPILE_CACHE"] = ""
+# One persistent compilation cache per test session (configs/config.yaml compile_cache), fresh and
+# removed at exit: the train.py subprocesses and in-process runs that build the same program (the
+# smoke presets, resumes, repeated runs) compile it once. Nothing is read from an earlier session or
+# the user's cache; JAX keys each entry by program, flags and versions. A test that needs a cold
+# compile passes compile_cache=null.
+import atexit  # noqa: E402
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+
+SESSION_CACHE = tempfile.mkdtemp(prefix="mjx_push_test_xla_")
+atexit.register(shutil.rmtree, SESSION_CACHE, ignore_errors=True)
+os.environ["MJX_PUSH_COMPILE_CACHE"] = SESSION_CACHE
 
 import dataclasses  # noqa: E402
 from typing import Any, Callable  # noqa: E402
@@ -16,6 +25,9 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 import mjx_push  # noqa: E402
+from agents import compile_cache  # noqa: E402
+
+compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
 from mjx_push.wrappers import VecEnv  # noqa: E402
 
 PUSH_VEC_ENVS = 4  # slots in the shared batched push env

@@ -1,5 +1,6 @@
 """Checkpoint and resume: 2 chunks == 1 chunk + resume + 1 chunk, exactly (on CPU)."""
 
+import csv
 import json
 import os
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from agents.checkpoint import Checkpointer
+from agents.logger import read_records
 from agents.run_config import build_config, load_run_config
 from agents.runner import run
 
@@ -21,7 +23,7 @@ CFG = {
 
 
 def _records(d):
-    return [json.loads(l) for l in open(os.path.join(d, "metrics.jsonl"))]
+    return read_records(os.path.join(d, "metrics.jsonl"))
 
 
 @pytest.mark.parametrize("save_buffer", [True])
@@ -31,14 +33,19 @@ def test_resume_is_exact(tmp_path, save_buffer):
     full = run(cfg, a, tensorboard=False)
     part = run(cfg, b, tensorboard=False, stop_after_chunks=1)
     assert part["chunks"] == 1 and not part["complete"]
-    # a crash after chunk 1's checkpoint may have logged more: resume must drop it
-    with open(os.path.join(b, "metrics.jsonl"), "a") as f:
-        f.write(json.dumps({"chunk": 2, "bogus": True}) + "\n")
+    # a crash after chunk 1's checkpoint may have logged more, the last line cut off by the crash
+    # (or a full disk): resume must drop it all
+    for name, text in (("metrics.jsonl", json.dumps({"chunk": 2, "bogus": True}) + '\n{"chunk": 3, "bo'),
+                       ("metrics.csv", "2,0.5\n3,0.")):
+        with open(os.path.join(b, name), "a") as f:
+            f.write(text)
     assert load_run_config(b) == cfg
     resumed = run(load_run_config(b), b, tensorboard=False, resume=True)
     assert resumed["complete"] and full["complete"]
     ra, rb_ = _records(a), _records(b)
     assert [r["chunk"] for r in rb_] == [1, 2, 3]
+    with open(os.path.join(b, "metrics.csv")) as f:
+        assert [int(r["chunk"]) for r in csv.DictReader(f)] == [1, 2, 3]
     for x, y in zip(ra, rb_):
         for k in ("env_steps", "grad_steps", "eval_success", "critic_loss", "actor_loss", "alpha", "train_success"):
             assert x[k] == y[k], (k, x[k], y[k])

@@ -2,7 +2,6 @@
 evaluation after each chunk (on the point task, whose physics does not depend on the batch it is
 stepped in), also across a crash and resume."""
 
-import json
 import os
 import shutil
 
@@ -11,6 +10,7 @@ import numpy as np
 import pytest
 
 from agents import make_agent
+from agents.logger import read_records
 from agents.loop import eval_extra_steps, make_train
 from agents.run_config import build_config
 from agents.runner import run
@@ -78,7 +78,7 @@ def test_train_chunk_eval_is_train_chunk_and_evaluate_of_its_starting_policy():
 
 
 def _records(d):
-    return [json.loads(l) for l in open(os.path.join(d, "metrics.jsonl"))]
+    return read_records(os.path.join(d, "metrics.jsonl"))
 
 
 def _same_records(ra, rb):

@@ -19,6 +19,7 @@ import pytest
 from agents import buffer as rb
 from agents import make_agent
 from agents.checkpoint import Checkpointer
+from agents.logger import read_records
 from agents.loop import chunk_steps, make_train, param_health
 from agents.memory import MemoryBudgetError, check_fits, estimate_bytes
 from agents.run_config import build_config, load_run_config
@@ -40,7 +41,7 @@ def _cfg(algo="sac", train=None, agent=None, **top):
 
 
 def _records(d):
-    return [json.loads(l) for l in open(os.path.join(d, "metrics.jsonl")) if l.strip()]
+    return read_records(os.path.join(d, "metrics.jsonl"))
 
 
 def _all_finite(tree):
@@ -509,7 +510,8 @@ def test_ctrl_c_while_compiling_exits_cleanly(tmp_path):
     """Ctrl-C before the first chunk (compile, prefill) has nothing to checkpoint: one line that says
     so and how to start again, exit code 130, no traceback."""
     log = tmp_path / "int.log"
-    p = _popen(["env=point", "preset=cpu_smoke", "tensorboard=false", f"hydra.run.dir={tmp_path / 'run'}"], log)
+    p = _popen(["env=point", "preset=cpu_smoke", "tensorboard=false", f"hydra.run.dir={tmp_path / 'run'}",
+                "compile_cache=null"], log)  # a cold compile: still compiling when the signal comes
     _wait_for(lambda: "compiling and prefilling" in open(log).read(), p, 300, "the compile message")
     p.send_signal(signal.SIGINT)
     p.wait(timeout=120)
