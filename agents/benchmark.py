@@ -68,6 +68,14 @@ def _trace_into(res, name, trace, f, *args):
         _put_stats(res, name, traced(f, *args)[1])
 
 
+def _compile(res, name, fn, *args, donate: bool = False):
+    """``jax.jit(jax.vmap(fn))`` compiled for ``args``; the seconds it took go to res[name_compile_s]."""
+    t = time.perf_counter()
+    f = jax.jit(jax.vmap(fn), donate_argnums=0 if donate else ()).lower(*args).compile()
+    res[f"{name}_compile_s"] = time.perf_counter() - t
+    return f
+
+
 def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     tc = cfg.train
     env, agent = make_env(cfg.env), make_agent(cfg.agent)
@@ -97,10 +105,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
         return update(ts.agent, ts.buffer, ts.key, ts.relabel_prob)[0]
 
     for name, fn in (("rollout", rollout), ("update", updates)) if pure else ():
-        f = jax.jit(jax.vmap(fn))
-        t = time.perf_counter()
-        f = f.lower(ts).compile()
-        res[f"{name}_compile_s"] = time.perf_counter() - t
+        f = _compile(res, name, fn, ts)
         dt, _ = _time(f, ts, reps=chunks)
         res[f"{name}_s"] = dt
         if name == "rollout":
@@ -111,19 +116,13 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
 
     # The evaluation after every chunk: eval_episodes episodes per seed, episode_length vector steps.
     keys = seed_keys(1, S)
-    f = jax.jit(jax.vmap(trainer.evaluate))
-    t = time.perf_counter()
-    f = f.lower(ts.agent, keys).compile()
-    res["evaluate_compile_s"] = time.perf_counter() - t
+    f = _compile(res, "evaluate", trainer.evaluate, ts.agent, keys)
     dt, _ = _time(f, ts.agent, keys, reps=chunks)
     res["evaluate_s"] = dt
     res["evaluate_env_steps_per_s"] = S * tc.eval_episodes * env.episode_length / dt
     _trace_into(res, "evaluate", trace, f, ts.agent, keys)
 
-    f = jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0)
-    t = time.perf_counter()
-    f = f.lower(ts).compile()
-    res["chunk_compile_s"] = time.perf_counter() - t
+    f = _compile(res, "chunk", trainer.train_chunk, ts, donate=True)
     dt, (ts, _) = _time_chunks(f, ts, reps=chunks)
     res["chunk_s"] = dt
     res["train_env_steps_per_s"] = S * N * n_chunk / dt
@@ -136,10 +135,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
         _put_stats(res, "chunk", k)
 
     # train.eval_in_chunk: the chunk evaluates the policy it starts from, its eval envs riding along.
-    f = jax.jit(jax.vmap(trainer.train_chunk_eval), donate_argnums=0)
-    t = time.perf_counter()
-    f = f.lower(ts, keys).compile()
-    res["chunk_eval_compile_s"] = time.perf_counter() - t
+    f = _compile(res, "chunk_eval", trainer.train_chunk_eval, ts, keys, donate=True)
     res["chunk_eval_s"], (ts, _, _) = _time_chunks(f, ts, keys, reps=chunks)
     res["run_env_steps_per_s_eval_in_chunk"] = S * N * n_chunk / res["chunk_eval_s"]
     if trace:

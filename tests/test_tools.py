@@ -183,3 +183,23 @@ def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
     assert seen["title"] == "FrankaSlide, sparse reward + HER"
     plot.main([run_dir, other, "--out", str(tmp_path / "b.png")])
     assert seen["title"].startswith("PointReach, FrankaSlide") and seen["labels"] == ["PointReach SAC", "FrankaSlide SAC"]
+
+
+def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_path):
+    """agents.benchmark (the GPU plans' tool) runs end to end on a CPU: each piece compiled and
+    timed, and every rate is its work over its time."""
+    from agents.benchmark import main as bench_main
+
+    path = tmp_path / "bench.jsonl"
+    bench_main(["env=point", "preset=cpu_smoke", "agent.hidden_sizes=[8]", "train.num_seeds=2",
+                "--chunks", "1", "--json", str(path)])
+    (r,) = [json.loads(l) for l in open(path)]
+    pieces = ("rollout", "update", "evaluate", "chunk", "chunk_eval")
+    assert all(r[f"{p}_s"] > 0 and r[f"{p}_compile_s"] > 0 for p in pieces), r
+    S, N, n = r["num_seeds"], r["num_envs"], r["chunk_vector_steps"]
+    assert (S, N, n) == (2, 4, 50)  # eval_every 200 over 4 envs
+    assert np.isclose(r["rollout_env_steps_per_s"], S * N * n / r["rollout_s"])
+    assert np.isclose(r["update_grad_steps_per_s"], S * n * r["updates_per_vector_step"] / r["update_s"])
+    assert np.isclose(r["run_env_steps_per_s"], S * N * n / (r["chunk_s"] + r["evaluate_s"]))
+    assert np.isclose(r["run_env_steps_per_s_eval_in_chunk"], S * N * n / r["chunk_eval_s"])
+    assert 0 < r["eval_share_of_run"] < 1 and r["overrides"][0] == "env=point" and "xla_flags" in r
