@@ -111,6 +111,11 @@ class _Tee:
 
 @hydra.main(config_path="configs", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    import logging
+
+    # Hydra logs at INFO, which would print JAX's backend probing ("Unable to initialize backend
+    # 'tpu' ... libtpu.so") on every run without a TPU; JAX's warnings still show.
+    logging.getLogger("jax").setLevel(logging.WARNING)
     from agents.run_config import resolve_devices
 
     resume = cfg.get("resume")

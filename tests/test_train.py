@@ -140,6 +140,7 @@ def test_train_py_push_cpu_smoke(tmp_path):
     p = _train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path / 'runs'}", f"compile_cache={cache}")
     assert p.returncode == 0, p.stdout + p.stderr
     assert any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), os.listdir(cache)
+    assert "Unable to initialize backend" not in p.stdout + p.stderr  # JAX's INFO lines stay out
     (run_dir,) = [os.path.join(tmp_path, "runs", d) for d in os.listdir(tmp_path / "runs")]
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
     assert summary["task"] == "push" and summary["complete"] and summary["env_steps"] >= 800
