@@ -117,7 +117,8 @@ def validate_agent_config(cfg: AgentConfig) -> None:
         _fail("algo", cfg.algo, f"choose one of {ALGOS}")
     hs = cfg.hidden_sizes
     if not (isinstance(hs, tuple) and len(hs) >= 1 and all(_is_int(h) and h >= 1 for h in hs)):
-        _fail("hidden_sizes", hs, "it must be a non-empty list of integers >= 1")
+        _fail("hidden_sizes", list(hs) if isinstance(hs, tuple) else hs,  # as given on the command line
+              "it must be a non-empty list of integers >= 1")
     for name in ("actor_lr", "critic_lr", "alpha_lr", "init_alpha", "huber_kappa", "obs_clip",
                  "norm_clip", "norm_eps"):
         v = getattr(cfg, name)

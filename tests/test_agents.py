@@ -362,6 +362,8 @@ def test_make_agent_unknown_algo_and_derived_values():
     with pytest.raises(ValueError, match="agent.algo="):
         agents.make_agent(cfg)
     assert AgentConfig(hidden_sizes=[4, 4]).hidden_sizes == (4, 4)
+    with pytest.raises(ValueError, match=r"agent\.hidden_sizes=\[4, 0\] is not allowed"):  # as the user wrote it
+        AgentConfig(hidden_sizes=[4, 0])
     cfg = AgentConfig(algo="sac")
     assert agents.target_entropy(cfg, 3) == -3.0 and cfg.target_entropy is None
     assert agents.target_entropy(dataclasses.replace(cfg, target_entropy=1.5), 3) == 1.5
