@@ -261,7 +261,7 @@ BAD = [
     ({"agent": {"tau": 0.0}}, "agent.tau", "0.0", "in (0, 1]"),
     ({"agent": {"actor_lr": -1e-3}}, "agent.actor_lr", "-0.001", "finite number > 0"),
     ({"agent": {"critic_lr": float("inf")}}, "agent.critic_lr", "inf", "finite number > 0"),
-    ({"agent": {"hidden_sizes": []}}, "agent.hidden_sizes", "()", "non-empty list"),
+    ({"agent": {"hidden_sizes": []}}, "agent.hidden_sizes", "[]", "non-empty list"),
     ({"agent": {"algo": "tqc", "top_quantiles_to_drop": 25}}, "agent.top_quantiles_to_drop", "25", "[0, 24]"),
     ({"agent": {"log_std_max": -30.0}}, "agent.log_std_max", "-30.0", "> log_std_min"),
     ({"agent": {"wings": 2}}, "agent.wings", "2", "agent.* keys are"),
