@@ -31,12 +31,6 @@ def complete_lines(f) -> List[str]:
     return [l for l in lines if l.strip()]
 
 
-def read_records(path: str) -> List[Dict[str, Any]]:
-    """The finished records of a metrics.jsonl (see ``complete_lines``)."""
-    with open(path) as f:
-        return [json.loads(l) for l in complete_lines(f)]
-
-
 def _append(path: str, text: str) -> None:
     """Appends ``text`` with one write call (a loop only if the OS writes part of it): a process
     killed between two records leaves whole lines, and readers never see half of a short one."""

@@ -26,9 +26,9 @@ import pytest  # noqa: E402
 
 import mjx_push  # noqa: E402
 from agents import compile_cache  # noqa: E402
+from mjx_push.wrappers import VecEnv  # noqa: E402
 
 compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
-from mjx_push.wrappers import VecEnv  # noqa: E402
 
 PUSH_VEC_ENVS = 4  # slots in the shared batched push env
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from agents.checkpoint import Checkpointer
-from agents.logger import read_records
+from agents.plot import read_metrics
 from agents.run_config import build_config, load_run_config
 from agents.runner import run
 
@@ -23,7 +23,7 @@ CFG = {
 
 
 def _records(d):
-    return read_records(os.path.join(d, "metrics.jsonl"))
+    return read_metrics(d)  # the finished lines of its metrics.jsonl
 
 
 @pytest.mark.parametrize("save_buffer", [True])

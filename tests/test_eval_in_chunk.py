@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from agents import make_agent
-from agents.logger import read_records
 from agents.loop import eval_extra_steps, make_train
+from agents.plot import read_metrics
 from agents.run_config import build_config
 from agents.runner import run
 from mjx_push import make_env
@@ -78,7 +78,7 @@ def test_train_chunk_eval_is_train_chunk_and_evaluate_of_its_starting_policy():
 
 
 def _records(d):
-    return read_records(os.path.join(d, "metrics.jsonl"))
+    return read_metrics(d)  # the finished lines of its metrics.jsonl
 
 
 def _same_records(ra, rb):

@@ -19,9 +19,9 @@ import pytest
 from agents import buffer as rb
 from agents import make_agent
 from agents.checkpoint import Checkpointer
-from agents.logger import read_records
 from agents.loop import chunk_steps, make_train, param_health
 from agents.memory import MemoryBudgetError, check_fits, estimate_bytes
+from agents.plot import read_metrics
 from agents.run_config import build_config, load_run_config
 from agents.runner import build, run, seed_keys
 from mjx_push import make_env
@@ -41,7 +41,7 @@ def _cfg(algo="sac", train=None, agent=None, **top):
 
 
 def _records(d):
-    return read_records(os.path.join(d, "metrics.jsonl"))
+    return read_metrics(d)  # the finished lines of its metrics.jsonl
 
 
 def _all_finite(tree):
