@@ -6,8 +6,8 @@ import io as _io
 
 def _import_mjx_quietly() -> None:
     """Import mujoco.mjx once, without the two lines it prints on every start when the optional
-    MuJoCo Warp backend is not installed ("Failed to import warp: ..."; env.impl=jax needs
-    neither). Anything else it prints is passed on."""
+    MuJoCo Warp backend is not installed ("Failed to import warp: ..."; the env uses MJX's JAX
+    implementation, which needs neither). Anything else it prints is passed on."""
     out = _io.StringIO()
     with _contextlib.redirect_stdout(out):
         import mujoco.mjx  # noqa: F401

@@ -1,6 +1,6 @@
 """Env throughput: physics steps/s and control steps/s per batch size, compile time apart.
 
-    python -m mjx_push.benchmark --batch-sizes 1 16 64 --steps 50 [--impl warp]
+    python -m mjx_push.benchmark --batch-sizes 1 16 64 --steps 50 [--dynamics fast] [--n-substeps 20]
 
 Times ``jit(vmap(env.step))`` inside a ``lax.scan`` of ``--steps`` control steps (random
 actions, no auto-reset), on JAX's default device.
@@ -29,7 +29,7 @@ def _parse(argv=None):
     p.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16, 64], help="envs stepped together")
     p.add_argument("--steps", type=int, default=50, help="control steps timed per batch size")
     p.add_argument("--repeats", type=int, default=3, help="timed runs per batch size; the best is reported")
-    p.add_argument("--impl", choices=("jax", "warp"), default="jax", help="MJX implementation")
+    p.add_argument("--dynamics", choices=("report", "fast"), default=None, help="override EnvConfig.dynamics")
     p.add_argument("--n-substeps", type=int, default=None, help="override EnvConfig.n_substeps")
     p.add_argument("--solver-iterations", type=int, default=None, help="override EnvConfig.solver_iterations")
     p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
@@ -55,15 +55,10 @@ def make_rollout(env, batch: int, steps: int):
 
 def main(argv=None) -> None:
     args = _parse(argv)
-    if args.impl == "warp":
-        try:
-            import warp  # noqa: F401
-        except ImportError:
-            raise SystemExit("--impl warp needs the warp-lang package (pip install warp-lang) and an NVIDIA GPU")
     overrides = {
         k: v
         for k, v in dict(
-            impl=args.impl,
+            dynamics=args.dynamics,
             n_substeps=args.n_substeps,
             solver_iterations=args.solver_iterations,
             ls_iterations=args.ls_iterations,
@@ -78,7 +73,7 @@ def main(argv=None) -> None:
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  XLA_FLAGS={mjx_push.xla_flags.configure()!r}")
     print(
-        f"impl={cfg.impl} timestep={cfg.timestep} s  n_substeps={cfg.n_substeps}  control period={env.dt} s  "
+        f"dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
         f"iterations={cfg.solver_iterations}  ls_iterations={cfg.ls_iterations}  steps={args.steps}"
     )
     print()
@@ -99,7 +94,7 @@ def main(argv=None) -> None:
             print(f"warning: non-finite observations at batch {batch}")
         ctrl = batch * args.steps / best
         print(
-            f"| {batch} | {compile_s:.1f} | {ctrl:,.0f} | {ctrl * cfg.n_substeps:,.0f} | "
+            f"| {batch} | {compile_s:.1f} | {ctrl:,.0f} | {ctrl * env.n_substeps:,.0f} | "
             f"{1e3 * best / args.steps:.2f} |",
             flush=True,
         )

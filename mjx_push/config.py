@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Optional
 
 TASKS = ("push", "slide", "pick_and_place", "point")
 REWARD_TYPES = ("sparse", "dense")
-IMPLS = ("jax", "warp")
+DYNAMICS = ("report", "fast")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -17,13 +18,15 @@ class EnvConfig:
     episode_length: int = 50  # control steps per episode
     terminate_on_success: bool = True  # end the episode when the goal is reached
     action_scale: float = 0.05  # m of mocap displacement per unit action (push)
-    # Physics (push). Defaults are measured in docs/ENV.md: 4 substeps of 0.01 s track a 5 cm
-    # mocap jump to 0.2 cm. The ee weld's time constant is set to 2 * timestep (MuJoCo's floor).
-    timestep: float = 0.01  # physics step, s (push)
-    n_substeps: int = 4  # physics steps per control step; control period = timestep * n_substeps, s
-    solver_iterations: int = 4  # Newton solver iterations per physics step (push)
-    ls_iterations: int = 6  # line-search iterations per Newton iteration (push)
-    impl: str = "jax"  # MJX implementation: jax | warp (warp needs warp-lang and an NVIDIA GPU)
+    # Physics of the Franka tasks (docs/ENV.md measures each choice against the report env).
+    dynamics: Optional[str] = None  # report (servo-held arm, 40 x 0.008 s per control step; push's default) |
+    #                                 fast (gravity-compensated arm, 4 x 0.01 s; slide's and pick_and_place's);
+    #                                 null = the task's own
+    timestep: Optional[float] = None  # physics step, s; null = the dynamics' own (report 0.008, fast 0.01)
+    n_substeps: Optional[int] = None  # physics steps per control step (control period = timestep x n_substeps);
+    #                                   null = the dynamics' own (report 40, fast 4)
+    solver_iterations: int = 4  # Newton solver iterations per physics step
+    ls_iterations: int = 6  # line-search iterations per Newton iteration
 
     def __post_init__(self):
         validate_env_config(self)
@@ -47,13 +50,17 @@ def validate_env_config(cfg: EnvConfig) -> None:
         _fail("terminate_on_success", cfg.terminate_on_success, "it must be true or false")
     if not (isinstance(cfg.action_scale, (int, float)) and cfg.action_scale > 0):
         _fail("action_scale", cfg.action_scale, "it must be a number > 0 (metres)")
-    if not (isinstance(cfg.timestep, (int, float)) and 0 < cfg.timestep <= 0.02):
-        _fail("timestep", cfg.timestep, "it must be a number in (0, 0.02] (seconds)")
-    if not (isinstance(cfg.n_substeps, int) and cfg.n_substeps >= 1):
-        _fail("n_substeps", cfg.n_substeps, "it must be an integer >= 1")
+    if cfg.dynamics is not None and cfg.dynamics not in DYNAMICS:
+        _fail("dynamics", cfg.dynamics, f"choose one of {DYNAMICS} or null (the task's own)")
+    if cfg.timestep is not None and not (
+        isinstance(cfg.timestep, (int, float)) and not isinstance(cfg.timestep, bool) and 0 < cfg.timestep <= 0.02
+    ):
+        _fail("timestep", cfg.timestep, "it must be a number in (0, 0.02] (seconds) or null (the dynamics' own)")
+    if cfg.n_substeps is not None and not (
+        isinstance(cfg.n_substeps, int) and not isinstance(cfg.n_substeps, bool) and cfg.n_substeps >= 1
+    ):
+        _fail("n_substeps", cfg.n_substeps, "it must be an integer >= 1 or null (the dynamics' own)")
     if not (isinstance(cfg.solver_iterations, int) and cfg.solver_iterations >= 1):
         _fail("solver_iterations", cfg.solver_iterations, "it must be an integer >= 1")
     if not (isinstance(cfg.ls_iterations, int) and cfg.ls_iterations >= 1):
         _fail("ls_iterations", cfg.ls_iterations, "it must be an integer >= 1")
-    if cfg.impl not in IMPLS:
-        _fail("impl", cfg.impl, f"choose one of {IMPLS}")

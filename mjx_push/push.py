@@ -1,10 +1,13 @@
 """FrankaPush, FrankaSlide and FrankaPickAndPlace on MJX: one mocap-driven Panda, one env class.
 
-Task semantics follow DESIGN.md section 1 (the source's ``FrankaPushSparse-v0``) and issue 9
-(slide, pick-and-place); the physics choices (timestep, substeps, weld, fingers) and their
-measurements are in docs/ENV.md. The three tasks share ``FrankaEnv``: a small ``TaskSpec`` says
-what the object is, where objects and goals are sampled and whether the gripper is active, and
+Task semantics follow the report's env ``FrankaPushSparse-v0``; the physics choices (dynamics,
+timestep, substeps, weld, fingers) and their measurements against that env's own transitions
+are in docs/ENV.md. The three tasks share ``FrankaEnv``: a small ``TaskSpec`` says what the
+object is, where objects and goals are sampled and whether the gripper is active, and
 ``build_spec`` derives each task's model from ``assets/push.xml`` by editing its ``MjSpec``.
+Two dynamics (``Dynamics``): ``report`` (push's default) reproduces the report env's per-step
+physics; ``fast`` is a gravity-compensated arm with 4 x 0.01 s per control step (slide's and
+pick-and-place's default).
 """
 
 from __future__ import annotations
@@ -32,8 +35,8 @@ OBJECT_HALF_SIZE = 0.02  # m (push / pick-and-place cube)
 OBJECT_Z = OBJECT_HALF_SIZE  # resting cube-centre height, m
 XY_LOW = np.array([0.45, -0.15])  # object / goal sampling box, m
 XY_HIGH = np.array([0.75, 0.15])
-TARGET_Z_MIN = 0.0  # m; the fingers' lowest point is the ee centre, so z >= 0 keeps them on the floor
-SETTLE_TIME = 2.0  # s of MuJoCo C simulation that settles the arm onto the weld at construction
+TARGET_Z_MIN = 0.0  # m, as the report env: mocap target z >= 0
+SETTLE_TIME = 2.0  # s of MuJoCo C simulation that settles the fast-dynamics arm onto the weld at construction
 
 # Gripper (pick-and-place): two slide fingers, each 0 (closed) .. FINGER_MAX (open), m.
 FINGER_MAX = 0.04  # per finger, m; the finger width (gap between the pads) is 0 .. 2 * FINGER_MAX
@@ -73,7 +76,24 @@ class TaskSpec:
     elliptic_cone: bool = False  # elliptic friction cone (a sliding object's friction opposes its velocity)
     reach_r_max: float | None = None  # mocap target kept within this horizontal distance of the base, m
     reach_z_max: float = 1.0  # and at most this high, m (only with reach_r_max)
-    weld_damping: float = 0.6  # damping ratio of the ee weld's solref (time constant 2 x timestep)
+    weld_damping: float = 0.6  # fast dynamics: damping ratio of the ee weld's solref (time constant 2 x timestep)
+    dynamics: str = "report"  # the task's default dynamics (EnvConfig.dynamics overrides it)
+
+
+@dataclasses.dataclass(frozen=True)
+class Dynamics:
+    """Physics of the arm and contacts; ``timestep`` and ``n_substeps`` are defaults EnvConfig may override."""
+
+    name: str
+    timestep: float  # s
+    n_substeps: int  # physics steps per control step
+
+
+# report: the report env's actuation (joint servos + mocap weld, implicitfast) over 0.32 s per step
+REPORT = Dynamics("report", timestep=0.008, n_substeps=40)
+# fast: gravity-compensated arm held by the weld alone, explicit Euler, 0.04 s per step
+FAST = Dynamics("fast", timestep=0.01, n_substeps=4)
+DYNAMICS = {d.name: d for d in (REPORT, FAST)}
 
 
 PUSH = TaskSpec("push", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH))
@@ -83,13 +103,13 @@ REACH_R_MAX = 0.78  # m
 REACH_Z_MAX = 0.35  # m
 SLIDE = TaskSpec(
     "slide", "cylinder", (0.03, 0.03), 0.03, 0.04, 1.0, (0.85, -0.15), (1.15, 0.15),
-    elliptic_cone=True, reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
+    elliptic_cone=True, reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX, dynamics="fast",
 )
 PICK_AND_PLACE = TaskSpec(
     "pick_and_place", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
     goal_z_max=0.2, goal_surface_prob=0.3, gripper=True, reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
     # less weld overshoot: 0.6's jerks (up to ~35 g in a substep) shake a held cube loose (docs/ENV.md)
-    weld_damping=0.8,
+    weld_damping=0.8, dynamics="fast",
 )
 TASK_SPECS = {t.name: t for t in (PUSH, SLIDE, PICK_AND_PLACE)}
 
@@ -105,9 +125,54 @@ def _pair(spec: mujoco.MjSpec, name: str):
     return p
 
 
-def build_spec(task: TaskSpec) -> mujoco.MjSpec:
-    """``push.xml`` edited for ``task``: object geometry, floor friction, and (gripper) two fingers."""
+def resolve_dynamics(cfg: EnvConfig, task: TaskSpec) -> tuple[Dynamics, float, int]:
+    """(dynamics, timestep s, substeps per control step) for ``cfg`` on ``task``: config values where set,
+    else the task's dynamics and that dynamics' own timestep and substeps."""
+    dyn = DYNAMICS[cfg.dynamics or task.dynamics]
+    timestep = dyn.timestep if cfg.timestep is None else float(cfg.timestep)
+    n_substeps = dyn.n_substeps if cfg.n_substeps is None else int(cfg.n_substeps)
+    return dyn, timestep, n_substeps
+
+
+def _to_fast_dynamics(spec: mujoco.MjSpec, timestep: float, weld_damping: float) -> None:
+    """Edit the report-dynamics scene into the fast one: gravity-compensated arm without servos or joint
+    damping, explicit Euler, a stiff site weld (time constant 2 x timestep), one locked finger capsule whose
+    lowest point is the ee centre, condim-3 contacts, undamped cube."""
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    for i in range(1, 8):
+        spec.body(f"link{i}").gravcomp = 1.0
+        spec.joint(f"joint{i}").damping = [0.0, 0.0, 0.0]
+    spec.body("hand").gravcomp = 1.0
+    for act in list(spec.actuators):
+        spec.delete(act)
+    (weld,) = [e for e in spec.equalities if e.name == "ee_weld"]
+    weld.objtype = mujoco.mjtObj.mjOBJ_SITE
+    weld.name1, weld.name2 = "target", "ee"
+    weld.solref = [2.0 * timestep, weld_damping]
+    weld.solimp = [0.99, 0.999, 0.001, 0.5, 2.0]
+    for name in ("finger_base_object", "fingers_floor"):
+        spec.delete(_pair(spec, name))
+    spec.delete(spec.geom("finger_base_col"))
+    fingers = spec.geom("fingers_col")
+    fingers.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    fingers.pos = [0.0, 0.0, 0.08]
+    fingers.size = [0.01, 0.015, 0.0]  # radius, half-length: the segment from hand z 0.065 to 0.095
+    spec.joint("object").damping = [0.0, 0.0, 0.0]
+    for pair in spec.pairs:
+        pair.condim = 3
+        pair.solref = [max(0.02, 2.0 * timestep), 1.0]
+
+
+def build_spec(task: TaskSpec, dynamics: str | None = None, timestep: float | None = None) -> mujoco.MjSpec:
+    """``push.xml`` edited for ``task`` and ``dynamics`` (default: the task's): object geometry, floor
+    friction, the fast dynamics' arm, and (gripper) two fingers."""
+    dyn = DYNAMICS[dynamics or task.dynamics]
+    timestep = dyn.timestep if timestep is None else timestep
     spec = mujoco.MjSpec.from_file(XML_PATH)
+    spec.option.timestep = timestep
+    if dyn.name == "fast":
+        _to_fast_dynamics(spec, timestep, task.weld_damping)
     obj = spec.geom("object")
     obj.type = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}[task.object_type]
     size = list(task.object_size) + [0.0] * (3 - len(task.object_size))
@@ -116,11 +181,14 @@ def build_spec(task: TaskSpec) -> mujoco.MjSpec:
     spec.body("goal").pos = [0.6, 0.1, task.object_z]
     fl = _pair(spec, "object_floor")
     fl.friction = [task.floor_friction, task.floor_friction, 0.005, 0.0001, 0.0001]
-    for name in ("fingers_object", "hand_object"):
-        _pair(spec, name).friction = [task.finger_friction, task.finger_friction, 0.005, 0.0001, 0.0001]
+    for pair in spec.pairs:
+        if pair.name != "object_floor" and pair.geomname2 == "object":
+            pair.friction = [task.finger_friction, task.finger_friction, 0.005, 0.0001, 0.0001]
     if task.elliptic_cone:
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     if task.gripper:
+        if dyn.name != "fast":
+            raise ValueError("env.dynamics='report' is not allowed for pick_and_place yet; use 'fast' or null")
         spec.delete(_pair(spec, "fingers_object"))
         spec.delete(spec.geom("fingers_col"))
         hand = spec.body("hand")
@@ -157,17 +225,13 @@ def build_spec(task: TaskSpec) -> mujoco.MjSpec:
 
 def load_mj_model(cfg: EnvConfig, task: TaskSpec | None = None) -> mujoco.MjModel:
     """The physics model of ``task`` (default: ``cfg.task``, push for non-Franka tasks) with ``cfg``'s
-    timestep, solver iterations and weld time constant."""
+    dynamics, timestep and solver iterations."""
     if task is None:
         task = TASK_SPECS.get(cfg.task, PUSH)
-    spec = build_spec(task)
-    spec.option.timestep = cfg.timestep
+    dyn, timestep, _ = resolve_dynamics(cfg, task)
+    spec = build_spec(task, dyn.name, timestep)
     spec.option.iterations = cfg.solver_iterations
     spec.option.ls_iterations = cfg.ls_iterations
-    (weld,) = [e for e in spec.equalities if e.name == "ee_weld"]
-    weld.solref = [2.0 * cfg.timestep, task.weld_damping]  # MuJoCo's stiffest safe time constant
-    for pair in spec.pairs:
-        pair.solref = [max(0.02, 2.0 * cfg.timestep), 1.0]
     return spec.compile()
 
 
@@ -207,19 +271,18 @@ class FrankaEnv:
 
     def __init__(self, cfg: EnvConfig, task: TaskSpec | None = None):
         self.task = task if task is not None else task_spec(cfg.task)
-        if self.task.gripper and cfg.impl == "warp":
-            raise ValueError("env.impl='warp' is not allowed for the gripper task yet; use 'jax'")
+        self.dynamics, self.timestep, self.n_substeps = resolve_dynamics(cfg, self.task)
         self.observation_size = 19 if self.task.gripper else 18
         self.action_size = 4 if self.task.gripper else 3
         self.cfg = cfg
         self.episode_length = cfg.episode_length
-        self.n_substeps = cfg.n_substeps
-        self.dt = cfg.timestep * cfg.n_substeps  # control period, s
+        self.dt = self.timestep * self.n_substeps  # control period, s
 
         m = load_mj_model(cfg, self.task)
         self.mj_model = m
         # ids, computed once as numpy ints
         self._ee_site = int(m.site("ee").id)
+        self._ee_body = int(m.body("ee").id)
         self._hand_body = int(m.body("hand").id)
         self._obj_body = int(m.body("object").id)
         self._obj_geom = int(m.geom("object").id)
@@ -239,30 +302,25 @@ class FrankaEnv:
         self.mj_data0 = d
         self.ee0 = np.array(d.site_xpos[self._ee_site])  # neutral ee centre, m
 
-        impl = cfg.impl
-        if impl == "warp":
-            try:
-                import warp  # noqa: F401
-            except ImportError as e:
-                raise ValueError(
-                    "env.impl='warp' is not allowed here; it needs the warp-lang package "
-                    "(pip install warp-lang) and an NVIDIA GPU"
-                ) from e
-            self.model = mjx.put_model(m, impl="warp")
-            self._data0 = mjx.put_data(m, d, impl="warp", nconmax=16, njmax=64)
-        else:
-            self.model = mjx.put_model(m, impl="jax")
-            self._data0 = mjx.put_data(m, d, impl="jax")
+        self.model = mjx.put_model(m, impl="jax")
+        self._data0 = mjx.put_data(m, d, impl="jax")
 
     # ------------------------------------------------------------------ construction
     def _settled_data(self, m: mujoco.MjModel) -> mujoco.MjData:
-        """Neutral pose, settled onto the downward weld with MuJoCo C, velocities zeroed."""
+        """The reset template. report: the neutral pose exactly, servos aimed at it, the mocap at the
+        ee frame's neutral pose (as the report env resets). fast: the neutral pose settled onto the
+        straight-down weld with MuJoCo C, velocities zeroed."""
         obj0 = [0.6, 0.0, self.task.object_z, 1, 0, 0, 0]
         d = mujoco.MjData(m)
         d.qpos[:7] = NEUTRAL_QPOS
         d.qpos[self._obj_qadr : self._obj_qadr + 7] = obj0
         mujoco.mj_forward(m, d)
         d.mocap_pos[self._target_mocap] = d.site_xpos[self._ee_site]
+        if self.dynamics.name == "report":
+            d.ctrl[:7] = NEUTRAL_QPOS
+            d.mocap_quat[self._target_mocap] = d.xquat[self._ee_body]
+            mujoco.mj_forward(m, d)
+            return d
         d.mocap_quat[self._target_mocap] = DOWN_QUAT
         for _ in range(int(round(SETTLE_TIME / m.opt.timestep))):
             mujoco.mj_step(m, d)
@@ -369,6 +427,11 @@ class FrankaEnv:
             target = target.at[2].set(jnp.minimum(target[2], self.task.reach_z_max))
         return target
 
+    def physics(self, data):
+        """One control period of physics: ``n_substeps`` MJX steps with the data's mocap target and ctrl."""
+        model = self.model
+        return jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(model, d), data)
+
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
         """One control step: mocap target = ee + action_scale * clip(action), n physics substeps."""
         if action.shape != (self.action_size,):
@@ -388,8 +451,7 @@ class FrankaEnv:
             width = jnp.clip(self.finger_width(state.data) + FINGER_WIDTH_STEP * action[3], 0.0, 2 * FINGER_MAX)
             data = data.replace(ctrl=data.ctrl.at[self._finger_act].set(0.5 * width))
 
-        model = self.model
-        data = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(model, d), data)
+        data = self.physics(data)
 
         finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
         # A physics fault keeps the previous (finite) data and ends the episode.

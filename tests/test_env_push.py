@@ -43,7 +43,7 @@ def test_xla_flag_skipped_where_jaxlib_lacks_it(monkeypatch):
         ("n_substeps", 0),
         ("solver_iterations", 0),
         ("ls_iterations", 0),
-        ("impl", "cpp"),
+        ("dynamics", "slow"),
     ],
 )
 def test_bad_config_raises_naming_field(field, value):

@@ -103,9 +103,9 @@ def test_task_models_share_push_scene():
         a = pnp.actuator(f"finger_{side}").id
         assert np.isclose(pnp.actuator_gainprm[a, 0], 10000.0) and np.allclose(pnp.actuator_forcerange[a], [-300, 300])
     assert np.isclose(pnp.body("object").mass[0], 1.0)  # the same 1 kg cube as push
-    # weld damping ratio: 0.8 for pick-and-place only; push and slide keep 0.6
+    # weld damping ratio: 0.8 for pick-and-place, 0.6 for slide (fast dynamics); push: the report weld (0.02, 1)
     assert np.allclose(pnp.eq_solref[0], [0.02, 0.8])
-    assert np.allclose(push.eq_solref[0], [0.02, 0.6]) and np.allclose(slide.eq_solref[0], [0.02, 0.6])
+    assert np.allclose(push.eq_solref[0], [0.02, 1.0]) and np.allclose(slide.eq_solref[0], [0.02, 0.6])  # report weld; fast 0.6
 
 
 # ---------------------------------------------------------------- shapes / sampling

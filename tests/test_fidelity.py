@@ -1,0 +1,62 @@
+"""FrankaPush's physics against the report env's recorded transitions (mjx_push.fidelity).
+
+A few hundred transitions are replayed in the default (report) dynamics; the bounds are looser than
+the full benchmark's targets (docs/ENV.md) but fail for the fast dynamics, whose pushes move the cube
+0.7x as far and whose steps end mid-motion.
+"""
+
+import numpy as np
+import pytest
+
+from mjx_push import EnvConfig, make_env
+from mjx_push import fidelity
+
+
+@pytest.fixture(scope="module")
+def replayed(push_env):
+    ref = fidelity.load_transitions(every=20)  # 283 transitions, 73 contact steps
+    return ref, fidelity.replay(push_env, ref, batch=288)
+
+
+def test_reference_data_ships_with_the_package():
+    ref = fidelity.load_transitions()
+    assert len(ref["target"]) == 5645 and ref["seed_qpos"].shape == (5645, 16)
+    assert set(fidelity.reference_episode_figures()) == {"scripted_3cm", "scripted_5cm", "random"}
+
+
+def test_replay_matches_the_report_env(replayed):
+    ref, ours = replayed
+    m = fidelity.transition_metrics(ref, ours)
+    assert m["contact_steps"] >= 60 and m["free_moves"] >= 150
+    assert m["cube_disp_err_mm_p50"] < 8.0, m
+    assert 0.85 <= m["disp_ratio_p50"] <= 1.2, m
+    assert m["missed_push_share"] <= 0.1, m
+    assert m["free_ee_err_mm_p50"] < 2.0, m  # the servo-held arm stops where the report env's does
+    assert m["cube_speed_end_contact_mean"] < 0.02, m  # steps end at rest
+
+
+def test_fast_dynamics_fails_the_same_bounds():
+    """The bounds above can fail: the fast dynamics (gravity-compensated arm, 0.04 s steps) misses them."""
+    env = make_env(EnvConfig(dynamics="fast"))
+    ref = fidelity.load_transitions(every=20)
+    m = fidelity.transition_metrics(ref, fidelity.replay(env, ref, batch=288))
+    assert m["disp_ratio_p50"] < 0.85 or m["cube_speed_end_contact_mean"] > 0.02, m
+
+
+def test_metrics_on_hand_made_arrays():
+    """Contact / free classification, missed pushes and errors on three synthetic transitions."""
+    ref = {
+        "cube_pos": np.zeros((3, 3)), "next_cube_pos": np.array([[0.01, 0, 0], [0.0001, 0, 0], [0.02, 0, 0]]),
+        "next_cube_quat": np.tile([1.0, 0, 0, 0], (3, 1)), "next_ee_pos": np.array([[0, 0, 0.1]] * 3),
+        "target": np.array([[0, 0, 0.1]] * 3),
+    }
+    ours = {
+        "cube_pos": np.array([[0.012, 0, 0], [0, 0, 0], [0.004, 0, 0]]), "cube_quat": np.tile([1.0, 0, 0, 0], (3, 1)),
+        "ee": np.array([[0, 0, 0.1], [0, 0, 0.103], [0, 0, 0.1]]), "cube_speed": np.array([0.1, 0.0, 0.3]),
+    }
+    m = fidelity.transition_metrics(ref, ours)
+    assert m["contact_steps"] == 2 and m["free_moves"] == 1
+    assert np.isclose(m["cube_disp_err_mm_p50"], 9.0)  # errors 2 mm and 16 mm
+    assert np.isclose(m["missed_push_share"], 0.5)  # 0.004 / 0.02 < 0.25
+    assert np.isclose(m["free_ee_err_mm_p50"], 3.0)
+    assert np.isclose(m["cube_speed_end_contact_mean"], 0.2)
