@@ -151,11 +151,10 @@ def _to_fast_dynamics(spec: mujoco.MjSpec, timestep: float, weld_damping: float)
     weld.name1, weld.name2 = "target", "ee"
     weld.solref = [2.0 * timestep, weld_damping]
     weld.solimp = [0.99, 0.999, 0.001, 0.5, 2.0]
-    for name in ("finger_base_object", "fingers_floor"):
-        spec.delete(_pair(spec, name))
-    spec.delete(spec.geom("finger_base_col"))
+    spec.delete(_pair(spec, "fingers_floor"))
     fingers = spec.geom("fingers_col")
     fingers.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    fingers.meshname = ""
     fingers.pos = [0.0, 0.0, 0.08]
     fingers.size = [0.01, 0.015, 0.0]  # radius, half-length: the segment from hand z 0.065 to 0.095
     spec.joint("object").damping = [0.0, 0.0, 0.0]

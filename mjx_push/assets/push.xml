@@ -19,12 +19,12 @@
   Dynamics ("report", the default; docs/ENV.md): 7 joint position servos hold the neutral
   pose against a mocap weld on the ee frame (0.105 m beyond the flange), joint damping 1,
   armature 0.1, implicitfast integration. Fingers are locked (no joints): the closed
-  fingertips are a box whose lowest face is 7.3 mm below the ee centre, under a wider box
-  for the finger bases. The cube has torsional and rolling friction (condim 6) and damping.
+  fingers are one convex hull, from the finger bases down to the fingertips 7.4 mm below
+  the ee centre. The cube has torsional and rolling friction (condim 6) and damping.
   mjx_push/push.py derives the "fast" dynamics (gravity-compensated arm, capsule finger,
   explicit Euler) and the slide / pick-and-place scenes from this file.
 
-  Primitive geoms only. Every geom has contype=conaffinity=0; the only collisions are
+  Primitive geoms and one 20-vertex convex mesh (the fingers). Every geom has contype=conaffinity=0; the only collisions are
   the explicit <pair>s below.
 -->
 <mujoco model="franka_push">
@@ -38,6 +38,16 @@
     <position forcerange="-87 87" ctrlrange="-3.1 3.1"/>
     <site group="3"/>
   </default>
+
+  <asset>
+    <!-- the closed fingers, hand frame, m: finger bases (z 0.0584-0.0744, 2.1 x 5.3 cm), tapering to the
+         fingertips (z 0.1124, 7.4 mm below the ee centre), the pads' lower corners (z 0.1114); one convex hull -->
+    <mesh name="fingers" vertex="-0.0105 -0.0263 0.0584 -0.0105 0.0263 0.0584 0.0105 -0.0263 0.0584 0.0105 0.0263 0.0584
+            -0.0105 -0.0263 0.0744 -0.0105 0.0263 0.0744 0.0105 -0.0263 0.0744 0.0105 0.0263 0.0744
+            -0.0091 -0.0157 0.0904 -0.0091 0.0157 0.0904 0.0091 -0.0157 0.0904 0.0091 0.0157 0.0904
+            -0.0085 -0.0095 0.1114 -0.0085 0.0095 0.1114 0.0085 -0.0095 0.1114 0.0085 0.0095 0.1114
+            -0.0077 -0.0143 0.1124 -0.0077 0.0143 0.1124 0.0077 -0.0143 0.1124 0.0077 0.0143 0.1124"/>
+  </asset>
 
   <worldbody>
     <geom name="floor" type="plane" size="0 0 0.05" rgba="0.8 0.8 0.8 1"/>
@@ -77,9 +87,7 @@
                     <body name="hand" pos="0 0 0.107" quat="0.92387953 0 0 -0.38268343">
                       <inertial pos="-0.01 0 0.03" mass="0.73" diaginertia="0.0010 0.0025 0.0017"/>
                       <geom name="hand_col" type="capsule" fromto="0 -0.08 0.04 0 0.08 0.04" size="0.025" rgba="0.9 0.9 0.9 1"/>
-                      <!-- closed fingertips (hand z 0.0784-0.1123) and finger bases (0.0584-0.0784) -->
-                      <geom name="fingers_col" type="box" size="0.0095 0.0157 0.01695" pos="0 0 0.09535" rgba="0.2 0.2 0.2 1"/>
-                      <geom name="finger_base_col" type="box" size="0.0105 0.0263 0.01" pos="0 0 0.0684" rgba="0.2 0.2 0.2 1"/>
+                      <geom name="fingers_col" type="mesh" mesh="fingers" rgba="0.2 0.2 0.2 1"/>
                       <body name="ee" pos="0 0 0.105">
                         <site name="ee" size="0.005" rgba="1 0 0 1"/>
                       </body>
@@ -110,7 +118,6 @@
   <contact>
     <pair name="object_floor" geom1="object" geom2="floor" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
     <pair name="fingers_object" geom1="fingers_col" geom2="object" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
-    <pair name="finger_base_object" geom1="finger_base_col" geom2="object" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
     <pair name="hand_object" geom1="hand_col" geom2="object" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
     <pair name="fingers_floor" geom1="fingers_col" geom2="floor" condim="3" friction="1 1 0.005 0.0001 0.0001"/>
   </contact>
