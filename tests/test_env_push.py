@@ -12,7 +12,7 @@ import mjx_push
 from mjx_push import push as push_mod
 from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
-from _scripted import goal_line_frame
+from mjx_push.scripted import scripted_push
 
 
 def _keys(n, seed=0):
@@ -164,35 +164,11 @@ def test_target_z_clipped_at_floor(push_reset, push_step):
 
 
 # ---------------------------------------------------------------- scripted pushing
-def scripted_push(obs):
-    """Above-behind the cube (relative to the goal direction), descend, push through to the goal."""
-    o = obs["observation"]
-    ee, cube, goal = o[..., :3], o[..., 6:9], obs["desired_goal"]
-    u, perp, rel, dist, along, lat = goal_line_frame(ee, cube, goal)
-    z_low, z_high = 0.015, 0.07
-    pre = cube[..., :2] - 0.05 * u
-    aligned = (jnp.abs(lat) < 0.012) & (along < -0.02)
-    low = ee[..., 2:3] < 0.03
-    near_pre = jnp.linalg.norm(ee[..., :2] - pre, axis=-1, keepdims=True) < 0.012
-    far = jnp.linalg.norm(rel, axis=-1, keepdims=True) > 0.06
-
-    def at(xy, z):
-        return jnp.concatenate([xy, jnp.broadcast_to(z, xy.shape[:-1] + (1,))], -1)
-
-    push = at(ee[..., :2] + u * jnp.minimum(dist, 0.03) - 0.5 * lat * perp, z_low)
-    descend = at(pre, z_low)
-    lift = at(ee[..., :2] + jnp.where(far, jnp.clip(pre - ee[..., :2], -0.05, 0.05), 0.0), z_high)
-    go_pre = at(pre, z_high)
-    target = jnp.where(
-        aligned & low, push, jnp.where(near_pre, descend, jnp.where((ee[..., 2:3] < z_high - 0.01) & ~aligned, lift, go_pre))
-    )
-    return jnp.clip((target - ee) / 0.05, -1.0, 1.0)
-
-
 def test_scripted_push_succeeds(push_vec):
-    """Each of the 4 slots plays its first 5 episodes (auto-reset): 20 random cube/goal pairs."""
+    """Each of the 4 slots plays its first 5 episodes (auto-reset): 20 random cube/goal pairs, pushed at
+    3 cm per step by mjx_push.scripted (the report env: 100 %; docs/ENV.md)."""
     per_slot = 5
-    policy = jax.jit(scripted_push)
+    policy = jax.jit(lambda obs: scripted_push(obs, 0.03))
     s = push_vec.reset(jax.random.PRNGKey(7))
     n = push_vec.env.num_envs
     done_count = np.zeros(n, int)
@@ -208,7 +184,7 @@ def test_scripted_push_succeeds(push_vec):
     assert np.all(done_count >= per_slot)
     rate = successes.sum() / (n * per_slot)
     print(f"scripted push success {rate:.2f} over {n * per_slot} episodes")
-    assert rate >= 0.6, rate
+    assert rate >= 0.9, rate
 
 
 def test_chance_success_rate_matches_source():
