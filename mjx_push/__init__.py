@@ -3,6 +3,10 @@
 import contextlib as _contextlib
 import io as _io
 
+from mjx_push import xla_flags as _xla_flags
+
+_xla_flags.configure_on_import()  # before anything below imports JAX (the CPU flag, see xla_flags)
+
 
 def _import_mjx_quietly() -> None:
     """Import mujoco.mjx once, without the two lines it prints on every start when the optional

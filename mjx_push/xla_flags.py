@@ -6,9 +6,11 @@ batch 16 (measured, see docs/BENCHMARKS.md). `--xla_cpu_use_fusion_emitters=fals
 removes the cliff. The flag only concerns the CPU backend. XLA aborts on flags it does not know,
 and jaxlib 0.11 no longer has this one, so it is added only for jaxlib < 0.11 (see ``supported``).
 
-Call :func:`configure` before the first JAX computation (``train.py``, the
-benchmark scripts and ``tests/conftest.py`` do). It appends to whatever the user
-already put into ``XLA_FLAGS`` and never overrides a value the user set.
+Importing ``mjx_push`` does it (:func:`configure_on_import`): anyone who imports the package
+before JAX's first computation gets the flag without calling anything; where JAX already runs on
+the CPU without it, one warning says what to do. :func:`configure` does the same explicitly and
+raises instead of warning. Both append to whatever the user already put into ``XLA_FLAGS`` and
+never override a value the user set.
 """
 
 from __future__ import annotations
@@ -52,6 +54,31 @@ def configure() -> str:
             )
         os.environ["XLA_FLAGS"] = " ".join([current, *extra]).strip()
     return os.environ.get("XLA_FLAGS", "")
+
+
+LATE_WARNING = (
+    "mjx_push: JAX started on the CPU before mjx_push was imported, without {flags} in XLA_FLAGS; "
+    "MJX then runs 20-1,500x slower on the CPU. Import mjx_push before any JAX computation, or start "
+    "Python with XLA_FLAGS='{flags}'."
+)
+
+
+def configure_on_import() -> bool:
+    """What ``import mjx_push`` runs: add the flags if JAX has not started; if it has, on the CPU and
+    without them, warn once. Returns whether the flags are in effect (False where unsupported)."""
+    if not supported():
+        return False
+    try:
+        configure()
+    except RuntimeError:
+        import warnings
+
+        import jax
+
+        if jax.default_backend() == "cpu" and not in_effect():
+            warnings.warn(LATE_WARNING.format(flags=" ".join(CPU_FLAGS)), RuntimeWarning, stacklevel=3)
+        return False
+    return in_effect()
 
 
 def in_effect() -> bool:

@@ -149,9 +149,10 @@ def test_one_control_step_tracks_mocap(push_env, push_reset, push_step, axis):
     s1 = push_step(s0, jnp.asarray(action))
     moved = np.asarray(s1.obs["observation"][:3] - s0.obs["observation"][:3])
     assert np.linalg.norm(moved - push_env.cfg.action_scale * action) < 0.01, moved
-    # hand z axis stays pointing down
+    # hand z axis stays pointing down (within 8 deg: the servos pull the hand up to 4.7 deg off vertical on a
+    # 5 cm move along x, as the report env's own model does in MuJoCo 3.17; docs/ENV.md)
     zaxis = np.asarray(s1.data.site_xmat[push_env._ee_site])[:, 2]
-    assert np.degrees(np.arccos(np.clip(-zaxis[2], -1, 1))) < 3.0
+    assert np.degrees(np.arccos(np.clip(-zaxis[2], -1, 1))) < 8.0
     assert not bool(s1.terminated) and not bool(s1.info["nonfinite"])
 
 

@@ -123,7 +123,8 @@
   </contact>
 
   <equality>
-    <!-- body weld, relative pose identity: the ee frame is held at the mocap frame -->
+    <!-- body weld, relative pose identity: the ee frame is held at the mocap frame (docs/ENV.md: the hand
+         tilts up to ~5 deg on 5 cm moves, as the report env's own model does in MuJoCo 3.17) -->
     <weld name="ee_weld" body1="target" body2="ee" relpose="0 0 0 1 0 0 0" solref="0.02 1" solimp="0.9 0.95 0.001 0.5 2"/>
   </equality>
 
