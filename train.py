@@ -21,7 +21,7 @@ xla_flags.configure()  # before JAX starts its backends (see mjx_push/xla_flags.
 
 import hydra  # noqa: E402
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
-from omegaconf import DictConfig, OmegaConf  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
 
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -33,11 +33,11 @@ def _what_to_run(cfg: DictConfig, resume):
     refused when the command line also gives settings that differ from it) and resume=auto
     (continue the run in this job's own directory if there is one, e.g. after a cluster requeue,
     and only with the same settings; else start it there)."""
-    from agents.run_config import config_differences, config_from_hydra, holds_run, load_run_config
+    from agents.host.settings import config_differences, from_hydra, holds_run, load_run_config, with_host_settings
 
-    given = config_from_hydra(OmegaConf.to_container(cfg, resolve=True))
+    given = from_hydra(cfg)
     if resume and resume != "auto":
-        stored = load_run_config(resume, key="resume")
+        stored = with_host_settings(load_run_config(resume, key="resume"), given)
         diff = config_differences(given, stored, only=_named_settings())
         if diff:
             raise ValueError(f"resume={resume} continues that run with its stored settings, but the command line also "
@@ -48,7 +48,7 @@ def _what_to_run(cfg: DictConfig, resume):
     if not holds_run(run_dir):
         return given, run_dir, False
     if resume == "auto":
-        stored = load_run_config(run_dir)
+        stored = with_host_settings(load_run_config(run_dir), given)
         diff = config_differences(given, stored)
         if diff:
             raise ValueError(f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
@@ -62,7 +62,7 @@ def _what_to_run(cfg: DictConfig, resume):
 def _named_settings() -> set:
     """The dotted keys of the settings this command line names: its own dotted keys, and for
     algo=/env=/preset= the keys that choice sets (the rest of the composed config is defaults)."""
-    from agents import overrides
+    from agents.host import overrides
 
     named = set()
     for key, value in overrides.plain(HydraConfig.get().overrides.task):
@@ -88,7 +88,7 @@ def _is_complete(run_dir: str) -> bool:
 def _remove_if_empty(path: str) -> None:
     """Remove a run directory Hydra made for this command when nothing but its own records
     (.hydra/, train.log) went into it (a refused config, or resume=<another dir>)."""
-    from agents.run_config import holds_run
+    from agents.host.settings import holds_run
 
     if os.path.isdir(path) and not holds_run(path) and set(os.listdir(path)) <= {".hydra", "train.log"}:
         shutil.rmtree(path, ignore_errors=True)
@@ -116,13 +116,13 @@ def main(cfg: DictConfig) -> None:
     # Hydra logs at INFO, which would print JAX's backend probing ("Unable to initialize backend
     # 'tpu' ... libtpu.so") on every run without a TPU; JAX's warnings still show.
     logging.getLogger("jax").setLevel(logging.WARNING)
-    from agents.run_config import resolve_devices
+    from agents.host.program import resolve_devices
 
     resume = cfg.get("resume")
     hydra_dir = HydraConfig.get().runtime.output_dir
     try:
         run_cfg, run_dir, resuming = _what_to_run(cfg, resume)
-        resolve_devices(run_cfg.train)  # device count and divisibility, before any compile
+        resolve_devices(run_cfg)  # device count and divisibility, before any compile
     except ValueError as e:  # before any compile
         _remove_if_empty(hydra_dir)
         print(f"config error: {e}", file=sys.stderr)
@@ -135,7 +135,7 @@ def main(cfg: DictConfig) -> None:
         with open(os.path.join(run_dir, "train.log"), "a") as f:  # where a launcher looks for the last word
             f.write(msg + "\n")
         return
-    from agents import run_lock
+    from agents.host import run_lock
 
     lock = contextlib.ExitStack()
     try:
@@ -144,21 +144,20 @@ def main(cfg: DictConfig) -> None:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
     with lock:
-        _train(cfg, run_cfg, run_dir, resuming)
+        _train(run_cfg, run_dir, resuming)
 
 
-def _train(cfg: DictConfig, run_cfg, run_dir: str, resuming: bool) -> None:
+def _train(run_cfg, run_dir: str, resuming: bool) -> None:
     """Train (or continue) the run in ``run_dir``, whose lock the caller holds; print the outcome and
     exit as a signal would when one stopped it."""
-    from agents import compile_cache
-    from agents.runner import run
+    from agents.host import compile_cache
+    from agents.host.runner import run
 
     print(f"run directory: {run_dir}", flush=True)
     stream = _Tee(sys.stdout, os.path.join(run_dir, "train.log"))
-    compile_cache.enable(cfg.get("compile_cache"), stream=stream)
+    compile_cache.enable(run_cfg.compile_cache, stream=stream)
     try:
-        summary = run(run_cfg, run_dir, tensorboard=bool(cfg.get("tensorboard", True)), resume=resuming,
-                      stream=stream, wandb=OmegaConf.to_container(cfg.wandb) if cfg.get("wandb") else None)
+        summary = run(run_cfg, run_dir, resume=resuming, stream=stream)
     except KeyboardInterrupt:  # Ctrl-C before training started (compile, prefill): nothing to save yet
         print(f"interrupted before the first chunk; nothing was trained. Start again with the same command"
               f"{'' if not resuming else f' (resume={run_dir} continues from its last checkpoint)'}.",
@@ -186,8 +185,12 @@ def _train(cfg: DictConfig, run_cfg, run_dir: str, resuming: bool) -> None:
         sys.exit(128 + int(getattr(signal, summary["stopped_by"])))
 
 
+from agents.config import register  # noqa: E402
+
+register()  # the structured config "schema" that configs/config.yaml starts from
+
 if __name__ == "__main__":
-    from agents.overrides import check
+    from agents.host.overrides import check
 
     error = check(sys.argv[1:], CONFIG_DIR)  # misspelled keys, unknown choices: before Hydra makes a run dir
     if error:

@@ -25,7 +25,7 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 import mjx_push  # noqa: E402
-from agents import compile_cache  # noqa: E402
+from agents.host import compile_cache  # noqa: E402
 from mjx_push.wrappers import VecEnv  # noqa: E402
 
 compile_cache.enable(SESSION_CACHE)  # the in-process compiles too

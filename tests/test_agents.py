@@ -10,9 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import agents
-from agents import AgentConfig, Spec, Transition, common, ddpg, normalizer, sac, tqc
-from agents.networks import sample_tanh_gaussian, tanh_gaussian_log_prob
+from agents.algos import Spec, Transition, common, ddpg, make_agent, normalizer, sac, tqc
+from agents.config import AgentConfig, target_entropy
+from agents.algos.networks import sample_tanh_gaussian, tanh_gaussian_log_prob
 
 ALGOS = ("ddpg", "sac", "tqc")
 SPEC = Spec(obs_size=6, action_size=2)
@@ -43,7 +43,7 @@ class Compiled:
 
     def __init__(self, algo):
         self.cfg = tiny_cfg(algo)
-        self.agent = agents.make_agent(self.cfg)
+        self.agent = make_agent(self.cfg)
         self.traces = 0
 
         def counted_update(state, batch, key):
@@ -85,10 +85,10 @@ def test_sac_losses_hand_worked():
     np.testing.assert_allclose(sac.actor_loss(jnp.array([[1.0, 4.0], [2.0, 3.0]]), jnp.array([1.0, -1.0]), 0.5), -2.0)
     # -0.3 * mean([-1, -3] + -2) = -0.3 * -4 = 1.2; d/dlog_alpha = 4
     logp2 = jnp.array([-1.0, -3.0])
-    loss, grad = jax.value_and_grad(sac.alpha_loss)(jnp.float32(0.3), logp2, -2.0)
+    loss, grad = jax.value_and_grad(common.alpha_loss)(jnp.float32(0.3), logp2, -2.0)
     np.testing.assert_allclose([loss, grad], [1.2, 4.0], rtol=1e-6)
     # the log-prob gets no gradient from the alpha loss
-    np.testing.assert_allclose(jax.grad(sac.alpha_loss, argnums=1)(jnp.float32(0.3), logp2, -2.0), 0.0)
+    np.testing.assert_allclose(jax.grad(common.alpha_loss, argnums=1)(jnp.float32(0.3), logp2, -2.0), 0.0)
 
 
 def test_tqc_truncation_sorts_pools_and_drops_top_per_critic():
@@ -248,15 +248,15 @@ def test_discount_zero_and_one_targets(compiled):
     nxt = common.normalize_input(normalizer.update(state.normalizer, batch.obs), batch.next_obs, cfg)
     zeros, ones = jnp.zeros(B), jnp.ones(B)
     if cfg.algo == "ddpg":
-        y0 = ddpg.td_target(state, nxt, batch.reward, zeros, cfg)
-        y1 = ddpg.td_target(state, nxt, batch.reward, ones, cfg)
+        y0 = ddpg.td_target(state, nxt, batch.reward, zeros, key, cfg)
+        y1 = ddpg.td_target(state, nxt, batch.reward, ones, key, cfg)
         actor, critic = ddpg.networks(cfg, SPEC)
         boot = critic.apply(state.target_critic_params, nxt, actor.apply(state.target_actor_params, nxt))[0]
     else:
         mod = sac if cfg.algo == "sac" else tqc
         y0 = mod.td_target(state, nxt, batch.reward, zeros, key, cfg)
         y1 = mod.td_target(state, nxt, batch.reward, ones, key, cfg)
-        actor, critic = sac.networks(cfg, SPEC, None if cfg.algo == "sac" else cfg.n_quantiles)
+        actor, critic = common.gaussian_networks(cfg, SPEC, None if cfg.algo == "sac" else cfg.n_quantiles)
         a, logp = sample_tanh_gaussian(key, *actor.apply(state.actor_params, nxt))
         q = critic.apply(state.target_critic_params, nxt, a)
         alpha = math.exp(float(state.log_alpha))
@@ -276,7 +276,7 @@ def test_discount_zero_and_one_targets(compiled):
 
 def test_vmap_over_seeds(compiled):
     if compiled.cfg.algo == "sac":
-        pytest.skip("SAC shares init/update with TQC (sac.stochastic_*); vmap compiles are slow on CPU")
+        pytest.skip("SAC shares the update skeleton with TQC (agents.algos.common); vmap compiles are slow on CPU")
     agent = compiled.agent
     keys = jax.random.split(jax.random.key(7), 3)
     states = jax.jit(jax.vmap(compiled.init))(keys)
@@ -306,7 +306,7 @@ def test_critic_loss_decreases_on_fixed_batch(compiled):
 
 def test_policy_delay_and_no_normalization():
     cfg = tiny_cfg("sac", policy_delay=2, normalize_obs=False)
-    agent = agents.make_agent(cfg)
+    agent = make_agent(cfg)
     update = jax.jit(agent.update)
     s0 = jax.jit(lambda k: agent.init(k, SPEC))(jax.random.key(0))
     s1, _ = update(s0, make_batch(), jax.random.key(1))  # step 0: actor and alpha move
@@ -318,29 +318,6 @@ def test_policy_delay_and_no_normalization():
     assert float(s2.normalizer.count) == 0.0  # normalize_obs=False skips the statistics
 
 
-@pytest.mark.parametrize("algo", ALGOS)
-@pytest.mark.parametrize("max_grad_norm", [None, 0.5])
-def test_flat_optimizer_takes_the_same_steps(algo, max_grad_norm):
-    """agent.flat_optimizer=true (one Adam over the concatenated parameters) reaches the same
-    parameters as per-array Adam, clip included; only the opt_state layout differs."""
-    states = {}
-    for flat in (False, True):
-        agent = agents.make_agent(tiny_cfg(algo, flat_optimizer=flat, max_grad_norm=max_grad_norm))
-        s = jax.jit(lambda k: agent.init(k, SPEC))(jax.random.key(0))
-        update = jax.jit(agent.update)
-        for i in range(3):
-            s, _ = update(s, make_batch(i), jax.random.key(10 + i))
-        states[flat] = s
-    for name in ("actor_params", "critic_params"):
-        a, b = getattr(states[False], name), getattr(states[True], name)
-        assert jax.tree.structure(a) == jax.tree.structure(b)
-        for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
-            np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-4, atol=1e-5)
-    # the flat state holds one vector per moment, not one per parameter array
-    n_leaves = lambda t: len(jax.tree.leaves(t))
-    assert n_leaves(states[True].critic_opt_state) < n_leaves(states[False].critic_opt_state)
-
-
 # ----------------------------------------------------------------------------- config
 
 
@@ -348,7 +325,6 @@ def test_flat_optimizer_takes_the_same_steps(algo, max_grad_norm):
     ("algo", "ppo"), ("hidden_sizes", ()), ("hidden_sizes", (8, 0)), ("gamma", 1.5), ("tau", 0.0),
     ("actor_lr", -1e-3), ("alpha_lr", 0.0), ("n_critics", 0), ("top_quantiles_to_drop", 25),
     ("policy_delay", 0), ("log_std_max", -30.0), ("max_grad_norm", 0.0), ("normalize_obs", "yes"),
-    ("flat_optimizer", 1),
     ("target_entropy", float("nan")), ("exploration_noise", -0.1), ("norm_eps", 0.0),
 ])
 def test_bad_config_raises_naming_field(field, value):
@@ -360,10 +336,10 @@ def test_make_agent_unknown_algo_and_derived_values():
     cfg = AgentConfig()
     object.__setattr__(cfg, "algo", "ppo")  # bypass validation to reach make_agent's own check
     with pytest.raises(ValueError, match="agent.algo="):
-        agents.make_agent(cfg)
+        make_agent(cfg)
     assert AgentConfig(hidden_sizes=[4, 4]).hidden_sizes == (4, 4)
     with pytest.raises(ValueError, match=r"agent\.hidden_sizes=\[4, 0\] is not allowed"):  # as the user wrote it
         AgentConfig(hidden_sizes=[4, 0])
     cfg = AgentConfig(algo="sac")
-    assert agents.target_entropy(cfg, 3) == -3.0 and cfg.target_entropy is None
-    assert agents.target_entropy(dataclasses.replace(cfg, target_entropy=1.5), 3) == 1.5
+    assert target_entropy(cfg, 3) == -3.0 and cfg.target_entropy is None
+    assert target_entropy(dataclasses.replace(cfg, target_entropy=1.5), 3) == 1.5

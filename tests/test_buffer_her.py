@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents import buffer as rb
-from agents import her
+from agents.replay import buffer as rb
+from agents.replay import her
 from mjx_push.config import EnvConfig
 
 T = 5

@@ -8,10 +8,11 @@ import jax
 import numpy as np
 import pytest
 
-from agents.checkpoint import Checkpointer
-from agents.plot import read_metrics
-from agents.run_config import build_config, load_run_config
-from agents.runner import run
+from agents.host.checkpoint import Checkpointer
+from agents.host.metrics import read_metrics
+from agents.config import build as build_config
+from agents.host.settings import load_run_config
+from agents.host.runner import run
 
 CFG = {
     "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
@@ -19,6 +20,7 @@ CFG = {
     "train": dict(num_envs=4, num_seeds=2, total_env_steps=80 + 3 * 40, batch_size=16, buffer_size=400,
                   learning_starts=80, eval_every=40, eval_episodes=4),
     "checkpoint": dict(every_chunks=1, keep=2),
+    "tensorboard": False,
 }
 
 
@@ -30,8 +32,8 @@ def _records(d):
 def test_resume_is_exact(tmp_path, save_buffer):
     cfg = build_config({**CFG, "checkpoint": {**CFG["checkpoint"], "save_buffer": save_buffer}})
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
-    full = run(cfg, a, tensorboard=False)
-    part = run(cfg, b, tensorboard=False, stop_after_chunks=1)
+    full = run(cfg, a)
+    part = run(cfg, b, stop_after_chunks=1)
     assert part["chunks"] == 1 and not part["complete"]
     # a crash after chunk 1's checkpoint may have logged more, the last line cut off by the crash
     # (or a full disk): resume must drop it all
@@ -39,8 +41,10 @@ def test_resume_is_exact(tmp_path, save_buffer):
                        ("metrics.csv", "2,0.5\n3,0.")):
         with open(os.path.join(b, name), "a") as f:
             f.write(text)
-    assert load_run_config(b) == cfg
-    resumed = run(load_run_config(b), b, tensorboard=False, resume=True)
+    from agents.config import run_dict
+
+    assert run_dict(load_run_config(b)) == run_dict(cfg)
+    resumed = run(load_run_config(b), b, resume=True)
     assert resumed["complete"] and full["complete"]
     ra, rb_ = _records(a), _records(b)
     assert [r["chunk"] for r in rb_] == [1, 2, 3]
@@ -54,10 +58,10 @@ def test_resume_is_exact(tmp_path, save_buffer):
     tb = Checkpointer(b, cfg.checkpoint)
     assert ta.latest() == tb.latest() == 3
     import jax
-    from agents.runner import build, seed_keys
+    from agents.host.program import build_program
 
-    _, fns = build(cfg)
-    template = fns["prefill"](fns["init"](seed_keys(cfg.seed, 2)))
+    program = build_program(cfg)
+    template = program.prefill(program.init(program.seed_keys()))
     sa, _ = ta.restore(template)
     sb, _ = tb.restore(jax.tree.map(np.asarray, template))
     agent_only, env_steps = ta.restore_agent(template)  # what evaluate/export/video read
@@ -80,7 +84,8 @@ def test_restore_into_another_state_layout_says_so(tmp_path):
     """A checkpoint written by a version whose TrainState had other fields gets a message that says
     so (and what to do), not only orbax's tree diff."""
     import jax.numpy as jnp
-    from agents.checkpoint import CheckpointConfig, Checkpointer
+    from agents.config import CheckpointConfig
+    from agents.host.checkpoint import Checkpointer
 
     ck = Checkpointer(str(tmp_path), CheckpointConfig(every_chunks=1, keep=1, save_buffer=True))
     ck.save(1, {"agent": {"w": jnp.ones((3,))}}, {"chunk": 1})
@@ -100,7 +105,7 @@ def test_restore_agent_reads_only_the_agent(tmp_path, save_buffer):
     """restore_agent gives the saved agent and env steps, whatever else the checkpoint holds."""
     import jax.numpy as jnp
     from flax import struct
-    from agents.checkpoint import CheckpointConfig
+    from agents.config import CheckpointConfig
 
     @struct.dataclass
     class State:

@@ -15,18 +15,19 @@ SCRIPT = textwrap.dedent(
     from mjx_push import xla_flags; xla_flags.configure()
     import jax, jax.numpy as jnp, numpy as np
     from jax.sharding import Mesh, PartitionSpec as P
-    from agents import AgentConfig, Spec, Transition, make_agent
-    from agents.parallel import AXIS, combine_metrics, make_parallel_train
-    from agents.loop import make_train
-    from agents.run_config import build_config
-    from agents.runner import seed_keys
+    from agents.algos import Spec, Transition, make_agent
+    from agents.algos.common import get_hparams
+    from agents.config import AgentConfig, build as build_config
+    from agents.host.program import build_program, seed_keys
+    from agents.replay.loop import make_train
+    from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train
     from mjx_push import make_env
     assert len(jax.devices()) == 4
 
     # 1. one DDPG update on a global batch split over 4 devices == the same update on one device
     cfg = AgentConfig(algo="ddpg", hidden_sizes=(16, 16))
     spec = Spec(6, 2)
-    one, dp = make_agent(cfg), make_agent(dataclasses.replace(cfg, axis_name=AXIS))
+    one, dp = make_agent(cfg), make_agent(cfg, axis_name=AXIS)
     state = one.init(jax.random.PRNGKey(0), spec)
     ks = jax.random.split(jax.random.PRNGKey(1), 4)
     B = 64
@@ -52,10 +53,10 @@ SCRIPT = textwrap.dedent(
     rc_dict = {"env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
         "agent": dict(algo="sac", hidden_sizes=[16]),
         "train": dict(num_envs=8, num_seeds=2, total_env_steps=400, batch_size=32, buffer_size=1600,
-                      learning_starts=80, eval_every=64, eval_episodes=8)}
+                      learning_starts=80, eval_every=64, eval_episodes=8), "tensorboard": False}
     rc = build_config(rc_dict)
     env = make_env(rc.env)
-    pt = make_parallel_train(rc.train, env, rc.agent)
+    pt = make_parallel_train(rc.train, env, make_agent(rc.agent, axis_name=AXIS))
     ts = jax.jit(pt.prefill)(jax.jit(pt.init)(seed_keys(0, 2)))
     chunk = jax.jit(pt.train_chunk)
     for _ in range(2):
@@ -73,24 +74,23 @@ SCRIPT = textwrap.dedent(
     assert ts.env.obs["observation"].sharding.spec == P(AXIS)
     ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))
     assert ev["eval_success"].shape == (4, 2)
-    # swept values come out of the runner's init sharded over the devices like every other leaf
-    from agents.runner import build
+    # swept values come out of the program's init sharded over the devices like every other leaf
     rcs = dataclasses.replace(build_config({**dict(rc_dict), "sweep": {"critic_lr": [1e-3, 5e-4]}}),
                               train=dataclasses.replace(rc.train, num_devices=4))
-    _, fns = build(rcs)
-    lr = fns["init"](seed_keys(0, 2)).agent.hparams["critic_lr"]
+    program = build_program(rcs)
+    lr = get_hparams(program.init(program.seed_keys()).agent)["critic_lr"]
     assert lr.shape == (4, 2) and lr.sharding.spec == P(AXIS), lr.sharding
     assert np.allclose(np.asarray(lr), [[1e-3, 5e-4]] * 4)
     print("parallel-training ok")
 
     # 3. the runner with train.num_devices=4: runs, checkpoints sharded state, resumes
     import tempfile
-    from agents.runner import run
+    from agents.host.runner import run
     d = tempfile.mkdtemp()
     rc4 = dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=4, total_env_steps=160 + 3 * 64))
-    first = run(rc4, d, tensorboard=False, stop_after_chunks=2)
+    first = run(rc4, d, stop_after_chunks=2)
     assert first["chunks"] == 2 and first["env_steps"] == 160 + 2 * 64, first
-    done = run(rc4, d, tensorboard=False, resume=True)
+    done = run(rc4, d, resume=True)
     assert done["complete"] and done["chunks"] == 3 and done["env_steps"] == 160 + 3 * 64, done
     assert len(done["final_eval_success"]) == 2
     print("RUN_DIR=" + d)
@@ -111,20 +111,19 @@ def test_data_parallel_on_four_fake_devices():
     assert "update-equivalence ok" in p.stdout and "parallel-training ok" in p.stdout
     assert "parallel-runner ok" in p.stdout
     # the 4-device run's checkpoint loads and evaluates here, on one device
-    from agents.evaluate import evaluate_run
+    from agents.tools.evaluate import evaluate_run
 
     (run_dir,) = [l.split("=", 1)[1] for l in p.stdout.splitlines() if l.startswith("RUN_DIR=")]
     out = evaluate_run(run_dir, episodes=4)
     assert len(out["success"]) == 2 and out["env_steps"] == 160 + 3 * 64, out
 
 
-def test_local_config_rejects_indivisible_settings():
+def test_per_device_config_rejects_indivisible_settings():
     import pytest
 
-    from agents.loop import LoopConfig
-    from agents.parallel import local_config
+    from agents.config import TrainConfig, per_device
 
     with pytest.raises(ValueError, match="train.num_envs=6"):
-        local_config(LoopConfig(num_envs=6), 4)
-    lc = local_config(LoopConfig(num_envs=16, batch_size=512, updates_per_env_step=1.0), 4)
+        per_device(TrainConfig(num_envs=6), 4)
+    lc = per_device(TrainConfig(num_envs=16, batch_size=512, updates_per_env_step=1.0), 4)
     assert (lc.num_envs, lc.batch_size, lc.updates_per_env_step) == (4, 128, 4.0)

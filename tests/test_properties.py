@@ -12,8 +12,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mjx_push
-from agents import buffer as rb
-from agents import her
+from agents.replay import buffer as rb
+from agents.replay import her
 from mjx_push.goals import compute_reward
 from mjx_push.push import OBJECT_Z, TARGET_Z_MIN, XY_HIGH, XY_LOW
 

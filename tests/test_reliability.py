@@ -16,14 +16,17 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents import buffer as rb
-from agents import make_agent
-from agents.checkpoint import Checkpointer
-from agents.loop import chunk_steps, make_train, param_health
-from agents.memory import MemoryBudgetError, check_fits, estimate_bytes
-from agents.plot import read_metrics
-from agents.run_config import build_config, load_run_config
-from agents.runner import build, run, seed_keys
+from agents.replay import buffer as rb
+from agents.algos import make_agent
+from agents.host.checkpoint import Checkpointer
+from agents.config import chunk_steps
+from agents.replay.loop import make_train, param_health
+from agents.host.memory import MemoryBudgetError, check_fits, estimate_bytes
+from agents.host.metrics import read_metrics
+from agents.config import build as build_config
+from agents.host.settings import load_run_config
+from agents.host.program import build_program, state_template
+from agents.host.runner import run
 from mjx_push import make_env
 from mjx_push.wrappers import VecEnv
 
@@ -37,7 +40,7 @@ TINY_TRAIN = dict(num_envs=4, total_env_steps=80 + 3 * 40, batch_size=16, buffer
 
 def _cfg(algo="sac", train=None, agent=None, **top):
     return build_config({"env": POINT_ENV, "agent": {"algo": algo, "hidden_sizes": [8], **(agent or {})},
-                         "train": {**TINY_TRAIN, **(train or {})}, **top})
+                         "train": {**TINY_TRAIN, **(train or {})}, "tensorboard": False, **top})
 
 
 def _records(d):
@@ -51,8 +54,7 @@ def _all_finite(tree):
 
 def _template(cfg):
     """ShapeDtypeStructs of the vmapped TrainState (nothing compiled or allocated)."""
-    trainer, _ = build(cfg)
-    return jax.eval_shape(jax.vmap(lambda k: trainer.prefill(trainer.init(k))), seed_keys(cfg.seed, cfg.train.num_seeds))
+    return state_template(cfg)
 
 
 def _restore_step(run_dir, cfg, step, template):
@@ -189,8 +191,8 @@ def test_sigkill_anywhere_and_mid_checkpoint_then_resume(tmp_path):
 
 def test_resuming_a_finished_run_keeps_its_results(tmp_path):
     cfg, d = _cfg(), str(tmp_path / "run")
-    first = run(cfg, d, tensorboard=False)
-    again = run(cfg, d, tensorboard=False, resume=True)
+    first = run(cfg, d)
+    again = run(cfg, d, resume=True)
     assert again["complete"] and again["stopped_by"] is None
     for k in ("final_eval_success", "env_steps", "chunks"):
         assert again[k] == first[k] and first[k] is not None, k
@@ -237,7 +239,7 @@ BASE = {"env": dict(POINT_ENV), "agent": {"algo": "sac"},
 BAD = [
     ({"train": {"matmul_precision": "fp8"}}, "train.matmul_precision", "'fp8'", "choose one of"),
     ({"train": {"update_unroll": 0}}, "train.update_unroll", "0", "integer >= 1"),
-    ({"train": {"update_metrics": "median"}}, "train.update_metrics", "'median'", "choose one of"),
+    ({"train": {"matmul_precision": "fp8"}}, "train.matmul_precision", "'fp8'", "choose one of"),
     ({"train": {"batch_size": -1}}, "train.batch_size", "-1", "integer >= 1"),
     ({"train": {"batch_size": 1.5}}, "train.batch_size", "1.5", "integer >= 1"),
     ({"train": {"num_envs": 0}}, "train.num_envs", "0", "integer >= 1"),
@@ -248,7 +250,7 @@ BAD = [
     ({"train": {"eval_every": 0}}, "train.eval_every", "0", "integer >= 1"),
     ({"train": {"eval_every": 4}}, "train.eval_every", "4", ">= train.num_envs (8)"),
     ({"train": {"eval_episodes": 0}}, "train.eval_episodes", "0", "integer >= 1"),
-    ({"train": {"n_sampled_goal": 0}}, "train.n_sampled_goal", "0", "integer >= 1"),
+    ({"train": {"n_sampled_goal": -1}}, "train.n_sampled_goal", "-1", "integer >= 0"),
     ({"train": {"her_strategy": "later"}}, "train.her_strategy", "'later'", "choose one of"),
     ({"train": {"updates_per_env_step": 0}}, "train.updates_per_env_step", "0", "number > 0"),
     ({"train": {"updates_per_env_step": float("nan")}}, "train.updates_per_env_step", "nan", "finite number > 0"),
@@ -319,7 +321,7 @@ def test_train_py_bad_config_exits_2_before_compiling(args, key, tmp_path):
 
 def test_buffer_estimate_equals_allocated_bytes():
     cfg = _cfg(train={"num_seeds": 2})
-    trainer, fns = build(cfg)
+    trainer = build_program(cfg).trainer
     est = estimate_bytes(cfg, trainer.venv, trainer.spec)
     env = make_env(cfg.env)
     buf = rb.init(cfg.train.buffer_size, cfg.train.num_envs, env.episode_length, env.observation_size,
@@ -332,18 +334,17 @@ def test_buffer_estimate_equals_allocated_bytes():
 
 
 def test_absurd_buffer_fails_before_allocating(tmp_path, monkeypatch):
-    import agents.runner as runner
-
-    import agents.memory as memory
+    import agents.host.memory as memory
+    import agents.host.program as program
 
     # a fixed device size, so the suggestion and the re-check see the same budget (MemAvailable moves)
     monkeypatch.setattr(memory, "device_memory_bytes", lambda: 8 << 30)
     cfg = _cfg(train={"buffer_size": 10**12})  # 10**12 transitions: ~0.2 TB for the point task
     inits = []
-    real_seed_keys = runner.seed_keys
-    monkeypatch.setattr(runner, "seed_keys", lambda *a: inits.append(a) or real_seed_keys(*a))  # feeds init
+    real_seed_keys = program.seed_keys
+    monkeypatch.setattr(program, "seed_keys", lambda *a: inits.append(a) or real_seed_keys(*a))  # feeds init
     with pytest.raises(MemoryError) as e:
-        run(cfg, str(tmp_path / "r"), tensorboard=False)
+        run(cfg, str(tmp_path / "r"))
     assert isinstance(e.value, ValueError)  # a config error, like every other one
     msg = str(e.value)
     assert "train.buffer_size=1000000000000 is too large" in msg, msg
@@ -352,14 +353,14 @@ def test_absurd_buffer_fails_before_allocating(tmp_path, monkeypatch):
     suggested = int(msg.split("train.buffer_size=")[2].split()[0])
     assert suggested >= 2 * 4 * 20 and suggested % (4 * 20) == 0
     small = _cfg(train={"buffer_size": suggested})
-    trainer, _ = build(small)
+    trainer = build_program(small).trainer
     est = check_fits(small, trainer.venv, trainer.spec)
     assert est["total"] <= est["budget"]
 
 
 def test_too_many_seeds_names_num_seeds_and_a_count_that_fits():
     cfg = _cfg(train={"num_seeds": 64, "buffer_size": 40_000})
-    trainer, _ = build(cfg)
+    trainer = build_program(cfg).trainer
     est = estimate_bytes(cfg, trainer.venv, trainer.spec)
     limit = int(est["per_seed"] * 10 / 0.8)  # room for 10 seeds
     with pytest.raises(MemoryBudgetError, match=r"train\.num_seeds=10 fits") as e:
@@ -460,10 +461,10 @@ def test_nan_action_push_env_state_stays_finite(push_reset, push_step):
 def test_nonfinite_parameters_stop_the_run_and_keep_the_last_checkpoint(tmp_path, monkeypatch):
     cfg = _cfg(algo="sac", checkpoint={"every_chunks": 1, "keep": 5})
     d = str(tmp_path / "r")
-    part = run(cfg, d, tensorboard=False, stop_after_chunks=2)
+    part = run(cfg, d, stop_after_chunks=2)
     assert part["chunks"] == 2
 
-    import agents.runner as runner
+    import agents.host.runner as runner
 
     class Poisoned(Checkpointer):
         def restore(self, template):
@@ -475,7 +476,7 @@ def test_nonfinite_parameters_stop_the_run_and_keep_the_last_checkpoint(tmp_path
 
     monkeypatch.setattr(runner, "Checkpointer", Poisoned)
     with pytest.raises(FloatingPointError) as e:
-        run(cfg, d, tensorboard=False, resume=True)
+        run(cfg, d, resume=True)
     msg = str(e.value)
     assert "at chunk 3" in msg and "last good checkpoint" in msg and "(chunk 2)" in msg
     assert "nonfinite_params" in msg and "critic_loss" in msg
@@ -498,9 +499,9 @@ def _stable(d):
 def test_same_seed_bit_identical_on_cpu_and_seeds_differ(tmp_path):
     cfg = _cfg(algo="sac")
     a, b, c = (str(tmp_path / n) for n in "abc")
-    run(cfg, a, tensorboard=False)
-    run(cfg, b, tensorboard=False)
-    run(_cfg(algo="sac", seed=1), c, tensorboard=False)
+    run(cfg, a)
+    run(cfg, b)
+    run(_cfg(algo="sac", seed=1), c)
     ra, rb_, rc = _stable(a), _stable(b), _stable(c)
     assert len(ra) == 3 and ra == rb_  # every float compared exactly (JSON keeps full precision)
     assert [r["critic_loss"] for r in ra] != [r["critic_loss"] for r in rc]

@@ -145,7 +145,7 @@ def test_rollout_records_episodes(push_env):
     """agents.video.rollout: deterministic episodes with qpos per step (a fixed-action policy)."""
     import jax.numpy as jnp
 
-    from agents.video import rollout
+    from agents.tools.video import rollout
 
     policy = lambda obs: jnp.zeros(obs.shape[:-1] + (3,)).at[..., 2].set(-1.0)  # noqa: E731  push down
     trajs = rollout(push_env, policy, episodes=2, seed=0)

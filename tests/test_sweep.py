@@ -1,20 +1,19 @@
-"""Per-seed sweeps (agents.sweep): validation, traced hyperparameters really used per seed, and a
+"""Per-seed sweeps (agents.config.SweepConfig): validation, traced hyperparameters really used per seed, and a
 vmapped HER / no-HER pair in one program that learns / does not learn."""
-
-import dataclasses
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents import AgentConfig, Spec, Transition, make_agent
-from agents import her
-from agents import buffer as rb
-from agents import sweep as sw
-from agents.run_config import build_config, load_run_config
-from agents.runner import run
-from agents.types import HPARAMS
+from agents.algos import Spec, Transition, make_agent
+from agents.algos.common import get_hparams, set_hparams
+from agents.replay import her
+from agents.replay import buffer as rb
+from agents.config import build as build_config
+from agents.host.settings import load_run_config
+from agents.host.runner import run
+from agents.config import HPARAMS, AgentConfig, sweep_groups, swept
 
 POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
 POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
@@ -23,7 +22,7 @@ POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size
 
 def _cfg(algo="sac", num_seeds=2, sweep=None, **train):
     return build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[64, 64]),
-                         "train": {**POINT_TRAIN, "num_seeds": num_seeds, **train}, "sweep": sweep})
+                         "train": {**POINT_TRAIN, "num_seeds": num_seeds, **train}, "sweep": sweep, "tensorboard": False})
 
 
 @pytest.mark.parametrize("sweep, key", [
@@ -50,12 +49,19 @@ def test_sweep_of_n_sampled_goal_needs_her():
 
 def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
     cfg = _cfg(sweep={"critic_lr": [3e-4, 1e-3], "tau": None, "n_sampled_goal": [4, 0]})
-    assert cfg.sweep == (("critic_lr", (3e-4, 1e-3)), ("n_sampled_goal", (4.0, 0.0)))
-    assert sw.groups(cfg.sweep, 2) == [("critic_lr=0.0003,n_sampled_goal=4", [0]),
+    assert swept(cfg.sweep) == (("critic_lr", (3e-4, 1e-3)), ("n_sampled_goal", (4.0, 0.0)))
+    assert sweep_groups(cfg.sweep, 2) == [("critic_lr=0.0003,n_sampled_goal=4", [0]),
                                        ("critic_lr=0.001,n_sampled_goal=0", [1])]
     import json
-    (tmp_path / "config.json").write_text(json.dumps(dataclasses.asdict(cfg)))
-    assert load_run_config(str(tmp_path)) == cfg  # as the runner stores and resume reads it
+    from agents.host.settings import write_run_config
+
+    from agents.config import run_dict
+
+    write_run_config(cfg, str(tmp_path))
+    assert run_dict(load_run_config(str(tmp_path))) == run_dict(cfg)  # as the runner stores and resume reads it
+    old = {**json.loads((tmp_path / "config.json").read_text()), "sweep": [list(p) for p in swept(cfg.sweep)]}
+    (tmp_path / "config.json").write_text(json.dumps(old))  # the ((name, values), ...) of earlier config.json files
+    assert run_dict(load_run_config(str(tmp_path))) == run_dict(cfg)
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
@@ -65,10 +71,10 @@ def test_traced_learning_rate_is_used_per_seed(algo):
     cfg = AgentConfig(algo=algo, hidden_sizes=(16,))
     agent, spec = make_agent(cfg), Spec(6, 2)
     state = agent.init(jax.random.PRNGKey(0), spec)
-    assert set(state.hparams) == set(HPARAMS[algo])
+    assert set(get_hparams(state)) == set(HPARAMS[algo])
     states = jax.tree.map(lambda x: jnp.stack([x, x, x]), state)
-    states = states.replace(hparams={**states.hparams, "critic_lr": jnp.array([1e-3, 0.0, 1e-3]),
-                                     "tau": jnp.array([0.05, 0.05, 0.0])})
+    states = set_hparams(states, {"critic_lr": jnp.array([1e-3, 0.0, 1e-3]), "tau": jnp.array([0.05, 0.05, 0.0])})
+    np.testing.assert_array_equal(get_hparams(states)["critic_lr"], np.float32([1e-3, 0.0, 1e-3]))
     k = jax.random.split(jax.random.PRNGKey(1), 4)
     batch = Transition(obs=jax.random.normal(k[0], (32, 6)), action=jax.random.uniform(k[1], (32, 2), minval=-1),
                        reward=-jnp.ones((32,)), next_obs=jax.random.normal(k[2], (32, 6)), discount=jnp.ones((32,)))
@@ -100,7 +106,7 @@ def test_traced_relabel_prob_in_her_sample():
 def test_her_and_no_her_seeds_in_one_program(tmp_path):
     """sweep.n_sampled_goal=[4, 0]: the HER seed solves the sparse point task, the other does not."""
     cfg = _cfg(num_seeds=2, sweep={"n_sampled_goal": [4, 0]})
-    summary = run(cfg, str(tmp_path), tensorboard=False)
+    summary = run(cfg, str(tmp_path))
     s = summary["final_eval_success"]
     assert s[0] > 0.9 and s[1] < 0.5, s
     groups = summary["final_eval_success_by_group"]

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from agents.table2 import run_args
+from agents.tools.table2 import run_args
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -43,7 +43,7 @@ def test_check_runs_refuses_what_any_run_would_refuse(algos, overrides, message,
     import re
 
     from agents.errors import UsageError
-    from agents.table2 import check_runs
+    from agents.tools.table2 import check_runs
 
     with pytest.raises(UsageError, match=re.escape(message)):
         check_runs(algos, str(tmp_path), 5, overrides)
@@ -53,9 +53,9 @@ def test_check_runs_refuses_what_any_run_would_refuse(algos, overrides, message,
 def test_check_runs_refuses_other_settings_for_a_table_already_there(tmp_path):
     import dataclasses
 
-    from agents.run_config import compose_config
+    from agents.host.settings import compose_config
     from agents.errors import UsageError
-    from agents.table2 import check_runs, run_args
+    from agents.tools.table2 import check_runs, run_args
 
     stored = compose_config(run_args("ddpg", str(tmp_path), 5, [])[:-2])  # as train.py composes it
     os.makedirs(tmp_path / "ddpg")

@@ -7,25 +7,26 @@ import jax
 import numpy as np
 import pytest
 
-from agents.evaluate import evaluate_run, load_agent
-from agents.export import export_policy, load_policy
-from agents.plot import main as plot_main
-from agents.run_config import build_config
-from agents.runner import run
-from agents import make_agent
+from agents.algos import make_agent
+from agents.config import build as build_config
+from agents.host.policy import export_policy, load_agent, load_policy
+from agents.host.runner import run
+from agents.tools.evaluate import evaluate_run
+from agents.tools.plot import main as plot_main
 
 CFG = {
     "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
     "agent": dict(algo="sac", hidden_sizes=[16]),
     "train": dict(num_envs=4, num_seeds=2, total_env_steps=160, batch_size=16, buffer_size=400,
                   learning_starts=80, eval_every=40, eval_episodes=4),
+    "tensorboard": False,
 }
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     d = str(tmp_path_factory.mktemp("run"))
-    run(build_config(CFG), d, tensorboard=False)
+    run(build_config(CFG), d)
     return d
 
 
@@ -69,14 +70,17 @@ def test_plot_writes_png_and_table(run_dir, tmp_path, capsys):
     assert "| mine | 2 |" in capsys.readouterr().out
 
 
-def test_plot_groups_a_sweep_by_its_values(tmp_path):
+@pytest.mark.parametrize("stored", [
+    {"n_sampled_goal": [4, 1, 0, 4], "tau": [0.05, 0.05, 0.05, 0.05], "gamma": None},  # config.json now
+    [["n_sampled_goal", [4, 1, 0, 4]], ["tau", [0.05, 0.05, 0.05, 0.05]]],  # config.json of earlier runs
+])
+def test_plot_groups_a_sweep_by_its_values(tmp_path, stored):
     import json
 
-    from agents.plot import read_run_groups
+    from agents.tools.plot import read_run_groups
 
     (tmp_path / "config.json").write_text(json.dumps({
-        "agent": {"algo": "sac"}, "train": {"her_strategy": "future"},
-        "sweep": [["n_sampled_goal", [4, 1, 0, 4]], ["tau", [0.05, 0.05, 0.05, 0.05]]]}))
+        "agent": {"algo": "sac"}, "train": {"her_strategy": "future"}, "sweep": stored}))
     (tmp_path / "metrics.jsonl").write_text(
         json.dumps({"env_steps": 10, "wall_s": 1.0, "eval_success": [0.5, 0.25, 0.0, 0.75]}) + "\n")
     groups = {label: succ[0].tolist() for label, _, succ, _ in read_run_groups(str(tmp_path))}
@@ -85,34 +89,35 @@ def test_plot_groups_a_sweep_by_its_values(tmp_path):
 
 def test_wandb_offline_logging(tmp_path, monkeypatch):
     monkeypatch.setenv("WANDB_SILENT", "true")
-    cfg = build_config({**CFG, "train": {**CFG["train"], "num_seeds": 1, "total_env_steps": 120}})
+    cfg = build_config({**CFG, "train": {**CFG["train"], "num_seeds": 1, "total_env_steps": 120},
+                        "wandb": {"enabled": True, "mode": "offline", "project": "t"}})
     d = str(tmp_path / "w")
-    run(cfg, d, tensorboard=False, wandb={"enabled": True, "mode": "offline", "project": "t"})
+    run(cfg, d)
     (offline,) = [x for x in os.listdir(os.path.join(d, "wandb")) if x.startswith("offline-run-")]
     run_id = open(os.path.join(d, "wandb_id")).read().strip()
     assert offline.endswith(run_id)
     files = os.listdir(os.path.join(d, "wandb", offline))
     (log,) = [f for f in files if f.endswith(".wandb")]
     assert os.path.getsize(os.path.join(d, "wandb", offline, log)) > 0
-    with pytest.raises(ValueError, match="wandb.mode"):
-        run(cfg, str(tmp_path / "x"), tensorboard=False, wandb={"enabled": True, "mode": "cloud"})
+    with pytest.raises(ValueError, match="wandb.mode='cloud' is not allowed"):
+        build_config({**CFG, "wandb": {"enabled": True, "mode": "cloud"}})
 
 
 def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     """Seeds at 48/50/46/45/61 of 100 average exactly 50%, but their float32 rates sum to
     0.49999999 in float64: the run's summary.json and the plot table must both count it as 50%
-    (session 4's TQC run had them three evaluations apart: 153,984 vs 159,936 steps)."""
+    (a TQC run once had them three evaluations apart: 153,984 vs 159,936 steps)."""
     import numpy as np
 
-    from agents.plot import _reach
-    from agents.runner import _mark_first
+    from agents.tools.plot import _reach
+    from agents.host.runner import mark_first
 
     # as the run's metrics.jsonl stores them (float32 means of 100 episodes, written as float64)
     rates = [0.47999998927116394, 0.5, 0.4599999785423279, 0.44999998807907104, 0.6100000143051147]
     mean32, mean64 = float(np.mean(np.asarray(rates, np.float32))), sum(rates) / len(rates)
     assert mean64 < 0.5  # the edge case is real
     first = {}
-    _mark_first(first, mean64, {"env_steps": 153_984, "wall_s": 202.0})
+    mark_first(first, mean64, {"env_steps": 153_984, "wall_s": 202.0})
     assert first["first_50"]["env_steps"] == 153_984
     steps, wall = np.asarray([152_000, 153_984]), np.asarray([200.0, 202.0])
     assert _reach(steps, wall, np.asarray([0.474, mean64]), 0.5) == "153,984 (202 s)"
@@ -130,7 +135,7 @@ def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
 def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args, message, run_dir, tmp_path, capsys):
     import importlib
 
-    from agents import cli
+    from agents.tools import cli
 
     damaged = tmp_path / "damaged"
     damaged.mkdir()
@@ -149,7 +154,7 @@ def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args,
 def test_a_value_error_that_is_not_the_users_keeps_its_traceback(capsys):
     """cli.run shortens only the tools' input errors: a ValueError from a bug (here raised the way JAX
     raises one for mismatched pytrees) must not turn into an 'error:' line that hides where it came from."""
-    from agents import cli
+    from agents.tools import cli
     from agents.errors import UsageError
 
     def buggy(argv):
@@ -170,7 +175,7 @@ def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
     """A slide run's figure is not titled FrankaPush; runs of several tasks are told apart."""
     import shutil
 
-    from agents import plot
+    from agents.tools import plot
 
     other = str(tmp_path / "slide_run")
     shutil.copytree(run_dir, other)
@@ -188,18 +193,18 @@ def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
 def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_path):
     """agents.benchmark (the GPU plans' tool) runs end to end on a CPU: each piece compiled and
     timed, and every rate is its work over its time."""
-    from agents.benchmark import main as bench_main
+    from agents.tools.benchmark import main as bench_main
 
     path = tmp_path / "bench.jsonl"
     bench_main(["env=point", "preset=cpu_smoke", "agent.hidden_sizes=[8]", "train.num_seeds=2",
                 "--chunks", "1", "--json", str(path)])
     (r,) = [json.loads(l) for l in open(path)]
-    pieces = ("rollout", "update", "evaluate", "chunk", "chunk_eval")
+    pieces = ("rollout", "update", "evaluate", "chunk")
     assert all(r[f"{p}_s"] > 0 and r[f"{p}_compile_s"] > 0 for p in pieces), r
     S, N, n = r["num_seeds"], r["num_envs"], r["chunk_vector_steps"]
     assert (S, N, n) == (2, 4, 50)  # eval_every 200 over 4 envs
     assert np.isclose(r["rollout_env_steps_per_s"], S * N * n / r["rollout_s"])
     assert np.isclose(r["update_grad_steps_per_s"], S * n * r["updates_per_vector_step"] / r["update_s"])
     assert np.isclose(r["run_env_steps_per_s"], S * N * n / (r["chunk_s"] + r["evaluate_s"]))
-    assert np.isclose(r["run_env_steps_per_s_eval_in_chunk"], S * N * n / r["chunk_eval_s"])
+
     assert 0 < r["eval_share_of_run"] < 1 and r["overrides"][0] == "env=point" and "xla_flags" in r

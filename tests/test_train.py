@@ -11,10 +11,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents import make_agent
-from agents.loop import make_train
-from agents.run_config import build_config
-from agents.runner import run, seed_keys
+from agents.algos import make_agent
+from agents.config import build as build_config
+from agents.host.program import seed_keys
+from agents.host.runner import run
+from agents.replay.loop import make_train
 from mjx_push import make_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -26,12 +27,12 @@ POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size
 
 def _point_cfg(algo, her_strategy="future", **train):
     return build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[64, 64]),
-                         "train": {**POINT_TRAIN, "her_strategy": her_strategy, **train}})
+                         "train": {**POINT_TRAIN, "her_strategy": her_strategy, **train}, "tensorboard": False})
 
 
 @pytest.mark.parametrize("algo", ["sac", "tqc"])
 def test_learns_sparse_point_task_with_her(algo, tmp_path):
-    summary = run(_point_cfg(algo), str(tmp_path), tensorboard=False)
+    summary = run(_point_cfg(algo), str(tmp_path))
     assert summary["final_eval_success_mean"] > 0.9, summary
 
 
@@ -149,7 +150,7 @@ def test_train_py_push_cpu_smoke(tmp_path):
 
 def test_matmul_precision_reaches_the_traced_update():
     """train.matmul_precision is applied while tracing: float32 marks every dot HIGHEST."""
-    from agents.runner import matmul_precision
+    from agents.host.runner import matmul_precision
 
     trainer, cfg = _tiny_trainer()
     ts = jax.eval_shape(lambda k: trainer.prefill(trainer.init(k)), jax.random.PRNGKey(0))
@@ -161,51 +162,6 @@ def test_matmul_precision_reaches_the_traced_update():
     assert "HIGHEST" not in lowered("default")
     text = lowered("float32")
     assert text.count("dot_general") > 0 and "HIGHEST" in text
-
-
-def test_update_metrics_last_gives_the_same_parameters_and_the_last_steps_metrics():
-    """train.update_metrics=last: same parameters as "mean" (the same keys, the same steps), and its
-    metrics are those of the last step alone (checked against a one-step update from the state
-    the first n-1 steps reach)."""
-    import dataclasses
-
-    from agents.loop import make_update
-    from agents.profile_update import synthetic_buffer
-    from agents.types import Spec
-
-    cfg = build_config({"env": POINT_ENV, "agent": dict(algo="sac", hidden_sizes=[8]),
-                        "train": {**POINT_TRAIN, "batch_size": 16}})
-    env, agent = make_env(cfg.env), make_agent(cfg.agent)
-    spec = Spec(env.observation_size + env.goal_size, env.action_size)
-    state = agent.init(jax.random.PRNGKey(0), spec)
-    buf = synthetic_buffer(jax.random.PRNGKey(1), 400, 4, env.episode_length, env.observation_size,
-                           env.goal_size, env.action_size)
-    key, p = jax.random.PRNGKey(2), jnp.float32(0.8)
-    tc = {m: dataclasses.replace(cfg.train, update_metrics=m) for m in ("mean", "last")}
-    s_mean, m_mean = jax.jit(make_update(tc["mean"], env.cfg, agent, 3))(state, buf, key, p)
-    s_last, m_last = jax.jit(make_update(tc["last"], env.cfg, agent, 3))(state, buf, key, p)
-    for a, b in zip(jax.tree.leaves(s_mean), jax.tree.leaves(s_last)):
-        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-6)
-    # the last step on its own: two steps without metrics, then one step with the third key
-    step = jax.jit(lambda s, k: _step_with_key(tc["mean"], env, agent, s, buf, k, p))
-    keys, s2 = jax.random.split(key, 3), state  # the per-step keys make_update(n=3) uses
-    for k in keys[:2]:
-        s2, _ = step(s2, k)
-    _, m3 = step(s2, keys[2])
-    for k in ("critic_loss", "q_mean", "batch_reward"):
-        np.testing.assert_allclose(float(m_last[k]), float(m3[k]), rtol=1e-5, atol=1e-6)
-    assert not np.isclose(float(m_last["critic_loss"]), float(m_mean["critic_loss"]), rtol=1e-4)
-
-
-def _step_with_key(tc, env, agent, s, buf, k, p):
-    """One gradient step that uses ``k`` as its per-step key (what make_update(n) gives step i)."""
-    from agents import buffer as rb
-    from agents import her
-
-    k_batch, k_upd = jax.random.split(k)
-    batch, _ = her.sample(buf, k_batch, tc.batch_size, env.cfg, tc.her_strategy, p, rb.row_cdf(buf))
-    s, m = agent.update(s, batch, k_upd)
-    return s, {**m, "batch_reward": jnp.mean(batch.reward)}
 
 
 def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_path):
@@ -264,25 +220,34 @@ def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
-def test_every_agent_setting_the_algorithm_reads_can_be_overridden(algo):
-    """Each AgentConfig field the algorithm uses is in the composed config, so that
-    `python train.py agent.<key>=...` works without Hydra's `+` (runner's advice to set
-    agent.max_grad_norm once named a key the CLI refused); keys the algorithm ignores are left out."""
+def test_every_setting_is_in_the_composed_config_with_its_schema_default(algo):
+    """configs/ composes onto the schema generated from agents/config.py, so every field (physics
+    included) can be overridden without Hydra's `+` and has the dataclass's default unless a group
+    file overrides it; the override check refuses an agent key the chosen algorithm ignores."""
     import dataclasses
 
     from hydra import compose, initialize_config_dir
 
-    from agents.types import AgentConfig
+    from agents.config import AgentConfig, agent_keys, register
+    from agents.host.overrides import check
+    from mjx_push import EnvConfig
 
-    sac_only = {"alpha_lr", "init_alpha", "target_entropy", "n_critics", "log_std_min", "log_std_max"}
-    unused = {"axis_name"} | {"ddpg": sac_only | {"n_quantiles", "top_quantiles_to_drop", "huber_kappa"},
-                              "sac": {"n_quantiles", "top_quantiles_to_drop", "huber_kappa"}, "tqc": set()}[algo]
+    register()
     with initialize_config_dir(config_dir=os.path.join(ROOT, "configs"), version_base=None):
-        cfg = compose("config", overrides=[f"algo={algo}", "agent.max_grad_norm=1.0", "agent.flat_optimizer=true"])
-    fields = {f.name for f in dataclasses.fields(AgentConfig)}
-    assert set(cfg.agent) == fields - unused
-    built = build_config({k: v for k, v in dict(cfg).items() if k in ("env", "agent", "train")})
-    assert built.agent.max_grad_norm == 1.0 and built.agent.flat_optimizer
+        cfg = compose("config", overrides=[f"algo={algo}", "agent.max_grad_norm=1.0", "env.n_substeps=5"])
+    assert set(cfg.agent) == {f.name for f in dataclasses.fields(AgentConfig)}
+    assert set(cfg.env) == {f.name for f in dataclasses.fields(EnvConfig)}
+    for f in dataclasses.fields(AgentConfig):
+        if f.name not in ("algo", "max_grad_norm"):
+            assert cfg.agent[f.name] == (list(f.default) if isinstance(f.default, tuple) else f.default), f.name
+    from agents.host.settings import from_hydra
+
+    built = from_hydra(cfg)
+    assert built.agent.max_grad_norm == 1.0 and built.env.n_substeps == 5 and built.agent.algo == algo
+    ignored = sorted({f.name for f in dataclasses.fields(AgentConfig)} - set(agent_keys(algo)))
+    for name in ignored:
+        assert f"agent.{name} is read only by algo=" in check([f"algo={algo}", f"agent.{name}=1"], os.path.join(ROOT, "configs"))
+    assert len(ignored) == {"ddpg": 9, "sac": 3, "tqc": 0}[algo]
 
 
 @pytest.mark.parametrize("args,message", [
@@ -293,9 +258,11 @@ def test_every_agent_setting_the_algorithm_reads_can_be_overridden(algo):
     (["algo=ppo"], "algo='ppo' is not allowed; choose one of ['ddpg', 'sac', 'tqc']"),
     (["env=foo"], "env='foo' is not allowed; choose one of ['pick_and_place', 'point', 'push', 'slide']"),
     (["seeds=3"], "seeds is not a setting; did you mean seed"),
+    (["train.batch_size=abc"], "train.batch_size='abc' is not allowed; it must be an integer"),
+    (["env.timestep=fast"], "env.timestep='fast' is not allowed; it must be a number"),
 ])
 def test_misspelled_overrides_are_named_before_hydra(args, message):
-    from agents.overrides import check
+    from agents.host.overrides import check
 
     assert message in check(args, os.path.join(ROOT, "configs"))
 
@@ -305,7 +272,7 @@ def test_misspelled_overrides_are_named_before_hydra(args, message):
     ["--cfg", "job", "env=slide", "agent.max_grad_norm=1"], ["algo=choice(sac,tqc)"], ["preset=gpu_fast", "seed=3"],
 ])
 def test_valid_overrides_pass_the_check(args):
-    from agents.overrides import check
+    from agents.host.overrides import check
 
     assert check(args, os.path.join(ROOT, "configs")) is None
 
@@ -327,7 +294,7 @@ def test_importing_the_env_prints_nothing():
 
 
 def test_an_unusable_compile_cache_warns_and_is_left_off(tmp_path, capsys):
-    from agents import compile_cache
+    from agents.host import compile_cache
 
     before = jax.config.jax_compilation_cache_dir
     blocker = tmp_path / "a_file"
@@ -343,7 +310,7 @@ def test_an_unusable_compile_cache_warns_and_is_left_off(tmp_path, capsys):
 
 def test_a_second_process_is_refused_a_run_directory_in_use(tmp_path):
     """Two writers would interleave metrics.jsonl and mix checkpoints of two histories."""
-    from agents import run_lock
+    from agents.host import run_lock
 
     run_dir = tmp_path / "run"
     with run_lock.held(str(run_dir)):

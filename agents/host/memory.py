@@ -17,7 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from agents import buffer as rb
+from agents.algos import make_agent
+from agents.replay import buffer as rb
 
 # Share of the device's memory a run may plan to use: XLA needs scratch space for the compiled
 # chunk (scan carries, sorting in HER sampling), and orbax copies the state to the host to save it.
@@ -50,8 +51,6 @@ def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
     Keys: buffer, env_state, agent_state, working_set (batch + activations + gradients, an
     estimate), per_seed, num_seeds, total, bytes_per_buffer_row, buffer_rows.
     """
-    from agents import make_agent
-
     tc = cfg.train
     buf = buffer_shapes(cfg, env)
     buffer_bytes = _nbytes(buf)

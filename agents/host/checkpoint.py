@@ -11,7 +11,6 @@ a resumed run then refills its buffer with random actions and restarts its episo
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import os
 from typing import Any, Dict, Optional, Tuple
@@ -20,21 +19,7 @@ import jax
 import numpy as np
 import orbax.checkpoint as ocp
 
-
-@dataclasses.dataclass(frozen=True)
-class CheckpointConfig:
-    every_chunks: int = 10  # save after every N chunks (and after the last one); 0 = only at the end
-    keep: int = 3  # checkpoints kept (oldest deleted)
-    save_buffer: bool = True  # include replay buffer and env states (exact resume)
-
-
-def validate_checkpoint_config(c: CheckpointConfig) -> None:
-    if isinstance(c.every_chunks, bool) or not isinstance(c.every_chunks, int) or c.every_chunks < 0:
-        raise ValueError(f"checkpoint.every_chunks={c.every_chunks!r} is not allowed; it must be an integer >= 0")
-    if isinstance(c.keep, bool) or not isinstance(c.keep, int) or c.keep < 1:
-        raise ValueError(f"checkpoint.keep={c.keep!r} is not allowed; it must be an integer >= 1")
-    if not isinstance(c.save_buffer, bool):
-        raise ValueError(f"checkpoint.save_buffer={c.save_buffer!r} is not allowed; it must be true or false")
+from agents.config import CheckpointConfig
 
 
 def _saved_part(ts, save_buffer: bool):

@@ -1,8 +1,10 @@
-"""Run-directory logging: JSONL and CSV metrics, TensorBoard events, console progress."""
+"""A run's metrics, written and read: JSONL and CSV records, TensorBoard events and W&B, console
+progress; ``read_metrics`` for every reader (the runner on resume, plot, the tests)."""
 
 from __future__ import annotations
 
 import csv
+import gzip
 import io
 import json
 import math
@@ -29,6 +31,30 @@ def complete_lines(f) -> List[str]:
     if lines and not lines[-1].endswith("\n"):
         lines.pop()
     return [l for l in lines if l.strip()]
+
+
+def read_metrics(run_dir: str) -> List[Dict[str, Any]]:
+    """The records of a run's metrics.jsonl (or metrics.jsonl.gz); a last line still being written is
+    left out."""
+    path = os.path.join(run_dir, "metrics.jsonl")
+    if not os.path.exists(path) and not os.path.exists(path + ".gz"):
+        raise FileNotFoundError(f"{run_dir!r} holds no metrics.jsonl(.gz): it is not a run directory")
+    f = open(path) if os.path.exists(path) else gzip.open(path + ".gz", "rt")
+    with f:
+        return [json.loads(l) for l in complete_lines(f)]
+
+
+# Success rates are multiples of 1/(episodes x seeds) but arrive as float32 (0.47999998...), so a
+# mean of exactly 0.5 can sum to 0.49999999 in float64: thresholds are compared with this slack,
+# far below any real step of the rate, by both the run's summary.json and agents.plot's table.
+REACH_TOL = 1e-6
+
+
+def reached(mean, thr):
+    """Whether a success rate (scalar or array) counts as having reached threshold ``thr``."""
+    import numpy as np
+
+    return np.asarray(mean) >= thr - REACH_TOL
 
 
 def _append(path: str, text: str) -> None:
@@ -134,15 +160,10 @@ class RunLogger:
             self._wandb.finish()
 
 
-WANDB_MODES = ("offline", "online", "disabled")
-
-
 def _start_wandb(run_dir: str, opts: dict, config: dict | None):
     """A Weights & Biases run in ``run_dir`` (offline by default: nothing leaves the machine;
     ``wandb sync <run dir>/wandb`` uploads later). A resumed run continues the same W&B run."""
     mode = opts.get("mode", "offline")
-    if mode not in WANDB_MODES:
-        raise ValueError(f"wandb.mode={mode!r} is not allowed; choose one of {WANDB_MODES}")
     try:
         import wandb
     except ImportError as e:

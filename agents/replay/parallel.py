@@ -12,17 +12,14 @@ mesh then spans every process's devices and the same code runs on each host.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from typing import Any, Callable, NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
 from jax.sharding import Mesh, PartitionSpec as P
 
-from agents import make_agent
-from agents.loop import LoopConfig, make_train
-from agents.types import AgentConfig
+from agents.config import TrainConfig, per_device
+from agents.replay.loop import make_train
 
 AXIS = "dp"
 SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "nonfinite_params", "env_steps", "buffer_size")
@@ -34,35 +31,13 @@ class ParallelTrainer(NamedTuple):
     train_chunk: Callable  # state -> (state, metrics (D, S))
     evaluate: Callable  # (agent (D, S), keys (S, 2)) -> metrics (D, S)
     mesh: Mesh
-    local_cfg: LoopConfig
-    num_devices: int
-    trainer: Any  # the per-device agents.loop.Trainer (its venv and spec)
+    trainer: Any  # the per-device agents.replay.loop.Trainer (its venv and spec)
 
 
 def init_distributed(**kwargs) -> None:
     """Multi-host start: ``jax.distributed.initialize`` (coordinator address etc. from the
     cluster environment, e.g. SLURM, or from kwargs). Call before any other JAX work."""
     jax.distributed.initialize(**kwargs)
-
-
-def local_config(cfg: LoopConfig, num_devices: int) -> LoopConfig:
-    """The per-device loop config for ``num_devices`` devices; raises ValueError naming the key."""
-    for key in ("num_envs", "batch_size", "eval_episodes"):
-        v = getattr(cfg, key)
-        if v % num_devices:
-            raise ValueError(f"train.{key}={v} is not allowed with {num_devices} devices; it must be divisible by {num_devices}")
-    n = num_devices
-    return dataclasses.replace(
-        cfg,
-        num_envs=cfg.num_envs // n,
-        batch_size=cfg.batch_size // n,
-        buffer_size=cfg.buffer_size // n,
-        eval_episodes=cfg.eval_episodes // n,
-        learning_starts=math.ceil(cfg.learning_starts / n),
-        eval_every=max(1, cfg.eval_every // n),
-        # the same number of (global-batch) gradient steps after each vector step as on one device
-        updates_per_env_step=cfg.updates_per_env_step * n,
-    )
 
 
 def _squeeze(tree):
@@ -73,12 +48,13 @@ def _expand(tree):
     return jax.tree.map(lambda x: x[None], tree)
 
 
-def make_parallel_train(cfg: LoopConfig, env, agent_cfg: AgentConfig, devices: Sequence[Any] | None = None) -> ParallelTrainer:
+def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | None = None) -> ParallelTrainer:
+    """The loop of ``agents.replay.loop`` sharded over ``devices`` (default: all local ones),
+    vmapped over seeds on each; the per-device sizes are ``agents.config.per_device``. ``agent``:
+    made with ``axis_name=AXIS`` (``agents.algos.make_agent``), so its updates average over devices."""
     devices = list(devices if devices is not None else jax.devices())
     n = len(devices)
-    local = local_config(cfg, n)
-    agent = make_agent(dataclasses.replace(agent_cfg, axis_name=AXIS))
-    trainer = make_train(local, env, agent)
+    trainer = make_train(per_device(cfg, n), env, agent)
     mesh = Mesh(devices, (AXIS,))
 
     def sharded(f, nargs=1):
@@ -106,7 +82,7 @@ def make_parallel_train(cfg: LoopConfig, env, agent_cfg: AgentConfig, devices: S
             return trainer.evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
         return sharded(jax.vmap(one), nargs=2)(agent_state, jnp.broadcast_to(keys, (n,) + keys.shape))
 
-    return ParallelTrainer(init, prefill, train_chunk, evaluate, mesh, local, n, trainer)
+    return ParallelTrainer(init, prefill, train_chunk, evaluate, mesh, trainer)
 
 
 def combine_metrics(m: dict) -> dict:

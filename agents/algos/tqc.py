@@ -14,15 +14,13 @@ kappa = 1 it is exactly that code.
 
 from __future__ import annotations
 
-from typing import Dict, Tuple
-
 import jax
 import jax.numpy as jnp
 
-from agents import sac
-from agents.networks import sample_tanh_gaussian
-from agents.sac import alpha_loss  # noqa: F401  (same entropy-coefficient loss as SAC)
-from agents.types import AgentConfig, AgentState, Spec, Transition
+from agents.algos import common
+from agents.algos.networks import sample_tanh_gaussian
+from agents.algos.types import AgentState
+from agents.config import AgentConfig
 
 
 # ----------------------------------------------------------------------------- losses
@@ -63,18 +61,15 @@ def actor_loss(quantiles: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> j
 # ----------------------------------------------------------------------------- agent
 
 
-def init(key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
-    """Random actor / N quantile critics, target critic copy, log_alpha = log(init_alpha)."""
-    return sac.stochastic_init(key, spec, cfg, cfg.n_quantiles)
-
-
-act = sac.act  # same tanh-Gaussian actor as SAC
+def networks(cfg: AgentConfig, spec):
+    """SAC's tanh-Gaussian actor; n_critics critics of n_quantiles outputs each, (N, B, M)."""
+    return common.gaussian_networks(cfg, spec, cfg.n_quantiles)
 
 
 def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
               key: jax.Array, cfg: AgentConfig) -> jax.Array:
     """Eq. (13) with a' ~ pi(.|s') from the current actor and the target critics. (B, K)."""
-    actor, critic = sac.networks(cfg, state.spec, cfg.n_quantiles)
+    actor, critic = networks(cfg, state.spec)
     mean, log_std = actor.apply(state.actor_params, next_obs)
     next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
     next_quantiles = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B, M)
@@ -82,10 +77,9 @@ def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discoun
     return critic_target(reward, discount, atoms, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
 
 
-def update(state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig
-           ) -> Tuple[AgentState, Dict[str, jax.Array]]:
-    """One TQC update (eq. 13-14 + entropy-coefficient step)."""
-    return sac.stochastic_update(
-        state, batch, key, cfg, n_quantiles=cfg.n_quantiles, td_target_fn=td_target,
-        critic_loss_fn=lambda q, y: quantile_huber_loss(jnp.moveaxis(q, 0, 1), y, cfg.huber_kappa),
-        actor_loss_fn=lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha))
+def algorithm(cfg: AgentConfig) -> common.Algorithm:
+    """TQC's target and losses on the (N, B, M) critic output (the Huber threshold from cfg)."""
+    return common.Algorithm(
+        networks=networks, act=common.gaussian_act, td_target=td_target,
+        critic_loss=lambda q, y: quantile_huber_loss(jnp.moveaxis(q, 0, 1), y, cfg.huber_kappa),
+        actor_loss=common.reparameterised_actor_loss(lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha)))

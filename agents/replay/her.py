@@ -5,7 +5,8 @@ Strategies (Andrychowicz et al. 2017; the report's section 3.3):
   final    goal = achieved goal at the episode's end, index L
   episode  goal = achieved goal at a uniformly drawn step in [1, L] of the same episode
   none     no relabeling
-A transition is relabeled with probability ``relabel_prob`` (k / (k + 1) = 0.8 for k = 4).
+A transition is relabeled with probability ``relabel_prob`` (``agents.config.relabel_prob``: k / (k + 1) = 0.8
+for k = 4).
 Rewards are recomputed with the env's own ``compute_reward``; when the env terminates on success,
 the transition is terminal for the (relabeled) goal it reaches. A physics fault (a non-finite
 state the env caught) ends the episode but is not part of the task: its transition bootstraps like
@@ -18,16 +19,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from agents import buffer as rb
-from agents.types import Transition
+from agents.algos.types import Transition
+from agents.config import HER_STRATEGIES as STRATEGIES
+from agents.replay import buffer as rb
 from mjx_push.goals import compute_reward, is_success
-
-STRATEGIES = ("future", "final", "episode", "none")
-
-
-def relabel_prob_for(n_sampled_goal: int) -> float:
-    """Fraction of relabeled transitions for k sampled goals per real one: k / (k + 1)."""
-    return n_sampled_goal / (n_sampled_goal + 1.0)
 
 
 def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: str) -> jax.Array:

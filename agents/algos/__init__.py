@@ -1,0 +1,44 @@
+"""Pure-functional off-policy agents (DDPG, SAC, TQC) behind one interface.
+
+    agent = make_agent(cfg)
+    state = agent.init(key, spec)
+    action = agent.act(state, obs, key, deterministic)
+    state, metrics = agent.update(state, batch, key)
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple, Optional
+
+from agents.algos import common, ddpg, sac, tqc
+from agents.algos.types import AgentState, Spec, Transition
+from agents.config import ALGOS, AgentConfig
+
+__all__ = ["Agent", "AgentState", "Spec", "Transition", "make_agent"]
+
+_MODULES = {"ddpg": ddpg, "sac": sac, "tqc": tqc}
+
+
+class Agent(NamedTuple):
+    init: Callable  # (key, spec) -> AgentState
+    act: Callable  # (state, obs (..., obs_size), key, deterministic) -> action (..., A) in [-1, 1]
+    update: Callable  # (state, batch: Transition (B,), key) -> (state, metrics: dict of f32 scalars)
+
+
+def make_agent(cfg: AgentConfig, axis_name: Optional[str] = None) -> Agent:
+    """The three pure functions of cfg.algo, closed over cfg. axis_name: the data-parallel mesh
+    axis the update averages gradients over and gathers the normaliser's batch from (None: one device)."""
+    if cfg.algo not in _MODULES:
+        raise ValueError(f"agent.algo={cfg.algo!r} is not allowed; choose one of {ALGOS}")
+    alg = _MODULES[cfg.algo].algorithm(cfg)
+
+    def init(key, spec):
+        return common.init_state(alg, key, Spec(int(spec.obs_size), int(spec.action_size)), cfg)
+
+    def act(state, obs, key, deterministic):
+        return alg.act(state, obs, key, deterministic, cfg)
+
+    def update(state, batch, key):
+        return common.update(alg, state, batch, key, cfg, axis_name)
+
+    return Agent(init=init, act=act, update=update)

@@ -1,0 +1,238 @@
+"""The actor-critic skeleton DDPG, SAC and TQC share: state construction, one update (normaliser
+merge, critic step, actor step, entropy-coefficient step, policy delay, Polyak averaging), the
+optimizers and the traced hyperparameters (``AgentState.hparams``). Each algorithm module gives only its networks, its TD
+target and its losses, as an ``Algorithm``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Dict, NamedTuple, Optional, Tuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from agents.algos import normalizer
+from agents.algos.networks import CriticEnsemble, GaussianActor, sample_tanh_gaussian
+from agents.algos.types import AgentState, Spec, Transition
+from agents.config import AgentConfig, hparam_values, target_entropy
+
+# Every agent's update returns exactly these f32 scalars (unused ones are 0), so the loop can
+# scan and log any algorithm the same way.
+METRIC_KEYS = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "target_mean",
+               "log_prob", "critic_grad_norm", "actor_grad_norm")
+
+
+
+class Algorithm(NamedTuple):
+    """What distinguishes one actor-critic algorithm from another."""
+
+    networks: Callable  # (cfg, spec) -> (actor, critic) flax modules
+    act: Callable  # (state, obs (..., obs_size), key, deterministic, cfg) -> action (..., A) in [-1, 1]
+    td_target: Callable  # (state, next_obs, reward, discount, key, cfg) -> target (B,) or (B, K)
+    critic_loss: Callable  # (critic values, target) -> scalar
+    # (actor, actor_params, critic values of (obs, a) as a function of a, obs, key, alpha) -> (loss, log_prob (B,) or None)
+    actor_loss: Callable
+    critic_values: Callable = lambda out: out  # critic output -> what critic_loss takes (DDPG: its one member)
+    entropy: bool = True  # an auto-tuned entropy coefficient alpha (SAC, TQC)
+    target_actor: bool = False  # a Polyak-averaged target actor (DDPG)
+
+
+def _adam(learning_rate, max_grad_norm: Optional[float] = None) -> optax.GradientTransformation:
+    opt = optax.adam(learning_rate)
+    return opt if max_grad_norm is None else optax.chain(optax.clip_by_global_norm(max_grad_norm), opt)
+
+
+def make_optimizer(lr, max_grad_norm: Optional[float] = None) -> optax.GradientTransformation:
+    """Adam(lr), preceded by a global-norm clip when max_grad_norm is set; ``lr`` may be traced
+    (the state's hparams), so the update builds it with each step's value."""
+    return _adam(lr, max_grad_norm)
+
+
+def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):
+    """One optimizer step: returns (params, opt_state).
+
+    axis_name: under data parallelism, gradients are averaged over that mesh axis first, so every
+    device applies the same step and parameters stay identical.
+    """
+    if axis_name is not None:
+        grads = jax.lax.pmean(grads, axis_name)
+    updates, opt_state = optimizer.update(grads, opt_state, params)
+    return optax.apply_updates(params, updates), opt_state
+
+
+def polyak(target, online, tau: float):
+    """target <- tau * online + (1 - tau) * target (optax.incremental_update)."""
+    return optax.incremental_update(online, target, step_size=tau)
+
+
+def copy_tree(tree):
+    """Fresh buffers (a target network must not alias its online network under donation)."""
+    return jax.tree.map(jnp.copy, tree)
+
+
+def normalize_input(stats: normalizer.NormalizerState, obs: jax.Array, cfg: AgentConfig) -> jax.Array:
+    """Agent input as the networks see it (identity when normalize_obs is off)."""
+    if not cfg.normalize_obs:
+        return obs
+    return normalizer.normalize(stats, obs, cfg.norm_clip, eps=cfg.norm_eps, obs_clip=cfg.obs_clip)
+
+
+def preprocess(state: AgentState, batch: Transition, cfg: AgentConfig, axis_name: Optional[str] = None
+               ) -> Tuple[normalizer.NormalizerState, jax.Array, jax.Array]:
+    """Merge batch.obs (clipped to +-obs_clip) into the statistics first, then normalise
+    obs and next_obs with the updated statistics. Returns (stats, obs, next_obs)."""
+    if not cfg.normalize_obs:
+        return state.normalizer, batch.obs, batch.next_obs
+    seen = batch.obs
+    if axis_name is not None:  # every device merges the whole global batch: stats stay identical
+        seen = jax.lax.all_gather(seen, axis_name, tiled=True)
+    stats = normalizer.update(state.normalizer, jnp.clip(seen, -cfg.obs_clip, cfg.obs_clip))
+    return stats, normalize_input(stats, batch.obs, cfg), normalize_input(stats, batch.next_obs, cfg)
+
+
+def select_tree(pred: jax.Array, new, old):
+    """Elementwise where(pred, new, old) over two pytrees of the same structure."""
+    return jax.tree.map(lambda n, o: jnp.where(pred, n, o), new, old)
+
+
+def metrics_dict(**values) -> Dict[str, jax.Array]:
+    """METRIC_KEYS as f32 scalars; keys not given are 0."""
+    unknown = set(values) - set(METRIC_KEYS)
+    if unknown:
+        raise KeyError(f"unknown metric keys {sorted(unknown)}")
+    return {k: jnp.asarray(values.get(k, 0.0), jnp.float32) for k in METRIC_KEYS}
+
+
+def set_hparams(state: AgentState, values: Dict[str, jax.Array]) -> AgentState:
+    """The state with traced hyperparameters replaced (any leading seed/device axes broadcast)."""
+    hparams = dict(state.hparams)
+    for name, v in values.items():
+        hparams[name] = jnp.broadcast_to(jnp.asarray(v, jnp.float32), hparams[name].shape)
+    return state.replace(hparams=hparams)
+
+
+def get_hparams(state: AgentState) -> Dict[str, jax.Array]:
+    """Every traced hyperparameter of the state by name."""
+    return dict(state.hparams)
+
+
+def init_state(alg: Algorithm, key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
+    """Random actor and critics, target copies, optimizer states, log_alpha = log(init_alpha) when
+    the algorithm has an entropy coefficient, empty normalizer, traced hyperparameters at their
+    config values."""
+    actor_key, critic_key = jax.random.split(key)
+    actor, critic = alg.networks(cfg, spec)
+    obs = jnp.zeros((1, spec.obs_size), jnp.float32)
+    action = jnp.zeros((1, spec.action_size), jnp.float32)
+    actor_params = actor.init(actor_key, obs)
+    critic_params = critic.init(critic_key, obs, action)
+    log_alpha = jnp.asarray(math.log(cfg.init_alpha), jnp.float32) if alg.entropy else None
+    values = hparam_values(cfg)
+    return AgentState(
+        actor_params=actor_params,
+        critic_params=critic_params,
+        target_actor_params=copy_tree(actor_params) if alg.target_actor else None,
+        target_critic_params=copy_tree(critic_params),
+        actor_opt_state=make_optimizer(cfg.actor_lr, cfg.max_grad_norm).init(actor_params),
+        critic_opt_state=make_optimizer(cfg.critic_lr, cfg.max_grad_norm).init(critic_params),
+        log_alpha=log_alpha,
+        alpha_opt_state=make_optimizer(cfg.alpha_lr).init(log_alpha) if alg.entropy else None,
+        normalizer=normalizer.init(spec.obs_size),
+        step=jnp.zeros((), jnp.int32),
+        hparams={k: jnp.asarray(v, jnp.float32) for k, v in values.items()},
+        spec=spec,
+    )
+
+
+def gaussian_networks(cfg: AgentConfig, spec, n_quantiles: Optional[int] = None):
+    """SAC's and TQC's (actor, critic): tanh-Gaussian actor; n_critics-member ensemble, (N, B) or (N, B, M)."""
+    actor = GaussianActor(cfg.hidden_sizes, spec.action_size, cfg.log_std_min, cfg.log_std_max)
+    return actor, CriticEnsemble(cfg.hidden_sizes, cfg.n_critics, n_quantiles)
+
+
+def gaussian_act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: AgentConfig) -> jax.Array:
+    """SAC's and TQC's policy: tanh(mean) when deterministic, else a sample tanh(mean + std * eps),
+    plus Gaussian action noise of std ``hparams["exploration_noise"]`` (0 by default) clipped to
+    [-1, 1]. (..., A)."""
+    actor, _ = gaussian_networks(cfg, state.spec)
+    mean, log_std = actor.apply(state.actor_params, normalize_input(state.normalizer, obs, cfg))
+    sample, _ = sample_tanh_gaussian(key, mean, log_std)
+    noise = state.hparams["exploration_noise"] * jax.random.normal(jax.random.fold_in(key, 1), mean.shape, mean.dtype)
+    return jnp.where(deterministic, jnp.tanh(mean), jnp.clip(sample + noise, -1.0, 1.0))
+
+
+def reparameterised_actor_loss(loss_fn):
+    """SAC's and TQC's actor step: a reparameterised sample a ~ pi(.|s) scored by the updated critic
+    through ``loss_fn(critic values, log_prob, alpha)``; returns (loss, log_prob)."""
+
+    def actor_step_loss(actor, params, critic_of, obs, key, alpha):
+        action, log_prob = sample_tanh_gaussian(key, *actor.apply(params, obs))
+        return loss_fn(critic_of(action), log_prob, alpha), log_prob
+
+    return actor_step_loss
+
+
+def alpha_loss(log_alpha: jax.Array, log_prob: jax.Array, target_entropy: float) -> jax.Array:
+    """-mean_B log_alpha * (log pi(a|s) + target_entropy), log-prob not differentiated."""
+    return -jnp.mean(log_alpha * jax.lax.stop_gradient(log_prob + target_entropy))
+
+
+def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig,
+           axis_name: Optional[str] = None) -> Tuple[AgentState, Dict[str, jax.Array]]:
+    """Normaliser merge, critic step, actor step against the updated critic, alpha step (the actor
+    and alpha steps every policy_delay updates), Polyak averaging of the targets."""
+    target_key, actor_key = jax.random.split(key)
+    actor, critic = alg.networks(cfg, state.spec)
+    stats, obs, next_obs = preprocess(state, batch, cfg, axis_name)
+    alpha = jnp.exp(state.log_alpha) if alg.entropy else None
+    hp = state.hparams
+
+    target = alg.td_target(state, next_obs, batch.reward, batch.discount, target_key, cfg)
+
+    def c_loss_fn(params):
+        q = alg.critic_values(critic.apply(params, obs, batch.action))  # (B,), (N, B) or (N, B, M)
+        return alg.critic_loss(q, target), q
+
+    (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
+    critic_params, critic_opt_state = apply_gradients(
+        make_optimizer(hp["critic_lr"], cfg.max_grad_norm), state.critic_params, state.critic_opt_state, c_grads,
+        axis_name)
+
+    def a_loss_fn(params):
+        return alg.actor_loss(actor, params, lambda a: critic.apply(critic_params, obs, a), obs, actor_key, alpha)
+
+    (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
+    actor_params, actor_opt_state = apply_gradients(
+        make_optimizer(hp["actor_lr"], cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads,
+        axis_name)
+    new = {"actor_params": actor_params, "actor_opt_state": actor_opt_state}
+    old = {"actor_params": state.actor_params, "actor_opt_state": state.actor_opt_state}
+
+    extra = {}
+    if alg.entropy:  # alpha step, with the log-probs of the actor step's samples
+        ent_target = target_entropy(cfg, state.spec.action_size)
+        al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
+        new["log_alpha"], new["alpha_opt_state"] = apply_gradients(
+            make_optimizer(hp["alpha_lr"]), state.log_alpha, state.alpha_opt_state, al_grad, axis_name)
+        old["log_alpha"], old["alpha_opt_state"] = state.log_alpha, state.alpha_opt_state
+        extra = {"alpha_loss": al_loss, "alpha": alpha, "log_prob": jnp.mean(log_prob)}
+
+    if cfg.policy_delay > 1:
+        new = select_tree(state.step % cfg.policy_delay == 0, new, old)
+
+    if alg.target_actor:
+        new["target_actor_params"] = polyak(state.target_actor_params, new["actor_params"], hp["tau"])
+    new_state = state.replace(
+        **new,
+        critic_params=critic_params,
+        target_critic_params=polyak(state.target_critic_params, critic_params, hp["tau"]),
+        critic_opt_state=critic_opt_state,
+        normalizer=stats,
+        step=state.step + 1,
+    )
+    metrics = metrics_dict(
+        critic_loss=c_loss, actor_loss=a_loss, q_mean=jnp.mean(q), target_mean=jnp.mean(target),
+        critic_grad_norm=optax.tree.norm(c_grads), actor_grad_norm=optax.tree.norm(a_grads), **extra)
+    return new_state, metrics

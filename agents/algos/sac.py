@@ -1,0 +1,63 @@
+"""SAC (report section 5.2): twin critics, tanh-Gaussian actor, auto-tuned entropy coefficient.
+
+Only the losses and the target; the update, and the entropy-coefficient loss SAC and TQC share,
+are agents.algos.common's, and so is the tanh-Gaussian actor (its networks, ``act`` and actor step)
+SAC and TQC share.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from agents.algos import common
+from agents.algos.networks import sample_tanh_gaussian
+from agents.algos.types import AgentState
+from agents.config import AgentConfig
+
+
+# ----------------------------------------------------------------------------- losses
+
+
+def critic_target(reward: jax.Array, discount: jax.Array, next_q: jax.Array, next_log_prob: jax.Array,
+                  alpha: jax.Array, gamma: float) -> jax.Array:
+    """Eq. (10): y = r + gamma (1 - d) (min_j Q_targ_j(s', a') - alpha log pi(a'|s')).
+
+    next_q (N, B); reward, discount (= 1 - d), next_log_prob (B,); alpha scalar -> (B,).
+    """
+    return reward + gamma * discount * (jnp.min(next_q, axis=0) - alpha * next_log_prob)
+
+
+def critic_loss(q: jax.Array, target: jax.Array) -> jax.Array:
+    """Eq. (9) summed over critics: sum_i mean_B (Q_i(s, a) - y)^2. q (N, B), target (B,)."""
+    err = q - jax.lax.stop_gradient(target)[None, :]
+    return jnp.sum(jnp.mean(jnp.square(err), axis=-1))
+
+
+def actor_loss(q: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> jax.Array:
+    """Eq. (11): mean_B (alpha log pi(a|s) - min_i Q_i(s, a)). q (N, B), log_prob (B,); alpha not trained."""
+    return jnp.mean(jax.lax.stop_gradient(alpha) * log_prob - jnp.min(q, axis=0))
+
+
+# ----------------------------------------------------------------------------- agent
+
+
+def networks(cfg: AgentConfig, spec):
+    """(actor, critic): tanh-Gaussian actor; n_critics-member ensemble of scalar critics, (N, B)."""
+    return common.gaussian_networks(cfg, spec, None)
+
+
+def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
+              key: jax.Array, cfg: AgentConfig) -> jax.Array:
+    """Eq. (10) with a' ~ pi(.|s') from the current actor; next_obs already normalised. (B,)."""
+    actor, critic = networks(cfg, state.spec)
+    mean, log_std = actor.apply(state.actor_params, next_obs)
+    next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
+    next_q = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B)
+    return critic_target(reward, discount, next_q, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
+
+
+def algorithm(cfg: AgentConfig) -> common.Algorithm:
+    """SAC's target and losses."""
+    return common.Algorithm(networks=networks, act=common.gaussian_act, td_target=td_target, critic_loss=critic_loss,
+                            actor_loss=common.reparameterised_actor_loss(actor_loss))

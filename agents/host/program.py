@@ -1,0 +1,157 @@
+"""The one doorway from a Config to a compiled-ready training program.
+
+    program = build_program(cfg)
+    ts = program.init(program.seed_keys())            # (S, ...) TrainState, sweep values set per seed
+    ts = program.prefill(ts)
+    ts, metrics = program.train_chunk(ts)             # metrics (S,) per seed
+    ev = program.evaluate(ts.agent, program.eval_keys(chunk))
+
+On one device the loop's functions are vmapped over seeds; with ``train.num_devices != 1`` they
+are data-parallel over the devices (agents.replay.parallel) and vmapped over seeds on each, and
+the metrics are combined over devices, so the caller sees (S,) metrics either way. The jitted
+functions donate the state they take (init, evaluate excepted). The runner, the evaluation,
+export, video, benchmark and profiling tools all build through here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, List, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax.sharding import NamedSharding, PartitionSpec
+
+from agents.algos import Agent, Spec, make_agent
+from agents.algos.common import set_hparams
+from agents.config import Config, TrainConfig, per_device, relabel_prob, swept
+from agents.replay.loop import Trainer, make_train
+from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train
+from mjx_push import make_env
+
+EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded with chunk and seed
+
+
+class Program(NamedTuple):
+    cfg: Config
+    devices: List[Any]  # the devices it trains on
+    env: Any  # the single-instance env
+    agent: Agent  # the agent's pure functions (one device's)
+    trainer: Trainer  # one device's pure loop functions (its venv, spec, update), for tools that time pieces
+    spec: Spec
+    init: Callable  # jitted: seed keys (S, 2) -> TrainState
+    prefill: Callable  # jitted, donating: TrainState -> TrainState
+    train_chunk: Callable  # jitted, donating: TrainState -> (TrainState, metrics (S,))
+    evaluate: Callable  # jitted: (agent states, eval keys (S, 2)) -> metrics (S,)
+
+    def seed_keys(self) -> jax.Array:
+        return seed_keys(self.cfg.seed, self.cfg.train.num_seeds)
+
+    def eval_keys(self, chunk: int) -> jax.Array:
+        """The evaluation keys after chunk ``chunk`` (0-based), one per seed."""
+        base = jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + EVAL_SEED_OFFSET), chunk)
+        return jax.vmap(lambda s: jax.random.fold_in(base, s))(jnp.arange(self.cfg.train.num_seeds))
+
+    def state_template(self):
+        """ShapeDtypeStructs of the TrainState a checkpoint of this run holds, on this machine's first
+        device (nothing compiled or allocated)."""
+        return state_template(self.cfg, self.trainer)
+
+
+def seed_keys(seed: int, num_seeds: int) -> jax.Array:
+    """One PRNG key per vmapped seed: fold_in(PRNGKey(seed), i)."""
+    base = jax.random.PRNGKey(seed)
+    return jax.vmap(lambda i: jax.random.fold_in(base, i))(jnp.arange(num_seeds))
+
+
+def apply_sweep(ts, cfg: Config):
+    """A vmapped TrainState (leading seed axis; any device axis before it) with each seed's swept
+    values (cfg.sweep) in place of the config's."""
+    pairs = dict(swept(cfg.sweep))
+    if not pairs:
+        return ts
+    relabel = ts.relabel_prob
+    if "n_sampled_goal" in pairs:
+        v = jnp.asarray([relabel_prob(int(k)) for k in pairs.pop("n_sampled_goal")], jnp.float32)
+        relabel = jnp.broadcast_to(v, relabel.shape)
+    agent = set_hparams(ts.agent, {k: jnp.asarray(v, jnp.float32) for k, v in pairs.items()})
+    return ts.replace(agent=agent, relabel_prob=relabel)
+
+
+def local_train(cfg: Config) -> TrainConfig:
+    """The train settings of one device (the run's own on one device)."""
+    d = cfg.train.num_devices
+    return cfg.train if d == 1 else per_device(cfg.train, d)
+
+
+def resolve_devices(cfg: Config) -> list:
+    """The devices a run trains on; raises ValueError naming train.num_devices or the setting
+    that cannot be split over them (call before compiling)."""
+    available = jax.devices()
+    n = len(available) if cfg.train.num_devices == 0 else cfg.train.num_devices
+    if n > len(available):
+        raise ValueError(f"train.num_devices={cfg.train.num_devices!r} is not allowed; only {len(available)} "
+                         f"device(s) are visible: use 0 (all) or 1..{len(available)}")
+    if n > 1:
+        per_device(cfg.train, n)  # divisibility checks
+    return available[:n]
+
+
+def with_device_count(cfg: Config) -> Config:
+    """``train.num_devices=0`` ("all local devices") as the count it means here: the state's layout
+    depends on it, so a run stores the count it trained with."""
+    if cfg.train.num_devices != 0:
+        return cfg
+    return dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, num_devices=len(resolve_devices(cfg))))
+
+
+def _by_device(ts, mesh):
+    """Every leaf sharded over its leading (device) axis, as the parallel init makes them: the swept
+    values apply_sweep writes are broadcast constants, which XLA would otherwise lay out replicated."""
+    spec = NamedSharding(mesh, PartitionSpec(AXIS))
+    return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), ts)
+
+
+def state_template(cfg: Config, trainer: Trainer | None = None):
+    """ShapeDtypeStructs of a run's TrainState after prefill, on this machine's first device, built
+    without the devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run."""
+    d = cfg.train.num_devices
+    if d == 0:
+        raise ValueError("train.num_devices=0 is not allowed here: the state's layout needs the device count the "
+                         "run trained with (runs store it in config.json)")
+    if trainer is None or d != 1:
+        trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent, AXIS if d > 1 else None))
+    shapes = jax.eval_shape(lambda k: jax.vmap(trainer.prefill)(apply_sweep(jax.vmap(trainer.init)(k), cfg)),
+                            seed_keys(cfg.seed, cfg.train.num_seeds))
+    dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
+    lead = () if d == 1 else (d,)
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
+
+
+def build_program(cfg: Config, env=None) -> Program:
+    """The jitted pieces of a run on the devices ``cfg.train.num_devices`` names (``env``: the
+    single-instance env when the caller built it already, e.g. to read its sizes)."""
+    env = env if env is not None else make_env(cfg.env)
+    devices = resolve_devices(cfg)
+    if len(devices) == 1:
+        agent = make_agent(cfg.agent)
+        trainer = make_train(local_train(cfg), env, agent)
+        return Program(
+            cfg, devices, env, agent, trainer, trainer.spec,
+            init=jax.jit(lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg)),
+            prefill=jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
+            train_chunk=jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
+            evaluate=jax.jit(jax.vmap(trainer.evaluate)))
+    agent = make_agent(cfg.agent, axis_name=AXIS)
+    pt = make_parallel_train(cfg.train, env, agent, devices)
+
+    def chunk(ts):
+        ts, m = pt.train_chunk(ts)
+        return ts, combine_metrics(m)
+
+    return Program(
+        cfg, devices, env, agent, pt.trainer, pt.trainer.spec,
+        init=jax.jit(lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh)),
+        prefill=jax.jit(pt.prefill, donate_argnums=0),
+        train_chunk=jax.jit(chunk, donate_argnums=0),
+        evaluate=jax.jit(lambda a, k: combine_metrics(pt.evaluate(a, k))))

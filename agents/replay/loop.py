@@ -1,0 +1,179 @@
+"""One training loop for every algorithm: rollouts, buffer, HER and gradient steps in one compiled chunk.
+
+``make_train(cfg, env, agent)`` returns pure functions; the caller jits (and vmaps over seeds):
+
+    init(key)              -> TrainState
+    prefill(ts)            -> TrainState        random actions until ``learning_starts`` transitions
+    train_chunk(ts)        -> (TrainState, metrics)   ``chunk_steps`` vector env steps, each followed
+                                                      by ``updates_per_step`` gradient steps
+    evaluate(agent, key)   -> metrics           deterministic policy, ``eval_episodes`` episodes
+    update(agent, buffer, key, relabel_prob) -> (agent, metrics)   the gradient steps after one env step
+
+Chunk lengths and gradient steps per env step are functions of the config (agents.config).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from agents.algos.types import Spec
+from agents.config import TrainConfig, chunk_steps, prefill_steps, relabel_prob, updates_per_step
+from agents.replay import buffer as rb
+from agents.replay import her
+from mjx_push.types import EnvState
+from mjx_push.wrappers import VecEnv, select_slots
+
+
+@struct.dataclass
+class TrainState:
+    env: EnvState
+    buffer: rb.ReplayBuffer
+    agent: Any
+    key: jax.Array
+    env_steps: jax.Array  # int32 transitions collected (this seed)
+    grad_steps: jax.Array  # int32 gradient steps taken
+    relabel_prob: jax.Array  # f32 HER relabel probability k / (k + 1), traced (per-seed sweeps)
+
+
+class Trainer(NamedTuple):
+    init: Callable  # key -> TrainState
+    prefill: Callable  # TrainState -> TrainState
+    train_chunk: Callable  # TrainState -> (TrainState, metrics)
+    evaluate: Callable  # (agent state, key) -> metrics
+    update: Callable  # (agent state, buffer, key, relabel_prob) -> (agent state, metrics)
+    venv: Any  # the VecEnv of train.num_envs slots
+    spec: Spec  # the agent's input and action sizes
+
+
+def policy_input(obs: dict) -> jax.Array:
+    """The agent's input: [observation, desired_goal] concatenated. (..., obs_size)."""
+    return jnp.concatenate([obs["observation"], obs["desired_goal"]], axis=-1)
+
+
+def param_health(agent_state) -> dict:
+    """Cheap end-of-chunk checks of the learned state, read by the runner before it saves.
+
+    param_norm: global L2 norm of the online and target network parameters (inf/NaN if any is).
+    nonfinite_params: number of non-finite entries in any float leaf of the agent state
+    (parameters, optimizer moments, entropy coefficient, normalizer statistics).
+    """
+    nets = [agent_state.actor_params, agent_state.critic_params, agent_state.target_actor_params,
+            agent_state.target_critic_params]
+    sq = [jnp.sum(jnp.square(x.astype(jnp.float32))) for x in jax.tree.leaves(nets)]
+    floats = [x for x in jax.tree.leaves(agent_state) if jnp.issubdtype(x.dtype, jnp.floating)]
+    bad = sum(jnp.sum(~jnp.isfinite(x)).astype(jnp.float32) for x in floats)
+    return {"param_norm": jnp.sqrt(sum(sq)), "nonfinite_params": jnp.asarray(bad, jnp.float32)}
+
+
+def make_update(cfg: TrainConfig, env_cfg, agent, n_updates: int) -> Callable:
+    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics): ``n_updates``
+    sequential HER batches + gradient steps in ``lax.scan`` (unrolled ``cfg.update_unroll``
+    times), the metrics averaged over them. relabel_prob: f32 scalar (TrainState.relabel_prob)."""
+
+    def step(a, k, buf, relabel_prob, cdf):
+        k_batch, k_upd = jax.random.split(k)
+        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf)
+        a, m = agent.update(a, batch, k_upd)
+        return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
+
+    def update(agent_state, buf, key, relabel_prob):
+        cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
+        keys = jax.random.split(key, n_updates)
+        agent_state, m = jax.lax.scan(lambda a, k: step(a, k, buf, relabel_prob, cdf), agent_state, keys,
+                                      unroll=max(1, min(cfg.update_unroll, n_updates)))
+        return agent_state, jax.tree.map(jnp.mean, m)
+
+    return update
+
+
+def make_train(cfg: TrainConfig, env, agent) -> Trainer:
+    """The pure functions of one seed's training on one device (the caller jits and vmaps them)."""
+    venv = VecEnv(env, cfg.num_envs)
+    spec = Spec(env.observation_size + env.goal_size, env.action_size)
+    n_chunk, n_upd = chunk_steps(cfg), updates_per_step(cfg)
+
+    def init(key):
+        k_env, k_agent, k_loop = jax.random.split(key, 3)
+        buf = rb.init(cfg.buffer_size, cfg.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size)
+        zero = jnp.zeros((), jnp.int32)
+        p = jnp.asarray(relabel_prob(cfg.n_sampled_goal), jnp.float32)
+        return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, p)
+
+    def env_step(ts: TrainState, action, nxt):
+        """ts after the vector env step ``action``, which reached ``nxt``: buffer, counters, stats."""
+        done = nxt.terminated | nxt.truncated
+        buf = rb.add(ts.buffer, ts.env.obs, action, nxt.info["final_obs"], done, nxt.info["nonfinite"])
+        stats = {
+            "episodes": jnp.sum(done).astype(jnp.float32),
+            "successes": jnp.sum(done & nxt.info["is_success"]).astype(jnp.float32),
+            "nonfinite": jnp.sum(nxt.info["nonfinite"]).astype(jnp.float32),
+            "nonfinite_actions": jnp.sum(nxt.metrics["nonfinite_action"]).astype(jnp.float32),
+        }
+        return ts.replace(env=nxt, buffer=buf, env_steps=ts.env_steps + cfg.num_envs), stats
+
+    def prefill(ts: TrainState) -> TrainState:
+        def body(ts, _):
+            key, k_act = jax.random.split(ts.key)
+            action = jax.random.uniform(k_act, (cfg.num_envs, env.action_size), minval=-1.0, maxval=1.0)
+            ts, _ = env_step(ts.replace(key=key), action, venv.step(ts.env, action))
+            return ts, None
+
+        ts, _ = jax.lax.scan(body, ts, None, length=prefill_steps(cfg, env.episode_length))
+        return ts
+
+    update = make_update(cfg, env.cfg, agent, n_upd)
+
+    def train_step(ts: TrainState, _):
+        """One vector env step and its gradient steps; returns (ts, metrics)."""
+        key, k_act, k_upd = jax.random.split(ts.key, 3)
+        action = agent.act(ts.agent, policy_input(ts.env.obs), k_act, False)
+        ts, stats = env_step(ts.replace(key=key), action, venv.step(ts.env, action))
+        agent_state, m = update(ts.agent, ts.buffer, k_upd, ts.relabel_prob)
+        ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
+        return ts, {**m, **stats}
+
+    def chunk_metrics(ts: TrainState, m):
+        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions")}
+        means = {k: jnp.mean(v) for k, v in m.items() if k not in sums}
+        return {
+            **means,
+            "train_episodes": sums["episodes"],
+            "train_success": sums["successes"] / jnp.maximum(sums["episodes"], 1.0),
+            "nonfinite_episodes": sums["nonfinite"],
+            "nonfinite_actions": sums["nonfinite_actions"],
+            **param_health(ts.agent),
+            "env_steps": ts.env_steps,
+            "grad_steps": ts.grad_steps,
+            "buffer_size": rb.size(ts.buffer),
+        }
+
+    def train_chunk(ts: TrainState):
+        ts, m = jax.lax.scan(train_step, ts, None, length=n_chunk)
+        return ts, chunk_metrics(ts, m)
+
+    # Evaluation: eval_episodes episodes of the deterministic policy; finished episodes stay frozen.
+    def eval_start(key):
+        n = cfg.eval_episodes
+        return jax.vmap(env.reset)(jax.random.split(key, n)), jnp.zeros((n,), bool), jnp.zeros((n,), bool)
+
+    def eval_step(agent_state, ev, key):
+        state, done, success = ev
+        nxt = jax.vmap(env.step)(state, agent.act(agent_state, policy_input(state.obs), key, True))
+        success = success | (~done & nxt.info["is_success"])
+        return select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success
+
+    def eval_metrics(ev):
+        state, _, success = ev
+        dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
+        return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
+
+    def evaluate(agent_state, key):
+        ev = jax.lax.scan(lambda ev, _: (eval_step(agent_state, ev, key), None), eval_start(key), None,
+                          length=env.episode_length)[0]
+        return eval_metrics(ev)
+
+    return Trainer(init, prefill, train_chunk, evaluate, update, venv, spec)

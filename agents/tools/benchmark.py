@@ -1,0 +1,158 @@
+"""Training-throughput benchmark (not a test).
+
+    python -m agents.benchmark algo=sac env=push train.num_envs=64 --chunks 3
+
+Reports, for one config: compile time, env steps/s of pure rollouts (policy + env, no buffer),
+gradient steps/s of pure updates (HER sampling + update), env steps/s of the full training chunk,
+the time of one evaluation (``train.eval_episodes`` episodes per seed, run after every chunk) and
+and what share of a run's time that is. ``--trace`` adds, per piece, the GPU kernels of one call, their
+time and the fraction of the call the GPU was busy (the rest is host round trips and launch gaps).
+Overrides use the same keys as train.py (dotted, YAML values).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+from mjx_push import xla_flags
+
+xla_flags.configure()
+
+import jax  # noqa: E402
+
+from agents.config import chunk_steps, updates_per_step  # noqa: E402
+from agents.host.program import build_program, seed_keys  # noqa: E402
+from agents.host.settings import compose_config  # noqa: E402
+from agents.replay.loop import make_update, policy_input  # noqa: E402
+from agents.tools.gpu_trace import traced  # noqa: E402
+
+def _time(f, *args, reps):
+    out = f(*args)
+    jax.block_until_ready(out)
+    t = time.perf_counter()
+    for _ in range(reps):
+        out = f(*args)
+    jax.block_until_ready(out)
+    return (time.perf_counter() - t) / reps, out
+
+
+def _time_chunks(f, ts, *args, reps):
+    """Seconds per call of a chunk function that takes and donates the train state first: one warm-up
+    call, then ``reps`` timed calls, each on the state the last one returned. Returns (s, last output)."""
+    out = f(ts, *args)
+    jax.block_until_ready(out)
+    t = time.perf_counter()
+    for _ in range(reps):
+        out = f(out[0], *args)
+    jax.block_until_ready(out)
+    return (time.perf_counter() - t) / reps, out
+
+
+def _put_stats(res, name, k):
+    if k is not None:  # None on a CPU: the trace has no GPU kernels
+        res[f"{name}_kernels"] = k["kernels"]
+        res[f"{name}_kernel_ms"] = 1e3 * k["kernel_s"]
+        res[f"{name}_gpu_busy"] = k["busy_fraction"]
+        res[f"{name}_top_kernels_ms"] = k["top"]
+
+
+def _trace_into(res, name, trace, f, *args):
+    """With ``trace``: one more call of ``f`` under the profiler; its GPU kernel stats go to ``res``."""
+    if trace:
+        _put_stats(res, name, traced(f, *args)[1])
+
+
+def _compile(res, name, fn, *args, donate: bool = False):
+    """``jax.jit(jax.vmap(fn))`` compiled for ``args``; the seconds it took go to res[name_compile_s]."""
+    t = time.perf_counter()
+    f = jax.jit(jax.vmap(fn), donate_argnums=0 if donate else ()).lower(*args).compile()
+    res[f"{name}_compile_s"] = time.perf_counter() - t
+    return f
+
+
+def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
+    """Times of each piece of one device's program for ``cfg`` (train.num_devices=1)."""
+    tc = cfg.train
+    program = build_program(cfg)
+    env, agent, trainer = program.env, program.agent, program.trainer
+    S, N = tc.num_seeds, tc.num_envs
+    n_chunk, n_upd = chunk_steps(tc), updates_per_step(tc)
+    res = {"algo": cfg.agent.algo, "task": cfg.env.task, "num_seeds": S, "num_envs": N,
+           "batch_size": tc.batch_size, "updates_per_vector_step": n_upd, "chunk_vector_steps": n_chunk}
+
+    t = time.perf_counter()
+    ts = program.prefill(program.init(seed_keys(0, S)))
+    jax.block_until_ready(ts)
+    res["init_prefill_s"] = time.perf_counter() - t
+
+    def rollout(ts):
+        def body(ts, _):
+            key, k = jax.random.split(ts.key)
+            a = agent.act(ts.agent, policy_input(ts.env.obs), k, False)
+            nxt = trainer.venv.step(ts.env, a)
+            return ts.replace(env=nxt, key=key), None
+        return jax.lax.scan(body, ts, None, length=n_chunk)[0]
+
+    update = make_update(tc, env.cfg, agent, n_chunk * n_upd)
+
+    def updates(ts):
+        return update(ts.agent, ts.buffer, ts.key, ts.relabel_prob)[0]
+
+    for name, fn in (("rollout", rollout), ("update", updates)) if pure else ():
+        f = _compile(res, name, fn, ts)
+        dt, _ = _time(f, ts, reps=chunks)
+        res[f"{name}_s"] = dt
+        if name == "rollout":
+            res["rollout_env_steps_per_s"] = S * N * n_chunk / dt
+        else:
+            res["update_grad_steps_per_s"] = S * n_chunk * n_upd / dt
+        _trace_into(res, name, trace, f, ts)
+
+    # The evaluation after every chunk: eval_episodes episodes per seed, episode_length vector steps.
+    keys = seed_keys(1, S)
+    f = _compile(res, "evaluate", trainer.evaluate, ts.agent, keys)
+    dt, _ = _time(f, ts.agent, keys, reps=chunks)
+    res["evaluate_s"] = dt
+    res["evaluate_env_steps_per_s"] = S * tc.eval_episodes * env.episode_length / dt
+    _trace_into(res, "evaluate", trace, f, ts.agent, keys)
+
+    f = _compile(res, "chunk", trainer.train_chunk, ts, donate=True)
+    dt, (ts, _) = _time_chunks(f, ts, reps=chunks)
+    res["chunk_s"] = dt
+    res["train_env_steps_per_s"] = S * N * n_chunk / dt
+    res["train_grad_steps_per_s"] = S * n_chunk * n_upd / dt
+    # What a run does per chunk: the chunk, then the evaluation (the runner waits for both).
+    res["eval_share_of_run"] = res["evaluate_s"] / (dt + res["evaluate_s"])
+    res["run_env_steps_per_s"] = S * N * n_chunk / (dt + res["evaluate_s"])
+    if trace:
+        (ts, _), k, _ = traced(f, ts)
+        _put_stats(res, "chunk", k)
+
+    res["device"] = str(jax.devices()[0])
+    res["jax"] = jax.__version__
+    return res
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("overrides", nargs="*", help="Hydra-style overrides, as for train.py")
+    p.add_argument("--chunks", type=int, default=3, help="timed repetitions")
+    p.add_argument("--json", default=None, help="append the result as one JSON line to this file")
+    p.add_argument("--trace", action="store_true",
+                   help="also profile one call of each piece: GPU kernels, kernel time and busy fraction (GPU only)")
+    p.add_argument("--no-pure", action="store_true",
+                   help="leave out the pure rollout and pure update pieces (time only what a run does per chunk)")
+    a = p.parse_args(argv)
+    res = bench(compose_config(a.overrides), a.chunks, a.trace, not a.no_pure)
+    import mujoco
+
+    res["mujoco"] = mujoco.__version__
+    res["xla_flags"] = os.environ.get("XLA_FLAGS", "")
+    print(json.dumps(res, indent=1))
+    if a.json:
+        with open(a.json, "a") as f:
+            f.write(json.dumps({"overrides": a.overrides, **res}) + "\n")
+

@@ -1,0 +1,192 @@
+"""Gradient-step microbenchmark and kernel profile of the update loop (not a test).
+
+    python -m agents.profile_update --algos sac tqc --seeds 5 10 --unroll 1 4 --steps 512 [--trace]
+
+For every (algo, num_seeds, update_unroll) it compiles the loop's own update (``agents.replay.loop.
+make_update``: HER sampling + agent update, ``--steps`` sequential steps in one ``lax.scan``,
+vmapped over seeds) on a synthetic full replay buffer (random data: the timing does not depend on
+it, and no env has to be compiled), then reports
+
+- grad steps/s summed over seeds, and the time of one sequential step (all seeds at once);
+- ops per step in the compiled loop body: top-level instructions of the while body that launch
+  work (fusions, library calls such as cuBLAS GEMMs, copies, ...), by kind;
+- with ``--trace``, from a jax.profiler trace of one timed call: GPU kernels per step, kernel
+  time per step and the fraction of wall time the GPU was busy (the rest is launch latency and
+  host-device round trips), and the kernels that take most time.
+
+XLA flags (command buffers etc.) apply per process: set XLA_FLAGS and run again. The matmul
+precision is ``--matmul-precision`` (a ``train.matmul_precision`` override is not read here).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import re
+import time
+
+from mjx_push import xla_flags
+
+xla_flags.configure()
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+
+from agents.config import relabel_prob  # noqa: E402
+from agents.host.program import build_program, seed_keys  # noqa: E402
+from agents.host.runner import matmul_precision  # noqa: E402
+from agents.host.settings import compose_config  # noqa: E402
+from agents.replay import buffer as rb  # noqa: E402
+from agents.replay.loop import make_update  # noqa: E402
+from agents.tools.gpu_trace import traced  # noqa: E402
+
+# Instructions of a compiled computation that launch no work of their own.
+_FREE = {"parameter", "get-tuple-element", "tuple", "constant", "bitcast", "after-all", "partition-id",
+         "replica-id", "opt-barrier"}
+
+
+def synthetic_buffer(key, capacity, num_envs, T, obs_size, goal_size, action_size) -> rb.ReplayBuffer:
+    """A full buffer of random episodes (every row finished, length T)."""
+    buf = rb.init(capacity, num_envs, T, obs_size, goal_size, action_size)
+    k1, k2, k3, k4 = jax.random.split(key, 4)
+    return buf.replace(
+        obs=jax.random.normal(k1, buf.obs.shape),
+        ag=0.1 * jax.random.normal(k2, buf.ag.shape),
+        dg=0.1 * jax.random.normal(k3, buf.dg.shape),
+        action=jax.random.uniform(k4, buf.action.shape, minval=-1.0, maxval=1.0),
+        length=jnp.full(buf.length.shape, T, jnp.int32),
+    )
+
+
+def _computations(hlo: str):
+    """{name: [instruction lines]} of an HLO module's text."""
+    comps, name = {}, None
+    for line in hlo.splitlines():
+        m = re.match(r"^(?:ENTRY )?%?([\w.\-]+) .*\{$", line)
+        if m and not line.startswith(" "):
+            name = m.group(1)
+            comps[name] = []
+        elif name is not None and line.startswith("  ") and "=" in line:
+            comps[name].append(line.strip())
+    return comps
+
+
+def _opcode(instr: str) -> str:
+    rhs = instr.split("=", 1)[1].strip()
+    # "f32[512,256]{1,0} fusion(...), kind=kLoop" or "(f32[..], ..) custom-call(...)"
+    m = re.search(r"(?:^|[\s)}\]])([a-z][\w\-]*)\(", rhs)
+    return m.group(1) if m else "?"
+
+
+def body_op_counts(hlo: str) -> collections.Counter:
+    """Work-launching ops in the biggest while body of a compiled module, by kind."""
+    comps = _computations(hlo)
+    bodies = set()
+    for lines in comps.values():
+        for ins in lines:
+            m = re.search(r"\bbody=%?([\w.\-]+)", ins)
+            if m and _opcode(ins) == "while":
+                bodies.add(m.group(1))
+    if not bodies:
+        return collections.Counter()
+    body = max(bodies, key=lambda b: len(comps.get(b, [])))
+    counts = collections.Counter()
+    for ins in comps.get(body, []):
+        op = _opcode(ins)
+        if op in _FREE:
+            continue
+        if op == "fusion":
+            kind = re.search(r"kind=(k\w+)", ins)
+            op = f"fusion:{kind.group(1) if kind else '?'}"
+        elif op == "custom-call":
+            tgt = re.search(r'custom_call_target="([^"]+)"', ins)
+            op = f"custom-call:{tgt.group(1) if tgt else '?'}"
+        counts[op] += 1
+    return counts
+
+
+def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra):
+    cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
+    program = build_program(cfg)
+    tc, env, agent, spec = cfg.train, program.env, program.agent, program.spec
+    update = make_update(tc, env.cfg, agent, steps)
+
+    keys = seed_keys(0, num_seeds)
+    agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)
+    bufs = jax.jit(jax.vmap(lambda k: synthetic_buffer(
+        k, tc.buffer_size, tc.num_envs, env.episode_length, env.observation_size, env.goal_size,
+        env.action_size)))(keys)
+    relabel = jnp.full((num_seeds,), relabel_prob(tc.n_sampled_goal), jnp.float32)  # traced, as in the loop
+    f = jax.jit(jax.vmap(update), donate_argnums=0)
+    t = time.perf_counter()
+    compiled = f.lower(agents_, bufs, keys, relabel).compile()
+    compile_s = time.perf_counter() - t
+    ops = body_op_counts(compiled.as_text())
+    per_iter = max(1, min(unroll, steps))
+    agents_, _ = compiled(agents_, bufs, keys, relabel)  # warm-up
+    jax.block_until_ready(agents_)
+    best = float("inf")
+    for _ in range(reps):
+        t = time.perf_counter()
+        agents_, m = compiled(agents_, bufs, keys, relabel)
+        jax.block_until_ready(m)
+        best = min(best, time.perf_counter() - t)
+    res = {
+        "algo": algo, "num_seeds": num_seeds, "batch_size": tc.batch_size, "unroll": unroll, "steps": steps,
+        "compile_s": round(compile_s, 1),
+        "grad_steps_per_s": num_seeds * steps / best,
+        "ms_per_step": 1e3 * best / steps,
+        "ops_per_step": sum(ops.values()) / per_iter,
+        "ops": {k: v / per_iter for k, v in ops.most_common()},
+    }
+    if trace:
+        (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel)
+        res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
+        if k is not None:
+            res.update({"kernels_per_step": k["kernels"] / steps, "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
+                        "busy_fraction": k["busy_fraction"], "top_kernels_ms": k["top"]})
+    return res
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--algos", nargs="+", default=["sac"])
+    p.add_argument("--seeds", nargs="+", type=int, default=[5])
+    p.add_argument("--unroll", nargs="+", type=int, default=[1])
+    p.add_argument("--steps", type=int, default=512, help="sequential gradient steps per timed call")
+    p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--trace", action="store_true", help="also capture a profiler trace (GPU kernel stats)")
+    p.add_argument("--search-method", default=None, choices=["scan", "scan_unrolled", "sort", "compare_all"],
+                   help="override agents.replay.buffer.SEARCH_METHOD (the replay row search)")
+    p.add_argument("--matmul-precision", default="default", choices=["default", "bfloat16", "tensorfloat32", "float32"],
+                   help="jax.default_matmul_precision while tracing (train.matmul_precision)")
+    p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
+    p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
+    p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for train.py")
+    a = p.parse_args(argv)
+    if a.search_method:
+        rb.SEARCH_METHOD = a.search_method
+    print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")
+    print(f"# replay row search: {a.search_method or rb.SEARCH_METHOD}; matmul precision: {a.matmul_precision}")
+    print("| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step | GPU busy | compile s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for algo in a.algos:
+        for s in a.seeds:
+            for u in a.unroll:
+                with matmul_precision(a.matmul_precision):
+                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides)
+                r["matmul_precision"] = a.matmul_precision
+                r["label"], r["xla_flags"], r["search_method"] = a.label, os.environ.get("XLA_FLAGS", ""), rb.SEARCH_METHOD
+                r["device_kind"], r["jax"] = jax.devices()[0].device_kind, jax.__version__
+                print(f"| {algo} | {s} | {r['batch_size']} | {u} | {r['grad_steps_per_s']:,.0f} | "
+                      f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | {r.get('kernels_per_step', float('nan')):.0f} | "
+                      f"{r.get('kernel_us_per_step', float('nan')):.0f} | {r.get('busy_fraction', float('nan')):.2f} | "
+                      f"{r['compile_s']} |", flush=True)
+                if "trace_dir" in r:
+                    print(f"#   trace: {r['trace_dir']}", flush=True)
+                if a.json:
+                    with open(a.json, "a") as f:
+                        f.write(json.dumps(r) + "\n")
+    return 0

@@ -1,0 +1,137 @@
+"""Render deterministic episodes of a trained policy to an MP4 or GIF (see docs/VIDEOS.md).
+
+    python -m agents.video runs/<run dir> --episodes 4 --out video.mp4          # latest checkpoint
+    python -m agents.video runs/<run dir> --episodes 4 --out video.gif          # GIF by extension
+    python -m agents.video runs/<run dir> --out video.mp4 --gif                 # both (video.gif too)
+    python -m agents.video --policy policy.msgpack --episodes 4 --out video.mp4 # an exported policy
+
+The episodes (PRNG seed ``--seed``, default 0) run on whatever JAX device exists, in one jitted
+scan that records the physics ``qpos`` and the goal at every control step; MuJoCo then renders
+them offscreen on the CPU side (``mjx_push.render``: EGL on NVIDIA hosts, OSMesa elsewhere).
+Each episode is one tile of the grid; a finished episode holds its last frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+# The GL backend must be chosen before anything imports mujoco.
+from mjx_push import render as _render  # noqa: F401  (sets MUJOCO_GL)
+from agents.errors import UsageError
+from agents.replay.loop import policy_input
+from mjx_push import xla_flags
+
+
+def rollout(env, policy, episodes: int, seed: int = 0):
+    """Run ``episodes`` deterministic episodes; return a list of (qpos (T_i+1, nq), goals (T_i+1, 3)).
+
+    ``policy(obs (N, obs_size)) -> action (N, A)`` where obs = [observation, desired_goal].
+    T_i is the episode's length (it ends on success or after ``env.episode_length`` steps);
+    row 0 is the reset state.
+    """
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from mjx_push.wrappers import select_slots
+
+    def run(key):
+        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
+
+        def body(carry, _):
+            state, done = carry
+            nxt = jax.vmap(env.step)(state, policy(policy_input(state.obs)))
+            state = select_slots(done, state, nxt)  # finished episodes stay frozen
+            done = done | nxt.terminated | nxt.truncated
+            return (state, done), (state.data.qpos, state.obs["desired_goal"], done)
+
+        init = (state, jnp.zeros((episodes,), bool))
+        _, (qpos, goals, done) = jax.lax.scan(body, init, None, length=env.episode_length)
+        qpos = jnp.concatenate([state.data.qpos[None], qpos])
+        goals = jnp.concatenate([state.obs["desired_goal"][None], goals])
+        return qpos, goals, done
+
+    qpos, goals, done = jax.device_get(jax.jit(run)(jax.random.PRNGKey(seed)))
+    out = []
+    for i in range(episodes):
+        ended = np.flatnonzero(done[:, i])
+        length = int(ended[0]) + 1 if ended.size else env.episode_length
+        out.append((np.asarray(qpos[: length + 1, i]), np.asarray(goals[: length + 1, i])))
+    return out
+
+
+def load_exported_policy(path: str, run_dir: str | None = None):
+    """(EnvConfig, policy) from an exported policy file; the env config is the run's if given."""
+    from agents.host.policy import load_policy
+    from agents.host.settings import load_run_config
+    from mjx_push import EnvConfig
+
+    policy, _ = load_policy(path)
+    return (load_run_config(run_dir).env if run_dir else EnvConfig(task="push")), policy
+
+
+def make_video(
+    run_dir: str | None,
+    out: str,
+    episodes: int = 4,
+    seed: int = 0,
+    policy_path: str | None = None,
+    seed_index: int = 0,
+    cols: int | None = None,
+    width: int = 320,
+    height: int = 240,
+    camera: str = "front",
+    fps: int = 25,
+    gif: bool = False,
+) -> list:
+    """Render ``episodes`` episodes to ``out`` (.mp4 or .gif; with ``gif`` also a .gif beside it)."""
+    import math
+
+    from mjx_push import make_env
+    from mjx_push.render import render_tiled, write_video
+
+    if policy_path:
+        env_cfg, policy = load_exported_policy(policy_path, run_dir)
+    else:
+        from agents.host.policy import checkpoint_policy
+
+        env_cfg, policy = checkpoint_policy(run_dir, seed_index)
+    if env_cfg.task != "push":
+        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; only 'push' has a scene")
+    env = make_env(env_cfg)
+    trajs = rollout(env, policy, episodes, seed)
+    cols = cols or math.ceil(math.sqrt(episodes))
+    frames = render_tiled(trajs, cols, width, height, camera, env_cfg.distance_threshold)
+    written = [write_video(frames, out, fps)]
+    if gif and not out.lower().endswith(".gif"):
+        written.append(write_video(frames, os.path.splitext(out)[0] + ".gif", fps))
+    return written
+
+
+def main(argv=None):
+    xla_flags.configure()
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
+    p.add_argument("--policy", default=None, help="an exported policy file (agents.export) instead of a checkpoint")
+    p.add_argument("--episodes", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0, help="PRNG seed of the episodes")
+    p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed of the run to show")
+    p.add_argument("--out", default="video.mp4", help="output file, .mp4 or .gif")
+    p.add_argument("--gif", action="store_true", help="also write a GIF beside an MP4")
+    p.add_argument("--cols", type=int, default=None, help="tiles per row (default ceil(sqrt(episodes)))")
+    p.add_argument("--width", type=int, default=320, help="tile width, px")
+    p.add_argument("--height", type=int, default=240, help="tile height, px")
+    p.add_argument("--camera", default="front", choices=list(_render.CAMERAS))
+    p.add_argument("--fps", type=int, default=25, help="frames per second (one frame per 0.04 s control step)")
+    a = p.parse_args(argv)
+    if a.run_dir is None and a.policy is None:
+        p.error("give a run directory or --policy FILE")
+    if a.episodes < 1:
+        p.error(f"--episodes={a.episodes} is not allowed; it must be >= 1")
+    if not a.out.lower().endswith((".mp4", ".gif")):
+        p.error(f"--out={a.out} is not allowed; use a .mp4 or .gif file name")
+    written = make_video(a.run_dir, a.out, a.episodes, a.seed, a.policy, a.seed_index, a.cols,
+                         a.width, a.height, a.camera, a.fps, a.gif)
+    print("wrote " + ", ".join(written))
+
