@@ -1,2 +1,2 @@
 # @package _global_
-# No preset: the defaults of config.yaml and the algo/env groups.
+# No preset: the schema's defaults (agents/config.py) with the algo/env groups.

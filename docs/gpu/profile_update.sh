@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# GPU: where a Table 1 gradient step's time goes (agents.profile_update, synthetic full buffer,
-# SAC, batch 512): the replay row search as a device loop (before) vs unrolled (now), scan
-# unroll 1/4/16, 5 vs 20 vmapped seeds, TQC and DDPG, and XLA command buffers that include
-# WHILE/CONDITIONAL. Results: a table on stdout and $OUT/profile.jsonl.
+# Reproduces docs/BENCHMARKS.md "Update-step profile (GPU)": python -m agents.profile_update for the
+# replay row search as a device loop vs unrolled (the default), train.update_unroll 1/4/16, 5 and 20
+# vmapped seeds, TQC and DDPG, and XLA command buffers that include WHILE/CONDITIONAL.
+# A table on stdout and $OUT/profile.jsonl.
 set -u
 export PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT; J=$OUT/profile.jsonl

@@ -1,19 +1,15 @@
 #!/usr/bin/env bash
-# Issue 7 experiment (run in session 6, 2026-12-14; results in docs/BENCHMARKS.md): can the whole Table 2 (DDPG, SAC, TQC x 5
-# seeds, Table 1 settings) share one GPU as three concurrent processes?
+# Reproduces docs/BENCHMARKS.md "Table 2 as three processes sharing one GPU": the env steps/s of the
+# DDPG, SAC and TQC Table 2 runs (64 envs x 5 seeds, Table 1 settings, train.update_unroll=4) started
+# at once, per mode, stopped with SIGINT after SECONDS:
 #
-#   bash docs/gpu/table2_mps.sh SECONDS plain mps
-#   T2_EXTRA="train.eval_in_chunk=true" bash docs/gpu/table2_mps.sh SECONDS mps   # extra overrides for all three
+#   bash docs/gpu/table2_mps_rates.sh SECONDS plain mps
+#   T2_EXTRA="..." bash docs/gpu/table2_mps_rates.sh SECONDS mps   # extra overrides for all three
 #
-# For each mode it starts the three runs at once (64 envs x 5 seeds each, train.update_unroll=4),
-# stops them after SECONDS with SIGINT (they checkpoint), and prints each process's median env
-# steps/s per chunk and the sum. "plain": the three processes time-slice the GPU. "mps": through
-# the CUDA Multi-Process Service, whose clients' kernels can run at the same time on different SMs.
-# The update's ~100 kernels per step are each too small to fill the card (docs/BENCHMARKS.md), so
-# MPS could add up the three rates where plain time-slicing could not (session 1: five plain
-# processes summed to about what one process gets alone). Alone, on an H100: DDPG 8,897, SAC
-# (8 seeds) 10,659, TQC 6,820 env steps/s; in sequence the three take ~21 min.
-# Each process gets XLA_PYTHON_CLIENT_MEM_FRACTION=0.28 of the GPU memory (JAX preallocates 75%).
+# "plain": the three processes time-slice the GPU; "mps": through the CUDA Multi-Process Service,
+# whose clients' kernels can run at the same time on different SMs. Prints each process's median env
+# steps/s per chunk (from the fourth chunk on) and the sum; each process gets
+# XLA_PYTHON_CLIENT_MEM_FRACTION=0.28 of the GPU memory. (python -m agents.table2 runs the whole table.)
 set -u
 secs=${1:?seconds per mode}; shift
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
