@@ -1,7 +1,8 @@
 """The actor-critic skeleton DDPG, SAC and TQC share: state construction, one update (normaliser
 merge, critic step, actor step, entropy-coefficient step, policy delay, Polyak averaging), the
-optimizers and the traced hyperparameters (``AgentState.hparams``). Each algorithm module gives only its networks, its TD
-target and its losses, as an ``Algorithm``.
+optimizers and the traced hyperparameters (learning rates in the optimizer states, the others in
+``AgentState.hparams``). Each algorithm module gives only its networks, its TD target and its
+losses, as an ``Algorithm``.
 """
 
 from __future__ import annotations
@@ -44,10 +45,12 @@ def _adam(learning_rate, max_grad_norm: Optional[float] = None) -> optax.Gradien
     return opt if max_grad_norm is None else optax.chain(optax.clip_by_global_norm(max_grad_norm), opt)
 
 
-def make_optimizer(lr, max_grad_norm: Optional[float] = None) -> optax.GradientTransformation:
-    """Adam(lr), preceded by a global-norm clip when max_grad_norm is set; ``lr`` may be traced
-    (the state's hparams), so the update builds it with each step's value."""
-    return _adam(lr, max_grad_norm)
+def make_optimizer(lr: float, max_grad_norm: Optional[float] = None) -> optax.GradientTransformation:
+    """Adam, preceded by a global-norm clip when max_grad_norm is set, its learning rate a traced
+    value of the optimizer state (``opt_state.hyperparams["learning_rate"]``) starting at ``lr``
+    (optax.inject_hyperparams), so that vmapped seeds can train with different rates."""
+    return optax.inject_hyperparams(_adam, static_args="max_grad_norm")(
+        learning_rate=jnp.asarray(lr, jnp.float32), max_grad_norm=max_grad_norm)
 
 
 def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):
@@ -105,17 +108,32 @@ def metrics_dict(**values) -> Dict[str, jax.Array]:
     return {k: jnp.asarray(values.get(k, 0.0), jnp.float32) for k in METRIC_KEYS}
 
 
+# Traced hyperparameters that are learning rates live in the optimizer states; the others in
+# AgentState.hparams.
+LR_STATES = {"actor_lr": "actor_opt_state", "critic_lr": "critic_opt_state", "alpha_lr": "alpha_opt_state"}
+
+
 def set_hparams(state: AgentState, values: Dict[str, jax.Array]) -> AgentState:
-    """The state with traced hyperparameters replaced (any leading seed/device axes broadcast)."""
+    """The state with traced hyperparameters replaced (any leading seed/device axes broadcast):
+    learning rates in their optimizer states, the others in ``state.hparams``."""
     hparams = dict(state.hparams)
+    opts = {}
     for name, v in values.items():
-        hparams[name] = jnp.broadcast_to(jnp.asarray(v, jnp.float32), hparams[name].shape)
-    return state.replace(hparams=hparams)
+        if name in LR_STATES:
+            opt = opts.get(LR_STATES[name], getattr(state, LR_STATES[name]))
+            lr = opt.hyperparams["learning_rate"]
+            opts[LR_STATES[name]] = opt._replace(
+                hyperparams={**opt.hyperparams, "learning_rate": jnp.broadcast_to(jnp.asarray(v, lr.dtype), lr.shape)})
+        else:
+            hparams[name] = jnp.broadcast_to(jnp.asarray(v, jnp.float32), hparams[name].shape)
+    return state.replace(hparams=hparams, **opts)
 
 
 def get_hparams(state: AgentState) -> Dict[str, jax.Array]:
-    """Every traced hyperparameter of the state by name."""
-    return dict(state.hparams)
+    """Every traced hyperparameter of the state by name (learning rates read from the optimizers)."""
+    lrs = {name: getattr(state, attr).hyperparams["learning_rate"] for name, attr in LR_STATES.items()
+           if getattr(state, attr) is not None}
+    return {**lrs, **state.hparams}
 
 
 def init_state(alg: Algorithm, key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
@@ -141,7 +159,7 @@ def init_state(alg: Algorithm, key: jax.Array, spec: Spec, cfg: AgentConfig) -> 
         alpha_opt_state=make_optimizer(cfg.alpha_lr).init(log_alpha) if alg.entropy else None,
         normalizer=normalizer.init(spec.obs_size),
         step=jnp.zeros((), jnp.int32),
-        hparams={k: jnp.asarray(v, jnp.float32) for k, v in values.items()},
+        hparams={k: jnp.asarray(v, jnp.float32) for k, v in values.items() if k not in LR_STATES},
         spec=spec,
     )
 
@@ -186,6 +204,7 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
     target_key, actor_key = jax.random.split(key)
     actor, critic = alg.networks(cfg, state.spec)
     stats, obs, next_obs = preprocess(state, batch, cfg, axis_name)
+    # each optimizer steps with the learning rate held in its state (a seed's own, under a sweep)
     alpha = jnp.exp(state.log_alpha) if alg.entropy else None
     hp = state.hparams
 
@@ -197,7 +216,7 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
 
     (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
     critic_params, critic_opt_state = apply_gradients(
-        make_optimizer(hp["critic_lr"], cfg.max_grad_norm), state.critic_params, state.critic_opt_state, c_grads,
+        make_optimizer(cfg.critic_lr, cfg.max_grad_norm), state.critic_params, state.critic_opt_state, c_grads,
         axis_name)
 
     def a_loss_fn(params):
@@ -205,7 +224,7 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
 
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
     actor_params, actor_opt_state = apply_gradients(
-        make_optimizer(hp["actor_lr"], cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads,
+        make_optimizer(cfg.actor_lr, cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads,
         axis_name)
     new = {"actor_params": actor_params, "actor_opt_state": actor_opt_state}
     old = {"actor_params": state.actor_params, "actor_opt_state": state.actor_opt_state}
@@ -215,7 +234,7 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
         ent_target = target_entropy(cfg, state.spec.action_size)
         al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
         new["log_alpha"], new["alpha_opt_state"] = apply_gradients(
-            make_optimizer(hp["alpha_lr"]), state.log_alpha, state.alpha_opt_state, al_grad, axis_name)
+            make_optimizer(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, axis_name)
         old["log_alpha"], old["alpha_opt_state"] = state.log_alpha, state.alpha_opt_state
         extra = {"alpha_loss": al_loss, "alpha": alpha, "log_prob": jnp.mean(log_prob)}
 

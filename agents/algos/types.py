@@ -45,5 +45,6 @@ class AgentState:
     alpha_opt_state: Any  # optax state of the log_alpha optimizer; None for DDPG
     normalizer: NormalizerState  # running observation statistics
     step: jax.Array  # int32 number of update() calls so far
-    hparams: Any  # {name: f32 scalar} the traced hyperparameters of agents.config.HPARAMS[algo] (per-seed sweeps)
+    hparams: Any  # {name: f32 scalar} traced gamma, tau, exploration_noise (per-seed sweeps; the learning
+    # rates are traced in the optimizer states: optax.inject_hyperparams)
     spec: Spec = struct.field(pytree_node=False)  # static sizes the networks were built for
