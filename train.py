@@ -28,7 +28,7 @@ CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 
 
 def _what_to_run(cfg: DictConfig, resume):
-    """(RunConfig, run dir, resuming) for resume=null (a new run; refused in a directory that already
+    """(Config, run dir, resuming) for resume=null (a new run; refused in a directory that already
     holds one, so nothing is overwritten), resume=<run dir> (continue that run with its own config;
     refused when the command line also gives settings that differ from it) and resume=auto
     (continue the run in this job's own directory if there is one, e.g. after a cluster requeue,

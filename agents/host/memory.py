@@ -38,7 +38,7 @@ def _sizes(env):
 
 
 def buffer_shapes(cfg, env):
-    """ShapeDtypeStructs of one seed's replay buffer, exactly as ``agents.buffer.init`` makes it."""
+    """ShapeDtypeStructs of one seed's replay buffer, exactly as ``agents.replay.buffer.init`` makes it."""
     o, g, a, t = _sizes(env)
     tc = cfg.train
     return jax.eval_shape(lambda: rb.init(tc.buffer_size, tc.num_envs, t, o, g, a))
