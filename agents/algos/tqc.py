@@ -1,0 +1,85 @@
+"""TQC (report section 5.3): N distributional critics x M quantiles, truncated pooled targets.
+
+Critic loss (Kuznetsov et al. 2020, reference implementation `quantile_huber_loss_f`), for
+predicted quantiles theta_n^m (B, N, M) and target atoms y_i (B, K), K = (M - drop) * N:
+
+    u_{b,n,m,i} = y_{b,i} - theta_{b,n,m}
+    tau_m       = (2m + 1) / (2M),  m = 0..M-1
+    L_kappa(u)  = u^2 / 2 if |u| <= kappa else kappa (|u| - kappa / 2)
+    loss        = mean over (b, n, m, i) of |tau_m - 1{u < 0}| * L_kappa(u) / kappa
+
+i.e. the mean (not the sum) over quantiles and critics, as in the reference code; with
+kappa = 1 it is exactly that code.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from agents.algos import common
+from agents.algos.networks import sample_tanh_gaussian
+from agents.algos.types import AgentState
+from agents.config import AgentConfig
+
+
+# ----------------------------------------------------------------------------- losses
+
+
+def truncated_target_atoms(next_quantiles: jax.Array, drop_per_critic: int) -> jax.Array:
+    """Pool the N*M atoms of (B, N, M), sort ascending, drop the largest drop_per_critic * N.
+
+    Returns (B, (M - drop_per_critic) * N), sorted ascending.
+    """
+    b, n, m = next_quantiles.shape
+    atoms = jnp.sort(jnp.reshape(next_quantiles, (b, n * m)), axis=-1)  # (B, N*M)
+    return atoms[:, : n * m - drop_per_critic * n]
+
+
+def critic_target(reward: jax.Array, discount: jax.Array, atoms: jax.Array, next_log_prob: jax.Array,
+                  alpha: jax.Array, gamma: float) -> jax.Array:
+    """Eq. (13): y_i = r + gamma (1 - d) (z_i - alpha log pi(a'|s')). atoms (B, K); others (B,) -> (B, K)."""
+    return reward[:, None] + gamma * discount[:, None] * (atoms - alpha * next_log_prob[:, None])
+
+
+def quantile_huber_loss(pred: jax.Array, target: jax.Array, kappa: float) -> jax.Array:
+    """Quantile Huber loss of the module docstring. pred (B, N, M), target (B, K) -> scalar."""
+    m = pred.shape[-1]
+    tau = (2.0 * jnp.arange(m, dtype=pred.dtype) + 1.0) / (2.0 * m)  # (M,)
+    u = jax.lax.stop_gradient(target)[:, None, None, :] - pred[..., None]  # (B, N, M, K)
+    abs_u = jnp.abs(u)
+    huber = jnp.where(abs_u <= kappa, 0.5 * jnp.square(u), kappa * (abs_u - 0.5 * kappa)) / kappa
+    weight = jnp.abs(tau[None, None, :, None] - (u < 0).astype(pred.dtype))
+    return jnp.mean(weight * huber)
+
+
+def actor_loss(quantiles: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> jax.Array:
+    """Eq. (14): mean_B (alpha log pi(a|s) - mean over all N*M quantiles). (B, N, M), (B,)."""
+    return jnp.mean(jax.lax.stop_gradient(alpha) * log_prob - jnp.mean(quantiles, axis=(1, 2)))
+
+
+# ----------------------------------------------------------------------------- agent
+
+
+def networks(cfg: AgentConfig, spec):
+    """SAC's tanh-Gaussian actor; n_critics critics of n_quantiles outputs each, (N, B, M)."""
+    return common.gaussian_networks(cfg, spec, cfg.n_quantiles)
+
+
+def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
+              key: jax.Array, cfg: AgentConfig) -> jax.Array:
+    """Eq. (13) with a' ~ pi(.|s') from the current actor and the target critics. (B, K)."""
+    actor, critic = networks(cfg, state.spec)
+    mean, log_std = actor.apply(state.actor_params, next_obs)
+    next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
+    next_quantiles = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B, M)
+    atoms = truncated_target_atoms(jnp.moveaxis(next_quantiles, 0, 1), cfg.top_quantiles_to_drop)
+    return critic_target(reward, discount, atoms, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
+
+
+def algorithm(cfg: AgentConfig) -> common.Algorithm:
+    """TQC's target and losses on the (N, B, M) critic output (the Huber threshold from cfg)."""
+    return common.Algorithm(
+        networks=networks, act=common.gaussian_act, td_target=td_target,
+        critic_loss=lambda q, y: quantile_huber_loss(jnp.moveaxis(q, 0, 1), y, cfg.huber_kappa),
+        actor_loss=common.reparameterised_actor_loss(lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha)))

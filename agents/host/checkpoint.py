@@ -1,0 +1,122 @@
+"""Checkpoints of the whole training state with orbax: atomic, the last K kept, resumable.
+
+A checkpoint at chunk ``c`` holds the TrainState (env states, replay buffer, agent params,
+target params, optimizer states, entropy coefficient, normalizer statistics, counters, PRNG
+keys), for every vmapped seed, plus a small JSON of host-loop state (chunk index, first times
+to reach success levels, elapsed wall-clock). Orbax writes each step to a temporary directory
+and renames it when complete, so a crash mid-write leaves the previous checkpoint intact.
+With ``save_buffer=false`` the replay buffer and env states are left out (much smaller files);
+a resumed run then refills its buffer with random actions and restarts its episodes.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from typing import Any, Dict, Optional, Tuple
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+
+from agents.config import CheckpointConfig
+
+
+def _saved_part(ts, save_buffer: bool):
+    return ts if save_buffer else {"agent": ts.agent, "key": ts.key, "env_steps": ts.env_steps, "grad_steps": ts.grad_steps}
+
+
+def _flat(tree) -> Dict[str, Any]:
+    """Leaves by path, without zero-size arrays (orbax refuses them; mjx.Data has some)."""
+    leaves, _ = jax.tree_util.tree_flatten_with_path(tree)
+    return {jax.tree_util.keystr(p): x for p, x in leaves if int(np.prod(x.shape)) > 0}
+
+
+def _unflat(template, flat: Dict[str, Any]):
+    leaves, treedef = jax.tree_util.tree_flatten_with_path(template)
+    out = [flat[jax.tree_util.keystr(p)] if jax.tree_util.keystr(p) in flat else np.zeros(x.shape, x.dtype) for p, x in leaves]
+    return jax.tree_util.tree_unflatten(treedef, out)
+
+
+def _as_dict_path(key: str) -> str:
+    """'.agent.x' (a TrainState's path) -> "['agent'].x" (the same leaf's path in a dict)."""
+    for name in ("agent", "env_steps"):
+        if key.startswith("." + name):
+            return f"['{name}']" + key[len(name) + 1:]
+    return key
+
+
+class Checkpointer:
+    def __init__(self, run_dir: str, cfg: CheckpointConfig):
+        logging.getLogger("absl").setLevel(logging.WARNING)  # orbax logs every save step at INFO
+        self.cfg = cfg
+        self.dir = os.path.join(os.path.abspath(run_dir), "checkpoints")
+        self.mgr = ocp.CheckpointManager(
+            self.dir, options=ocp.CheckpointManagerOptions(
+                max_to_keep=cfg.keep,
+                create=True,
+                # a run killed mid-save leaves <step>.orbax-checkpoint-tmp*; never listed as a step,
+                # removed when the run is resumed
+                cleanup_tmp_directories=True,
+            ),
+        )
+
+    def latest(self) -> Optional[int]:
+        return self.mgr.latest_step()
+
+    def should_save(self, chunk: int, last: bool) -> bool:
+        return last or (self.cfg.every_chunks > 0 and chunk % self.cfg.every_chunks == 0)
+
+    def save(self, chunk: int, ts, meta: Dict[str, Any]) -> None:
+        part = _flat(_saved_part(ts, self.cfg.save_buffer))
+        self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta)))
+
+    def restore(self, ts_template) -> Tuple[Any, Dict[str, Any]]:
+        """Restore the latest checkpoint into the structure of ``ts_template`` (arrays or ShapeDtypeStructs)."""
+        step = self.latest()
+        part = _saved_part(ts_template, self.cfg.save_buffer)
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _flat(part))
+        try:
+            out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract),
+                                                                  meta=ocp.args.JsonRestore()))
+        except ValueError as e:
+            if "structures do not match" not in str(e):
+                raise
+            raise self._layout_error(step, "resume: the checkpoint {} holds a training state with other fields",
+                                     "Resume it with the code it was written with, or start a new run. ", e) from e
+        state, meta = _unflat(part, dict(out.state)), out.meta
+        if not self.cfg.save_buffer:
+            state = ts_template.replace(**state)
+        return state, meta
+
+    def restore_agent(self, ts_template) -> Tuple[Any, Any]:
+        """(agent state, env_steps) of the latest checkpoint, read without the replay buffer and the
+        env states (most of a checkpoint's bytes), for evaluation, export and video."""
+        part = {"agent": ts_template.agent, "env_steps": ts_template.env_steps}
+        want = {k: v for k, v in _flat(_saved_part(ts_template, self.cfg.save_buffer)).items()
+                if k.startswith(("['agent']", ".agent", "['env_steps']", ".env_steps"))}
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, want)
+        step = self.latest()
+        reader = ocp.CheckpointManager(self.dir)  # its own: self.mgr's "state" item is bound to StandardRestore
+        try:
+            out = reader.restore(step, args=ocp.args.Composite(state=ocp.args.PyTreeRestore(
+                abstract, restore_args=ocp.checkpoint_utils.construct_restore_args(abstract), partial_restore=True)))
+        except (ValueError, KeyError) as e:
+            raise self._layout_error(step, "the checkpoint {} has an agent state of another layout", "", e) from e
+        finally:
+            reader.close()
+        flat = {_as_dict_path(k): v for k, v in dict(out.state).items()}
+        got = _unflat(part, flat)
+        return got["agent"], got["env_steps"]
+
+    def _layout_error(self, step, what: str, todo: str, e: Exception) -> ValueError:
+        """The error for a checkpoint whose state layout is not the one this code builds."""
+        lines = str(e).splitlines() or [type(e).__name__]
+        return ValueError(
+            f"{what.format(os.path.join(self.dir, str(step)))} than this version of the code builds (it was "
+            f"written by an older or newer version, or with other settings). {todo}"
+            f"orbax says: {lines[0]} {' '.join(lines[1:4])}".rstrip())
+
+    def close(self) -> None:
+        self.mgr.wait_until_finished()
+        self.mgr.close()
