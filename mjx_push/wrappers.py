@@ -42,18 +42,6 @@ class VecEnv:
         self._check(action)
         return self._reset_finished(jax.vmap(self.env.step)(_raw(state), action))
 
-    def step_with(self, state: EnvState, action: jax.Array, others: EnvState, others_action: jax.Array):
-        """``step`` of the ``num_envs`` slots and one step of ``others`` (a batch of raw env states, e.g.
-        ``jax.vmap(env.reset)``'s, which are not reset when they end), in one vmapped ``env.step`` call:
-        on an accelerator at small batch an env step costs about the same for a few more envs, so
-        another batch rides along nearly for free. Returns (the slots' next state, the others' next)."""
-        self._check(action)
-        n = self.num_envs
-        both = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), _raw(state), others)
-        stepped = jax.vmap(self.env.step)(both, jnp.concatenate([action, others_action]))
-        mine = jax.tree.map(lambda x: x[:n], stepped)
-        return self._reset_finished(mine), jax.tree.map(lambda x: x[n:], stepped)
-
     def _check(self, action: jax.Array) -> None:
         if action.shape != (self.num_envs, self.action_size):
             raise ValueError(

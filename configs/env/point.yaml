@@ -1,8 +1,6 @@
 # @package env
 # PointReach: a 2-D point reaching a goal (a seconds-long sanity task for the learners).
 task: point
-reward_type: sparse            # sparse (0 / -1) | dense (-distance)
 distance_threshold: 0.1        # success radius
 episode_length: 20             # control steps
-terminate_on_success: true     # end the episode on success
 action_scale: 0.15             # displacement per unit action
