@@ -33,6 +33,7 @@ from mjx_push.config import EnvConfig
 
 ALGOS = ("ddpg", "sac", "tqc")
 HER_STRATEGIES = ("future", "final", "episode", "none")
+HER_TERMINALS = ("relabeled", "stored")
 MATMUL_PRECISIONS = ("default", "bfloat16", "tensorfloat32", "float32")
 WANDB_MODES = ("offline", "online", "disabled")
 MAX_SEED = 2**32 - 1 - 1_000_003  # jax.random.PRNGKey wraps seeds >= 2**32; evaluation uses seed + 1000003
@@ -193,6 +194,8 @@ class TrainConfig:
     eval_episodes: int = 100  # deterministic episodes per evaluation
     her_strategy: str = "future"  # future | final | episode | none
     n_sampled_goal: int = 4  # HER relabels per real transition (Table 1: 4); relabel prob k/(k+1); 0 = none
+    her_terminal: str = "relabeled"  # relabeled: a sample is terminal where it reaches its (relabeled) goal |
+    #                                  stored: it keeps its episode's own termination (Stable-Baselines3 2.2.1's rule)
     num_devices: int = 1  # devices to train data-parallel over; 0 = all local devices
     update_unroll: int = 1  # gradient steps per iteration of the compiled update loop (lax.scan unroll; speed only)
     matmul_precision: str = "default"  # float32 matmuls: default (GPU: TF32) | bfloat16 | tensorfloat32 | float32
@@ -210,6 +213,8 @@ def _check_train(c: TrainConfig) -> None:
         fail("train.matmul_precision", c.matmul_precision, f"choose one of {MATMUL_PRECISIONS}")
     if c.her_strategy not in HER_STRATEGIES:
         fail("train.her_strategy", c.her_strategy, f"choose one of {HER_STRATEGIES}")
+    if c.her_terminal not in HER_TERMINALS:
+        fail("train.her_terminal", c.her_terminal, f"choose one of {HER_TERMINALS}")
     u = c.updates_per_env_step
     if not (_num(u) and u > 0):
         fail("train.updates_per_env_step", u, "it must be a finite number > 0")

@@ -136,3 +136,25 @@ def test_truncation_and_fault_bootstrap_success_terminates():
     t = np.asarray(info["t"])
     assert np.all(np.asarray(batch.discount)[t == T - 1] == 0.0)
     assert np.all(np.asarray(batch.reward)[t == T - 1] == 0.0)
+
+
+def test_stored_terminal_rule_bootstraps_relabeled_successes():
+    """terminal_rule='stored' (Stable-Baselines3 2.2.1): a sample relabeled with a goal it reaches gets
+    reward 0 but keeps its episode's own termination, so it bootstraps unless the episode ended there
+    on success; 'relabeled' makes every such sample terminal."""
+    cfg = EnvConfig(task="point", distance_threshold=0.01, episode_length=T, terminate_on_success=True)
+    buf = rb.init(2 * T, 1, T, 1, 3, 1)
+    for t in range(T):  # one truncated episode (its own goal never reached)
+        o, o2 = _obs(np.array([1.0]), np.array([t]), 1), _obs(np.array([1.0]), np.array([t + 1]), 1)
+        buf = rb.add(buf, o, jnp.zeros((1, 1)), o2, jnp.array([t == T - 1]), jnp.array([False]))
+    key = jax.random.PRNGKey(3)
+    relabeled, info = her.sample(buf, key, 400, cfg, "future", 1.0, terminal_rule="relabeled")
+    stored, info2 = her.sample(buf, key, 400, cfg, "future", 1.0, terminal_rule="stored")
+    np.testing.assert_array_equal(np.asarray(info["t"]), np.asarray(info2["t"]))
+    np.testing.assert_array_equal(np.asarray(relabeled.reward), np.asarray(stored.reward))
+    reached = np.asarray(relabeled.reward) == 0.0  # relabeled with the very next achieved goal
+    assert reached.any() and (~reached).any()
+    assert np.all(np.asarray(relabeled.discount)[reached] == 0.0)
+    assert np.all(np.asarray(stored.discount) == 1.0)  # the episode never ended on success
+    with pytest.raises(ValueError, match="terminal_rule='sb3' is not allowed"):
+        her.sample(buf, key, 4, cfg, "future", 1.0, terminal_rule="sb3")

@@ -8,7 +8,9 @@ Strategies (Andrychowicz et al. 2017; the report's section 3.3):
 A transition is relabeled with probability ``relabel_prob`` (``agents.config.relabel_prob``: k / (k + 1) = 0.8
 for k = 4).
 Rewards are recomputed with the env's own ``compute_reward``; when the env terminates on success,
-the transition is terminal for the (relabeled) goal it reaches. A physics fault (a non-finite
+the transition is terminal for the (relabeled) goal it reaches (``terminal_rule="relabeled"``), or,
+with ``terminal_rule="stored"`` (Stable-Baselines3 2.2.1's rule), only where its own episode ended
+on success, whatever goal it was relabeled with. A physics fault (a non-finite
 state the env caught) ends the episode but is not part of the task: its transition bootstraps like
 a time-limit truncation, so a policy cannot escape the -1 per step by crashing the simulator
 (a terminal there would be worth -1 against about -1 / (1 - gamma) for going on).
@@ -21,6 +23,7 @@ import jax.numpy as jnp
 
 from agents.algos.types import Transition
 from agents.config import HER_STRATEGIES as STRATEGIES
+from agents.config import HER_TERMINALS
 from agents.replay import buffer as rb
 from mjx_push.goals import compute_reward, is_success
 
@@ -39,13 +42,16 @@ def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: st
 
 
 def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strategy: str, relabel_prob,
-           cdf: jax.Array | None = None):
+           cdf: jax.Array | None = None, terminal_rule: str = "relabeled"):
     """Draw ``batch_size`` transitions and relabel them. Returns (Transition, info dict).
 
     relabel_prob: a float or a traced f32 scalar (per-seed sweeps); cdf: ``rb.row_cdf(buf)``,
-    computed once when many batches are drawn from one buffer state."""
+    computed once when many batches are drawn from one buffer state; terminal_rule: relabeled | stored
+    (see the module docstring)."""
     if strategy not in STRATEGIES:
         raise ValueError(f"her.strategy={strategy!r} is not allowed; choose one of {STRATEGIES}")
+    if terminal_rule not in HER_TERMINALS:
+        raise ValueError(f"her.terminal_rule={terminal_rule!r} is not allowed; choose one of {HER_TERMINALS}")
     k_idx, k_goal, k_mask = jax.random.split(key, 3)
     row, t = rb.sample_indices(buf, k_idx, (batch_size,), cdf)
     length = buf.length[row]
@@ -59,7 +65,7 @@ def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strat
     reward = compute_reward(next_ag, goal, env_cfg)
     terminal = jnp.zeros((batch_size,), bool)
     if env_cfg.terminate_on_success:
-        terminal = is_success(next_ag, goal, env_cfg)
+        terminal = is_success(next_ag, goal if terminal_rule == "relabeled" else buf.dg[row], env_cfg)
     batch = Transition(
         obs=jnp.concatenate([buf.obs[row, t], goal], axis=-1),
         action=buf.action[row, t],

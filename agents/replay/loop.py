@@ -76,7 +76,8 @@ def make_update(cfg: TrainConfig, env_cfg, agent, n_updates: int) -> Callable:
 
     def step(a, k, buf, relabel_prob, cdf):
         k_batch, k_upd = jax.random.split(k)
-        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf)
+        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf,
+                              cfg.her_terminal)
         a, m = agent.update(a, batch, k_upd)
         return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
