@@ -194,6 +194,9 @@ class TrainConfig:
     eval_episodes: int = 100  # deterministic episodes per evaluation
     her_strategy: str = "future"  # future | final | episode | none
     n_sampled_goal: int = 4  # HER relabels per real transition (Table 1: 4); relabel prob k/(k+1); 0 = none
+    stop_at_success: Optional[float] = None  # end the run once the mean eval success is >= this in stop_patience
+    #                                          evaluations in a row (recorded in summary.json); null = train to the end
+    stop_patience: int = 3  # consecutive evaluations at or above stop_at_success that end the run
     her_terminal: str = "relabeled"  # relabeled: a sample is terminal where it reaches its (relabeled) goal |
     #                                  stored: it keeps its episode's own termination (Stable-Baselines3 2.2.1's rule)
     num_devices: int = 1  # devices to train data-parallel over; 0 = all local devices
@@ -207,12 +210,14 @@ class TrainConfig:
 def _check_train(c: TrainConfig) -> None:
     for key, lo in (("num_envs", 1), ("num_seeds", 1), ("num_devices", 0), ("total_env_steps", 1),
                     ("batch_size", 1), ("buffer_size", 1), ("learning_starts", 0), ("eval_every", 1),
-                    ("eval_episodes", 1), ("n_sampled_goal", 0), ("update_unroll", 1)):
+                    ("eval_episodes", 1), ("n_sampled_goal", 0), ("update_unroll", 1), ("stop_patience", 1)):
         _need_int(f"train.{key}", getattr(c, key), lo)
     if c.matmul_precision not in MATMUL_PRECISIONS:
         fail("train.matmul_precision", c.matmul_precision, f"choose one of {MATMUL_PRECISIONS}")
     if c.her_strategy not in HER_STRATEGIES:
         fail("train.her_strategy", c.her_strategy, f"choose one of {HER_STRATEGIES}")
+    if c.stop_at_success is not None and not (_num(c.stop_at_success) and 0 < c.stop_at_success <= 1):
+        fail("train.stop_at_success", c.stop_at_success, "it must be a number in (0, 1] (a success rate) or null")
     if c.her_terminal not in HER_TERMINALS:
         fail("train.her_terminal", c.her_terminal, f"choose one of {HER_TERMINALS}")
     u = c.updates_per_env_step

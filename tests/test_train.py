@@ -36,6 +36,18 @@ def test_learns_sparse_point_task_with_her(algo, tmp_path):
     assert summary["final_eval_success_mean"] > 0.9, summary
 
 
+def test_stop_at_success_ends_a_learned_run(tmp_path):
+    """train.stop_at_success: the run ends, with a checkpoint, after stop_patience evaluations in a row at or
+    above the threshold, long before total_env_steps; summary.json says why."""
+    summary = run(_point_cfg("sac", total_env_steps=24000, stop_at_success=0.9, stop_patience=2), str(tmp_path))
+    recs = [json.loads(line) for line in open(tmp_path / "metrics.jsonl")]
+    assert summary["stopped_by"] == "stop_at_success" and not summary["complete"], summary
+    assert summary["chunks"] == len(recs) < 30, summary  # 30 chunks of 800 env steps would be the whole run
+    assert all(r["eval_success_mean"] >= 0.9 for r in recs[-2:])
+    assert not (len(recs) > 2 and recs[-3]["eval_success_mean"] >= 0.9 and recs[-2]["eval_success_mean"] >= 0.9)
+    assert os.path.isdir(tmp_path / "checkpoints" / str(summary["chunks"]))
+
+
 def _tiny_trainer(algo="sac", **train):
     cfg = build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[8]),
                         "train": {**POINT_TRAIN, "eval_every": 16, "batch_size": 16, **train}})

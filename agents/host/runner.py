@@ -75,6 +75,29 @@ class _StopRequest:
                 signal.signal(s, h if h is not None else signal.SIG_DFL)  # None: set from C
 
 
+class _NotedInterrupt:
+    """Ctrl-C during init, compile and prefill: raise KeyboardInterrupt as Python does, and remember it,
+    so that one Python swallows (it ignores exceptions raised in a garbage-collector callback, where a
+    signal can land while XLA compiles) still stops the run when the phase ends."""
+
+    def __enter__(self):
+        self.hit, self.prev = False, None
+        if threading.current_thread() is threading.main_thread():
+            self.prev = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.hit = True
+        raise KeyboardInterrupt
+
+    def __exit__(self, exc_type, exc, tb):
+        if self.prev is not None:
+            signal.signal(signal.SIGINT, self.prev)
+        if exc_type is None and self.hit:
+            raise KeyboardInterrupt
+        return False
+
+
 def _wait_ready(tree, poll_s: float = 0.002) -> None:
     """Wait until every array in ``tree`` is computed by polling, not by one blocking call: Python
     runs signal handlers only between bytecodes, so a SIGTERM is acknowledged within ``poll_s``
@@ -277,20 +300,29 @@ def _one_chunk(loop: _Loop, ts, i: int):
     return ts, rec
 
 
+def _learned(tc, streak: int, rec: Dict[str, Any]) -> int:
+    """The number of evaluations in a row, this one included, at or above ``train.stop_at_success``."""
+    if tc.stop_at_success is None:
+        return 0
+    return streak + 1 if rec["eval_success_mean"] >= tc.stop_at_success else 0
+
+
 def _train_chunks(loop: _Loop, ts, start: int, stop_after: Optional[int], stopper: _StopRequest):
     """Chunks start..n_chunks-1, each saved as checkpoint.every_chunks says; the last one, and the one
-    a stop ends on, always. Returns (chunks done, last record)."""
+    a stop ends on, always. Returns (chunks done, last record, whether train.stop_at_success ended it)."""
     loop.t_train = time.time()
-    last, rec = start, {}
+    last, rec, streak, learned = start, {}, 0, False
     for i in range(start, loop.n_chunks):
         ts, rec = _one_chunk(loop, ts, i)
         last = i + 1
-        stop = (stop_after is not None and last >= stop_after) or stopper.signum is not None
+        streak = _learned(loop.cfg.train, streak, rec)
+        learned = streak >= loop.cfg.train.stop_patience and last < loop.n_chunks
+        stop = (stop_after is not None and last >= stop_after) or stopper.signum is not None or learned
         if loop.ckpt.should_save(last, last == loop.n_chunks or stop):
             loop.ckpt.save(last, ts, {"chunk": last, "first": loop.first, "wall_s": rec["wall_s"]})
         if stop:
             break
-    return last, rec
+    return last, rec, learned
 
 
 def _summary(loop: _Loop, last: int, rec: Dict[str, Any], stopped_by: Optional[str]) -> Dict[str, Any]:
@@ -301,7 +333,7 @@ def _summary(loop: _Loop, last: int, rec: Dict[str, Any], stopped_by: Optional[s
         "num_seeds": tc.num_seeds,
         "num_envs": tc.num_envs,
         "complete": last >= loop.n_chunks,
-        "stopped_by": stopped_by,  # SIGTERM / SIGINT, or None
+        "stopped_by": stopped_by,  # SIGTERM / SIGINT, stop_at_success, or None
         "chunks": last,
         "env_steps": rec.get("env_steps"),
         "grad_steps": rec.get("grad_steps"),
@@ -336,11 +368,12 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
     cfg = with_device_count(cfg)
     with matmul_precision(cfg.train.matmul_precision):
         loop = _prepare(cfg, run_dir, resume, stream)
-        ts, start = _compile_and_start(loop, resume)
+        with _NotedInterrupt():
+            ts, start = _compile_and_start(loop, resume)
         stopper = _StopRequest(loop.log.stream)
         with stopper.installed():  # also around the wait for the last (asynchronous) checkpoint write
             try:
-                last, rec = _train_chunks(loop, ts, start, stop_after_chunks, stopper)
+                last, rec, learned = _train_chunks(loop, ts, start, stop_after_chunks, stopper)
             finally:
                 loop.ckpt.close()
                 loop.log.close()
@@ -348,7 +381,13 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
         recs = read_metrics(run_dir)
         rec = recs[-1] if recs else {}
     stopped_by = stopper.name if last < loop.n_chunks else None  # a signal during the last chunk stops nothing
-    if stopped_by:
+    tc = cfg.train
+    if learned and stopped_by is None:
+        stopped_by = "stop_at_success"
+        loop.say(f"learned: eval success >= {tc.stop_at_success:g} in {tc.stop_patience} evaluations in a row; "
+                 f"stopped after chunk {last} of {loop.n_chunks} ({rec['env_steps']} env steps per seed). Its checkpoint "
+                 f"is in {loop.ckpt.dir}; python train.py resume={run_dir} trains on.")
+    elif stopped_by:
         loop.say(f"{stopped_by}: stopped after chunk {last} of {loop.n_chunks}; its checkpoint is in {loop.ckpt.dir}. "
                  f"Continue with: python train.py resume={run_dir}")
     summary = _summary(loop, last, rec, stopped_by)

@@ -126,7 +126,9 @@
                       <geom name="hand_band" type="box" size="0.0225 0.0955 0.004" pos="0 0 0.058" material="dark"/>
                       <geom name="finger_left" type="box" size="0.011 0.006 0.0225" pos="0 0.0075 0.0825" material="dark"/>
                       <geom name="finger_right" type="box" size="0.011 0.006 0.0225" pos="0 -0.0075 0.0825" material="dark"/>
-                      <site name="ee" pos="0 0 0.105" size="0.005" rgba="1 0 0 1"/>
+                      <body name="ee" pos="0 0 0.105">
+                        <site name="ee" size="0.005" rgba="1 0 0 1"/>
+                      </body>
                     </body>
                   </body>
                 </body>
