@@ -1,0 +1,17 @@
+# @package _global_
+# Learn FrankaPush on a laptop CPU (report physics): 16 envs, batch 256, one gradient step per 4 env
+# steps, [256, 256] networks, and the run ends once evaluation success holds at 90 %.
+# Measured on a 2-core CPU: docs/RESULTS.md.
+agent:
+  hidden_sizes: [256, 256]
+train:
+  num_envs: 16
+  total_env_steps: 400000
+  batch_size: 256
+  buffer_size: 400000
+  learning_starts: 2000
+  updates_per_env_step: 0.25
+  eval_every: 8000
+  eval_episodes: 32
+  stop_at_success: 0.9
+  stop_patience: 2
