@@ -190,8 +190,9 @@ from agents.config import register  # noqa: E402
 register()  # the structured config "schema" that configs/config.yaml starts from
 
 if __name__ == "__main__":
-    from agents.host.overrides import check
+    from agents.host.overrides import check, integral_ints
 
+    sys.argv[1:] = integral_ints(sys.argv[1:])  # train.buffer_size=1e6 means 1000000
     error = check(sys.argv[1:], CONFIG_DIR)  # misspelled keys, unknown choices: before Hydra makes a run dir
     if error:
         print(f"config error: {error}", file=sys.stderr)

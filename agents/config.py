@@ -442,6 +442,20 @@ def _precheck_env(values: Mapping[str, Any]) -> None:
             fail(f"env.{k}", v, "it must be an integer >= 1")
 
 
+def is_int_field(cls, name: str) -> bool:
+    """Whether field ``name`` of config dataclass ``cls`` holds an integer (int or Optional[int])."""
+    t = typing.get_type_hints(cls).get(name)
+    return t is int or (typing.get_origin(t) is typing.Union and int in typing.get_args(t)
+                        and float not in typing.get_args(t))
+
+
+def _integral(values: Mapping[str, Any], cls) -> dict:
+    """Integer fields given as integral floats (``train.buffer_size=1e6``, as YAML reads 1e6) become
+    integers; anything else is left for the field's own check."""
+    return {k: int(v) if is_int_field(cls, k) and isinstance(v, float) and math.isfinite(v) and v.is_integer()
+            else v for k, v in values.items()}
+
+
 def build(d: Mapping[str, Any]) -> Config:
     """The validated, frozen Config of a plain dict (Hydra's composed config, a stored config.json,
     a test's few keys); missing keys take their defaults."""
@@ -458,6 +472,7 @@ def build(d: Mapping[str, Any]) -> Config:
         if not isinstance(values, Mapping):
             fail(name, values, f"it must be a mapping of {name}.* keys")
         _refuse_unknown(values, cls, name)
+        values = _integral(values, cls)
         if name == "env":
             _precheck_env(values)
         parts[name] = cls(**values)

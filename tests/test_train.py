@@ -272,6 +272,7 @@ def test_every_setting_is_in_the_composed_config_with_its_schema_default(algo):
     (["seeds=3"], "seeds is not a setting; did you mean seed"),
     (["train.batch_size=abc"], "train.batch_size='abc' is not allowed; it must be an integer"),
     (["env.timestep=fast"], "env.timestep='fast' is not allowed; it must be a number"),
+    (["agent.hidden_sizes=256,256"], "agent.hidden_sizes='256,256' is not allowed; a list is written in brackets"),
 ])
 def test_misspelled_overrides_are_named_before_hydra(args, message):
     from agents.host.overrides import check
@@ -287,6 +288,20 @@ def test_valid_overrides_pass_the_check(args):
     from agents.host.overrides import check
 
     assert check(args, os.path.join(ROOT, "configs")) is None
+
+
+def test_integral_floats_are_accepted_for_integer_settings():
+    """train.buffer_size=1e6 (as the README writes Table 1) means 1000000; 1.5 stays for the check to refuse."""
+    from agents.config import build
+    from agents.host.overrides import check, integral_ints
+
+    argv = ["train.buffer_size=1e6", "train.total_env_steps=2.5e5", "env.n_substeps=2e1", "train.batch_size=1.5",
+            "agent.actor_lr=1e-3", "seed=3", "hydra.run.dir=x"]
+    assert integral_ints(argv) == ["train.buffer_size=1000000", "train.total_env_steps=250000", "env.n_substeps=20",
+                                   "train.batch_size=1.5", "agent.actor_lr=1e-3", "seed=3", "hydra.run.dir=x"]
+    assert check(integral_ints(argv[:3]), os.path.join(ROOT, "configs")) is None
+    assert "train.batch_size=1.5 is not allowed" in check(integral_ints(argv[3:4]), os.path.join(ROOT, "configs"))
+    assert build({"train": {"buffer_size": 1e6}}).train.buffer_size == 1_000_000  # a YAML 1e6 too
 
 
 def test_train_py_misspelled_key_exits_2_without_a_run_directory(tmp_path):

@@ -73,6 +73,26 @@ def plain(argv: Sequence[str]) -> Optional[List[tuple]]:
     return out
 
 
+def integral_ints(argv: Sequence[str]) -> List[str]:
+    """argv with integer settings given as integral floats written as integers (``train.buffer_size=1e6``
+    -> ``=1000000``), before Hydra's schema sees them; other values are left for the checks."""
+    from agents.config import SECTIONS, is_int_field
+
+    out = []
+    for a in argv:
+        key, sep, value = a.partition("=")
+        section, _, name = key.partition(".")
+        if sep and section in SECTIONS and name and "." not in name and is_int_field(SECTIONS[section], name):
+            try:
+                f = float(value)
+            except ValueError:
+                f = None
+            if f is not None and f.is_integer() and not value.strip().lstrip("+-").isdigit():
+                a = f"{key}={int(f)}"
+        out.append(a)
+    return out
+
+
 def keys_set_by(yaml_path: str) -> Set[str]:
     """The dotted keys a config file sets (a preset's, say), including its section prefixes."""
     from omegaconf import OmegaConf
@@ -135,13 +155,17 @@ def check(argv: Sequence[str], config_dir: str) -> Optional[str]:
             given[key] = value.split(",")
     selections = [dict(zip(given, combo)) for combo in itertools.product(*given.values())] or [{}]
     composed = {tuple(sorted(s.items())): _compose(config_dir, s) for s in selections}
-    for key, _ in overrides:
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    for key, value in overrides:
         if key in GROUPS:
             continue
         for sel, cfg in composed.items():
             known = _keys(cfg)
             if key not in known:
                 return _unknown(key, known)
+            if not multirun and "(" not in value and _is_sweep(value) and isinstance(_get(cfg, key), list):
+                return (f"{key}={value!r} is not allowed; a list is written in brackets: '{key}=[{value}]' "
+                        f"(quoted for the shell)")
             algo = cfg["agent"]["algo"]
             if key.startswith("agent.") and key.count(".") == 1 and key[6:] not in agent_keys(algo):
                 readers = [a for a in ALGOS if key[6:] in agent_keys(a)]
@@ -151,6 +175,12 @@ def check(argv: Sequence[str], config_dir: str) -> Optional[str]:
         if error:
             return error
     return None
+
+
+def _get(cfg: dict, key: str):
+    for part in key.split("."):
+        cfg = cfg.get(part) if isinstance(cfg, dict) else None
+    return cfg
 
 
 def _unknown(key: str, known: Set[str]) -> str:
