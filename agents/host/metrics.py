@@ -93,20 +93,23 @@ class RunLogger:
         self.stream = stream or sys.stdout
         self._csv_fields: List[str] | None = None
         self._tb = None
-        if tensorboard:
-            from tensorboardX import SummaryWriter
-
-            self._tb = SummaryWriter(os.path.join(run_dir, "tb"))
+        self._tensorboard = tensorboard
+        self._purge_step = None  # set by truncate: TensorBoard drops earlier-written events from this step on
         self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
-        """Drop records after ``chunk`` (those of a crashed run past its last checkpoint)."""
+        """Drop records after ``chunk`` (those of a crashed run past its last checkpoint), TensorBoard's
+        too: its events from the first dropped env step on are purged (tensorboardX's purge_step), so a
+        resumed run shows no step twice."""
+        keep = []
         if os.path.exists(self.jsonl_path):
             with open(self.jsonl_path) as f:
                 keep = [l for l in complete_lines(f) if json.loads(l).get("chunk", 0) <= chunk]
             with open(self.jsonl_path + ".tmp", "w") as f:
                 f.writelines(keep)
             os.replace(self.jsonl_path + ".tmp", self.jsonl_path)
+        if self._tensorboard:
+            self._purge_step = max((int(json.loads(l).get("env_steps", 0)) for l in keep), default=0) + 1
         if os.path.exists(self.csv_path):
             with open(self.csv_path, newline="") as f:
                 rows = list(csv.DictReader(complete_lines(f)))
@@ -125,12 +128,12 @@ class RunLogger:
             self._csv_fields = list(flat)
             header = not os.path.exists(self.csv_path)
         _append(self.csv_path, _csv_text(self._csv_fields, [flat], header))
-        if self._tb is not None:
+        if self._tensorboard:
             step = int(rec.get("env_steps", 0))
             for k, v in flat.items():
                 if isinstance(v, (int, float)) and v is not None and k != "env_steps":
-                    self._tb.add_scalar(k, v, step)
-            self._tb.flush()
+                    self._writer().add_scalar(k, v, step)
+            self._writer().flush()
         if self._wandb is not None:
             scalars = {k: v for k, v in flat.items() if isinstance(v, (int, float)) and v is not None}
             self._wandb.log(scalars, step=int(rec.get("env_steps", 0)))
@@ -152,6 +155,16 @@ class RunLogger:
             f" | {elapsed:6.0f}s training, ETA {_fmt(eta)}"
         )
         print(msg, file=self.stream, flush=True)
+
+    def _writer(self):
+        """The TensorBoard writer, opened at the first record: after a resume's truncate, with its purge step.
+        Its file name is unique per writer (a resume in the same second would otherwise overwrite the file)."""
+        if self._tb is None:
+            from tensorboardX import SummaryWriter
+
+            self._tb = SummaryWriter(os.path.join(self.run_dir, "tb"), purge_step=self._purge_step,
+                                     filename_suffix=f".{os.getpid()}.{time.time_ns()}")
+        return self._tb
 
     def close(self):
         if self._tb is not None:

@@ -1,0 +1,53 @@
+"""Run records: a resume's truncate leaves no step twice in the JSONL, the CSV and TensorBoard."""
+
+import glob
+import json
+import struct
+
+from tensorboardX.proto import event_pb2
+
+from agents.host.metrics import RunLogger
+
+
+def _events(path):
+    """The Event protos of one TensorBoard event file (TFRecord: length, crc, data, crc)."""
+    out, data = [], open(path, "rb").read()
+    i = 0
+    while i < len(data):
+        (n,) = struct.unpack("<Q", data[i:i + 8])
+        ev = event_pb2.Event()
+        ev.ParseFromString(data[i + 12:i + 12 + n])
+        out.append(ev)
+        i += 12 + n + 4
+    return out
+
+
+def _visible(run_dir):
+    """(step, tag) pairs as TensorBoard shows them: a START session log at step s purges every earlier-written
+    event with step >= s."""
+    seen = []
+    for path in sorted(glob.glob(f"{run_dir}/tb/events.*")):
+        for ev in _events(path):
+            if ev.HasField("session_log") and ev.session_log.status == event_pb2.SessionLog.START:
+                seen = [(s, t) for s, t in seen if s < ev.step]
+            for v in ev.summary.value:
+                seen.append((ev.step, v.tag))
+    return seen
+
+
+def test_truncate_purges_tensorboard_steps_past_the_checkpoint(tmp_path):
+    d = str(tmp_path)
+    log = RunLogger(d, tensorboard=True)
+    for chunk in (1, 2, 3):  # a run that crashed after chunk 3, its last checkpoint at chunk 1
+        log.write({"chunk": chunk, "env_steps": 100 * chunk, "eval_success_mean": 0.1 * chunk})
+    log.close()
+    log = RunLogger(d, tensorboard=True)  # the resume
+    log.truncate(1)
+    for chunk in (2, 3):
+        log.write({"chunk": chunk, "env_steps": 100 * chunk, "eval_success_mean": 0.5})
+    log.close()
+    recs = [json.loads(line) for line in open(tmp_path / "metrics.jsonl")]
+    assert [r["chunk"] for r in recs] == [1, 2, 3]
+    shown = [(s, t) for s, t in _visible(d) if t == "eval_success_mean"]
+    assert sorted(shown) == [(100, "eval_success_mean"), (200, "eval_success_mean"), (300, "eval_success_mean")], shown
+    assert len(glob.glob(f"{d}/tb/events.*")) >= 2  # the earlier file still holds steps 200 and 300, purged
