@@ -519,3 +519,20 @@ def test_ctrl_c_while_compiling_exits_cleanly(tmp_path):
     text = open(log).read()
     assert p.returncode == 130, text[-3000:]
     assert "interrupted before the first chunk; nothing was trained" in text and "Traceback" not in text, text[-3000:]
+
+
+def test_a_second_ctrl_c_stops_at_once_with_one_line(tmp_path):
+    """The first Ctrl-C asks for a checkpoint after the chunk in progress; a second one, more than 2 s later,
+    ends the process at once: one line that says so, exit code 130, the log lines whole."""
+    log = tmp_path / "int2.log"
+    p = _popen(["env=point", "preset=cpu_smoke", "tensorboard=false", f"hydra.run.dir={tmp_path / 'run'}",
+                "train.eval_every=400000", "train.total_env_steps=800000"], log)  # one chunk: tens of seconds
+    _wait_for(lambda: "compile+prefill" in open(log).read(), p, 300, "the start of training")
+    p.send_signal(signal.SIGINT)
+    time.sleep(2.5)
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=60)
+    text = open(log).read()
+    assert p.returncode == 130, text[-3000:]
+    assert "SIGINT again: stopping at once" in text and "Traceback" not in text, text[-3000:]
+    assert text.endswith("\n")

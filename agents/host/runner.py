@@ -36,7 +36,8 @@ class _StopRequest:
     """SIGTERM / SIGINT while training: finish the chunk running now, checkpoint it and stop
     (what a cluster's preemption or a Ctrl-C needs). A repeat within REPEAT_S seconds is taken as
     the same request (launchers often signal both a wrapper and its process group); a later one
-    terminates the process at once with that signal (the earlier checkpoints are atomic)."""
+    prints one line and ends the process at once with exit code 128 + the signal number (the earlier
+    checkpoints are atomic)."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
     REPEAT_S = 2.0
@@ -55,8 +56,10 @@ class _StopRequest:
             return
         if time.monotonic() - self.t < self.REPEAT_S:
             return
-        signal.signal(signum, signal.SIG_DFL)
-        os.kill(os.getpid(), signum)
+        print(f"\n{signal.Signals(signum).name} again: stopping at once, without a checkpoint of the chunk in "
+              f"progress; python train.py resume=<run dir> continues from the last checkpoint", file=self.stream,
+              flush=True)
+        os._exit(128 + signum)
 
     @property
     def name(self):
