@@ -156,8 +156,13 @@ def _train(run_cfg, run_dir: str, resuming: bool) -> None:
     print(f"run directory: {run_dir}", flush=True)
     stream = _Tee(sys.stdout, os.path.join(run_dir, "train.log"))
     compile_cache.enable(run_cfg.compile_cache, stream=stream)
+    from agents.errors import UsageError
+
     try:
         summary = run(run_cfg, run_dir, resume=resuming, stream=stream)
+    except UsageError as e:  # e.g. no checkpoint of the run can be read
+        print(f"error: {e}", file=stream, flush=True)
+        sys.exit(2)
     except KeyboardInterrupt:  # Ctrl-C before training started (compile, prefill): nothing to save yet
         print(f"interrupted before the first chunk; nothing was trained. Start again with the same command"
               f"{'' if not resuming else f' (resume={run_dir} continues from its last checkpoint)'}.",
@@ -170,7 +175,7 @@ def _train(run_cfg, run_dir: str, resuming: bool) -> None:
         print(f"done: nothing to train; summary in {run_dir}/summary.json", file=stream, flush=True)
         return
     print(
-        f"{'stopped' if summary['stopped_by'] else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
+        f"{'stopped' if summary['stopped_by'] in ('SIGTERM', 'SIGINT') else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "
         f"after {summary['env_steps']:,} env steps in {summary['wall_s']:.0f}s; summary in {run_dir}/summary.json",
         file=stream, flush=True,
@@ -179,7 +184,7 @@ def _train(run_cfg, run_dir: str, resuming: bool) -> None:
         for label, g in summary["final_eval_success_by_group"].items():
             print(f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}",
                   file=stream, flush=True)
-    if summary["stopped_by"]:  # checkpointed and resumable; not finished: exit as the signal would
+    if summary["stopped_by"] in ("SIGTERM", "SIGINT"):  # checkpointed and resumable: exit as the signal would
         import signal
 
         sys.exit(128 + int(getattr(signal, summary["stopped_by"])))

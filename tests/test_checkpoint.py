@@ -129,3 +129,26 @@ def test_restore_agent_reads_only_the_agent(tmp_path, save_buffer):
         ck.close()
     assert np.array_equal(np.asarray(agent["w"]), [0.0, 1.0, 2.0]) and float(agent["b"]["c"][1]) == 7.0
     assert np.array_equal(np.asarray(env_steps), [40, 40])
+
+
+def _damage(step_dir):
+    """Cut the largest file of a checkpoint in half (a crash or a full disk mid-copy)."""
+    files = [os.path.join(r, f) for r, _, fs in os.walk(step_dir) for f in fs]
+    big = max(files, key=os.path.getsize)
+    with open(big, "r+b") as f:
+        f.truncate(os.path.getsize(big) // 2)
+
+
+def test_resume_skips_a_damaged_checkpoint_and_fails_in_one_line_without_one(tmp_path, capsys):
+    cfg = build_config({**CFG, "checkpoint": {**CFG["checkpoint"], "keep": 3}})
+    d = str(tmp_path / "run")
+    run(cfg, d, stop_after_chunks=2)  # checkpoints after chunks 1 and 2
+    _damage(os.path.join(d, "checkpoints", "2"))
+    summary = run(cfg, d, resume=True)  # continues from chunk 1, then trains chunks 2 and 3
+    out = capsys.readouterr().out
+    assert "the checkpoint(s) after chunk 2 could not be read" in out and "continuing from the one after chunk 1" in out
+    assert summary["complete"] and [r["chunk"] for r in _records(d)] == [1, 2, 3]
+    for step in Checkpointer(d, cfg.checkpoint).mgr.all_steps():
+        _damage(os.path.join(d, "checkpoints", str(step)))
+    with pytest.raises(ValueError, match="resume: no checkpoint in .* can be read"):
+        run(cfg, d, resume=True)

@@ -20,6 +20,12 @@ import numpy as np
 import orbax.checkpoint as ocp
 
 from agents.config import CheckpointConfig
+from agents.errors import UsageError
+
+
+def _first_line(e: Exception) -> str:
+    lines = [l for l in str(e).splitlines() if l.strip()]
+    return f"{type(e).__name__}: {lines[0][:200]}" if lines else type(e).__name__
 
 
 def _saved_part(ts, save_buffer: bool):
@@ -71,23 +77,40 @@ class Checkpointer:
         part = _flat(_saved_part(ts, self.cfg.save_buffer))
         self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta)))
 
-    def restore(self, ts_template) -> Tuple[Any, Dict[str, Any]]:
-        """Restore the latest checkpoint into the structure of ``ts_template`` (arrays or ShapeDtypeStructs)."""
-        step = self.latest()
+    def restore(self, ts_template, warn=None) -> Tuple[Any, Dict[str, Any]]:
+        """Restore the newest intact checkpoint into the structure of ``ts_template`` (arrays or
+        ShapeDtypeStructs). A newer one that cannot be read (a truncated or damaged file) is skipped and
+        removed, with one line to ``warn``; UsageError if none can be read."""
         part = _saved_part(ts_template, self.cfg.save_buffer)
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _flat(part))
-        try:
-            out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract),
-                                                                  meta=ocp.args.JsonRestore()))
-        except ValueError as e:
-            if "structures do not match" not in str(e):
-                raise
-            raise self._layout_error(step, "resume: the checkpoint {} holds a training state with other fields",
-                                     "Resume it with the code it was written with, or start a new run. ", e) from e
-        state, meta = _unflat(part, dict(out.state)), out.meta
-        if not self.cfg.save_buffer:
-            state = ts_template.replace(**state)
-        return state, meta
+        steps = sorted(self.mgr.all_steps(), reverse=True)
+        skipped = []
+        for step in steps:
+            try:
+                out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract),
+                                                                      meta=ocp.args.JsonRestore()))
+            except ValueError as e:
+                if "structures do not match" in str(e):
+                    raise self._layout_error(step, "resume: the checkpoint {} holds a training state with other fields",
+                                             "Resume it with the code it was written with, or start a new run. ", e) from e
+                skipped.append((step, e))
+                continue
+            except Exception as e:  # noqa: BLE001 - orbax / TensorStore raise many kinds for a damaged file
+                skipped.append((step, e))
+                continue
+            if skipped:
+                for bad, _ in skipped:
+                    self.mgr.delete(bad)
+                names = ", ".join(f"chunk {b}" for b, _ in skipped)
+                (warn or print)(f"warning: the checkpoint(s) after {names} could not be read ({_first_line(skipped[0][1])}) "
+                                f"and were removed; continuing from the one after chunk {step}")
+            state, meta = _unflat(part, dict(out.state)), out.meta
+            if not self.cfg.save_buffer:
+                state = ts_template.replace(**state)
+            return state, meta
+        raise UsageError(f"resume: no checkpoint in {self.dir} can be read (tried chunks {', '.join(map(str, steps))}; "
+                         f"{_first_line(skipped[-1][1]) if skipped else 'none saved'}); start the run again in a new "
+                         f"directory")
 
     def restore_agent(self, ts_template) -> Tuple[Any, Any]:
         """(agent state, env_steps) of the latest checkpoint, read without the replay buffer and the

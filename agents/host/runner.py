@@ -212,21 +212,29 @@ def _prepare(cfg: Config, run_dir: str, resume: bool, stream) -> _Loop:
 
 
 def _compile_and_start(loop: _Loop, resume: bool):
-    """Init, compile prefill/chunk/evaluate at once, prefill, then restore the latest checkpoint
-    when resuming. Returns (train state, first chunk to run)."""
+    """Init, compile prefill/chunk/evaluate at once and prefill; when resuming, restore the newest intact
+    checkpoint instead (before compiling, where it holds the whole state). Returns (train state, first
+    chunk to run)."""
     p, cfg = loop.program, loop.cfg
     loop.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
     t0 = time.time()
     ts = p.init(p.seed_keys())
     # traced against init's state (prefill and chunk return a state of the same shapes and shardings),
     # evaluation too, so that neither the first chunk's rate nor its ETA holds a compile
-    compiled = compile_at_once({"prefill": p.prefill.lower(ts), "chunk": p.train_chunk.lower(ts),
-                                "evaluate": p.evaluate.lower(ts.agent, p.eval_keys(0))})
+    lowered = {"prefill": p.prefill.lower(ts), "chunk": p.train_chunk.lower(ts),
+               "evaluate": p.evaluate.lower(ts.agent, p.eval_keys(0))}
+    restored, saved = None, resume and loop.ckpt.latest() is not None
+    if saved and cfg.checkpoint.save_buffer:  # the whole state: read it before compiling, so a damaged
+        restored = loop.ckpt.restore(ts, warn=loop.say)  # checkpoint is found at once
+    compiled = compile_at_once(lowered)
     loop.chunk, loop.evaluate = compiled["chunk"], compiled["evaluate"]
-    ts = compiled["prefill"](ts)
+    if restored is None:
+        ts = compiled["prefill"](ts)
+        if saved:  # without the buffer: the agent goes into a freshly prefilled state
+            restored = loop.ckpt.restore(ts, warn=loop.say)
     start = 0
-    if resume and loop.ckpt.latest() is not None:
-        ts, meta = loop.ckpt.restore(ts)
+    if restored is not None:
+        ts, meta = restored
         start, loop.first, loop.wall_offset = int(meta["chunk"]), dict(meta["first"]), float(meta["wall_s"])
         loop.log.truncate(start)
         loop.say(f"resumed {loop.run_dir} from the checkpoint after chunk {start}")
