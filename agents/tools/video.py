@@ -123,7 +123,7 @@ def main(argv=None):
     p.add_argument("--width", type=int, default=320, help="tile width, px")
     p.add_argument("--height", type=int, default=240, help="tile height, px")
     p.add_argument("--camera", default="front", choices=list(_render.CAMERAS))
-    p.add_argument("--fps", type=int, default=25, help="frames per second (one frame per 0.04 s control step)")
+    p.add_argument("--fps", type=int, default=25, help="frames per second, one frame per control step (real time: 1 / the env's control period, 3 fps for the report physics' 0.32 s, 25 for the fast dynamics' 0.04 s)")
     a = p.parse_args(argv)
     if a.run_dir is None and a.policy is None:
         p.error("give a run directory or --policy FILE")
