@@ -51,16 +51,18 @@ def restore_agent(run_dir: str, cfg):
     return jax.tree.map(lambda x: x[0], agent), jnp.sum(env_steps, axis=0)
 
 
-def load_agent(run_dir: str):
-    """(Config, agent state with a leading seed axis, env steps per seed) of the latest checkpoint."""
+def load_agent(run_dir: str, seed_index: int | None = None):
+    """(Config, agent state with a leading seed axis, env steps per seed) of the latest checkpoint;
+    ``seed_index`` is checked against the run's seeds first, before anything is built or read."""
     cfg = load_run_config(run_dir)
+    if seed_index is not None:
+        check_seed_index(seed_index, cfg.train.num_seeds)
     return (cfg, *restore_agent(run_dir, cfg))
 
 
 def checkpoint_policy(run_dir: str, seed_index: int = 0):
     """(EnvConfig, deterministic policy(obs) -> action) of vmapped seed ``seed_index`` of a run."""
-    cfg, agent_state, _ = load_agent(run_dir)
-    check_seed_index(seed_index, cfg.train.num_seeds)
+    cfg, agent_state, _ = load_agent(run_dir, seed_index)
     agent = make_agent(cfg.agent)
     state = jax.tree.map(lambda x: x[seed_index], agent_state)
     key = jax.random.PRNGKey(0)

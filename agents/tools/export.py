@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from agents.host.policy import check_seed_index, export_policy, load_agent
+from agents.host.policy import export_policy, load_agent
 
 
 def main(argv=None):
@@ -20,8 +20,7 @@ def main(argv=None):
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed to export")
     p.add_argument("--out", default=None, help="output file (default <run dir>/policy_s<i>.msgpack)")
     a = p.parse_args(argv)
-    cfg, agent_state, _ = load_agent(a.run_dir)
-    check_seed_index(a.seed_index, cfg.train.num_seeds)
+    cfg, agent_state, _ = load_agent(a.run_dir, a.seed_index)
     out = a.out or f"{a.run_dir}/policy_s{a.seed_index}.msgpack"
     export_policy(agent_state, cfg.agent, out, a.seed_index)
     print(f"wrote {out}")
