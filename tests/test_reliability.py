@@ -467,8 +467,8 @@ def test_nonfinite_parameters_stop_the_run_and_keep_the_last_checkpoint(tmp_path
     import agents.host.runner as runner
 
     class Poisoned(Checkpointer):
-        def restore(self, template):
-            ts, meta = super().restore(template)
+        def restore(self, template, **kw):
+            ts, meta = super().restore(template, **kw)
             first = lambda x: x.at[(0,) * x.ndim].set(jnp.nan)  # noqa: E731
             leaves, tdef = jax.tree.flatten(ts.agent.critic_params)
             leaves[0] = first(leaves[0])

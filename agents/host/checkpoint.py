@@ -78,12 +78,13 @@ class Checkpointer:
         self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta)))
 
     def restore(self, ts_template, warn=None) -> Tuple[Any, Dict[str, Any]]:
-        """Restore the newest intact checkpoint into the structure of ``ts_template`` (arrays or
-        ShapeDtypeStructs). A newer one that cannot be read (a truncated or damaged file) is skipped and
+        """Restore the newest intact checkpoint (``latest()`` or older) into the structure of ``ts_template``
+        (arrays or ShapeDtypeStructs). A newer one that cannot be read (a truncated or damaged file) is skipped and
         removed, with one line to ``warn``; UsageError if none can be read."""
         part = _saved_part(ts_template, self.cfg.save_buffer)
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _flat(part))
-        steps = sorted(self.mgr.all_steps(), reverse=True)
+        newest = self.latest()
+        steps = sorted((t for t in self.mgr.all_steps() if newest is not None and t <= newest), reverse=True)
         skipped = []
         for step in steps:
             try:
