@@ -171,11 +171,12 @@ def _train(run_cfg, run_dir: str, resuming: bool) -> None:
         # At once, without the interpreter's teardown: with a compile cut short, XLA's threads can
         # crash it (agents.table2 saw exit -11 after this line), and there is nothing to save.
         os._exit(130)
+    by_signal = summary["stopped_by"] in ("SIGTERM", "SIGINT")  # checkpointed and resumable, not finished
     if summary["final_eval_success_mean"] is None:  # no chunk ran (e.g. nothing left to resume)
         print(f"done: nothing to train; summary in {run_dir}/summary.json", file=stream, flush=True)
         return
     print(
-        f"{'stopped' if summary['stopped_by'] in ('SIGTERM', 'SIGINT') else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
+        f"{'stopped' if by_signal else 'done'}: final eval success {summary['final_eval_success_mean']:.3f} "
         f"(+- {summary['final_eval_success_std']:.3f} over {summary['num_seeds']} seed(s)) "
         f"after {summary['env_steps']:,} env steps in {summary['wall_s']:.0f}s; summary in {run_dir}/summary.json",
         file=stream, flush=True,
@@ -184,7 +185,7 @@ def _train(run_cfg, run_dir: str, resuming: bool) -> None:
         for label, g in summary["final_eval_success_by_group"].items():
             print(f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}",
                   file=stream, flush=True)
-    if summary["stopped_by"] in ("SIGTERM", "SIGINT"):  # checkpointed and resumable: exit as the signal would
+    if by_signal:  # exit as the signal would
         import signal
 
         sys.exit(128 + int(getattr(signal, summary["stopped_by"])))

@@ -107,7 +107,6 @@ def episodes(env, policy, n: int, key) -> dict:
     and step-end speeds, as numpy arrays."""
     import jax
     import jax.numpy as jnp
-    from mujoco import mjx  # noqa: F401
 
     oq, ov = env._obj_qadr, env._obj_vadr
     k_reset, k_act = jax.random.split(key)

@@ -311,7 +311,7 @@ def _one_chunk(loop: _Loop, ts, i: int):
     return ts, rec
 
 
-def _learned(tc, streak: int, rec: Dict[str, Any]) -> int:
+def _success_streak(tc, streak: int, rec: Dict[str, Any]) -> int:
     """The number of evaluations in a row, this one included, at or above ``train.stop_at_success``."""
     if tc.stop_at_success is None:
         return 0
@@ -326,7 +326,7 @@ def _train_chunks(loop: _Loop, ts, start: int, stop_after: Optional[int], stoppe
     for i in range(start, loop.n_chunks):
         ts, rec = _one_chunk(loop, ts, i)
         last = i + 1
-        streak = _learned(loop.cfg.train, streak, rec)
+        streak = _success_streak(loop.cfg.train, streak, rec)
         learned = streak >= loop.cfg.train.stop_patience and last < loop.n_chunks
         stop = (stop_after is not None and last >= stop_after) or stopper.signum is not None or learned
         if loop.ckpt.should_save(last, last == loop.n_chunks or stop):
