@@ -6,11 +6,12 @@ the same bodies and joints, so a physics ``qpos`` and goal map 1:1 onto it:
     frames = render_frames(qpos (T, 14), goals (T, 3), width=480, height=360, camera="front")
     grid = render_tiled([(qpos_a, goals_a), (qpos_b, goals_b), ...], cols=2)
 
-OpenGL backend: MuJoCo picks its GL context from ``MUJOCO_GL`` when ``mujoco`` is first
-imported. Unless you set it yourself, this module sets ``MUJOCO_GL=egl`` where an NVIDIA GPU is
-visible (``/dev/nvidia0``) and ``osmesa`` (software, needs the ``libosmesa6`` system package)
-otherwise. If ``mujoco`` was imported before that choice could be made, the renderer's context
-class is switched to the chosen backend instead.
+OpenGL backend: MuJoCo makes its GL context from ``MUJOCO_GL`` when the first renderer is
+created. ``ensure_backend()`` (called by the first ``SceneRenderer`` and by ``agents.video`` before
+it compiles anything) tries each candidate in a short subprocess, which makes a real 8 x 8
+offscreen context and renders into it: the user's ``MUJOCO_GL`` alone if set, otherwise ``egl``
+(NVIDIA's driver, or Mesa's software EGL) then ``osmesa``. The first that works is used; if none
+does, ``RenderBackendError`` says in one line what each one reported and how to fix it.
 """
 
 from __future__ import annotations
@@ -18,35 +19,84 @@ from __future__ import annotations
 import os
 import sys
 
-_GL_BACKENDS = ("egl", "osmesa", "glfw", "glx")
+GL_CANDIDATES = ("egl", "osmesa")  # tried in this order when MUJOCO_GL is not set
+GL_FIX = ("install one: Debian/Ubuntu `apt-get install -y --no-install-recommends libegl1 libegl-mesa0` (EGL) "
+          "or `apt-get install -y --no-install-recommends libosmesa6` (OSMesa); on an NVIDIA host the driver's "
+          "EGL; or set MUJOCO_GL=glfw on a desktop with a display")
+_PROBE = (
+    "import mujoco\n"
+    "r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8)\n"
+    "r.render(); r.close(); print('ok')\n"
+)
 
 
-def default_gl_backend() -> str:
-    """``egl`` on a host with an NVIDIA device, else ``osmesa``."""
-    return "egl" if os.path.exists("/dev/nvidia0") else "osmesa"
+class RenderBackendError(RuntimeError):
+    """No OpenGL backend can make an offscreen context on this host."""
 
 
-def configure_gl() -> str:
-    """Choose the OpenGL backend (keeps a user-set ``MUJOCO_GL``); returns the backend name."""
-    backend = os.environ.get("MUJOCO_GL", "").lower().strip() or default_gl_backend()
-    os.environ["MUJOCO_GL"] = backend
-    if backend == "osmesa":
-        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
-    elif backend == "egl":
-        os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-    if "mujoco" in sys.modules:  # too late for MUJOCO_GL: swap the context class the renderer uses
-        from mujoco.rendering.classic import gl_context
-
-        if getattr(gl_context, "_MUJOCO_GL", None) != backend and backend in ("egl", "osmesa"):
-            if backend == "egl":
-                from mujoco.egl import GLContext
-            else:
-                from mujoco.osmesa import GLContext
-            gl_context.GLContext = GLContext
-    return backend
+def _platform_env(backend: str) -> dict:
+    """The environment variables that select ``backend`` for MuJoCo and PyOpenGL."""
+    env = {"MUJOCO_GL": backend}
+    if backend in ("egl", "osmesa"):
+        env["PYOPENGL_PLATFORM"] = backend
+    return env
 
 
-GL_BACKEND = configure_gl()
+def probe_backend(backend: str, timeout: float = 60.0, env: dict | None = None) -> str:
+    """'' if ``backend`` makes and renders an offscreen context here, else a one-line reason.
+
+    Runs in a fresh interpreter: PyOpenGL binds its platform once per process, so a failed try
+    would otherwise leave this process unable to try the next backend."""
+    import subprocess
+
+    full = dict(os.environ if env is None else env)
+    full.update(_platform_env(backend))
+    try:
+        p = subprocess.run([sys.executable, "-c", _PROBE], env=full, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return f"no context after {timeout:.0f} s"
+    if p.returncode == 0 and p.stdout.strip().endswith("ok"):
+        return ""
+    lines = [ln.strip() for ln in (p.stderr or p.stdout).splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit code {p.returncode}"
+
+
+def _use_backend(backend: str) -> None:
+    """Point MuJoCo (and PyOpenGL, if it has not loaded yet) at ``backend`` in this process."""
+    os.environ.update(_platform_env(backend))
+    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context")
+    if gl_context is not None and backend in ("egl", "osmesa"):  # MuJoCo already picked a context class
+        if backend == "egl":
+            from mujoco.egl import GLContext
+        else:
+            from mujoco.osmesa import GLContext
+        gl_context.GLContext = GLContext
+
+
+_CHOSEN: str | None = None
+
+
+def ensure_backend(candidates: tuple | None = None, probe=probe_backend) -> str:
+    """Choose a working OpenGL backend once per process and return its name (see the module docstring).
+
+    Raises ``RenderBackendError`` naming each backend tried, its error, and the fix."""
+    global _CHOSEN
+    if _CHOSEN is not None and candidates is None:
+        return _CHOSEN
+    user = os.environ.get("MUJOCO_GL", "").lower().strip()
+    if candidates is None:
+        candidates = (user,) if user else GL_CANDIDATES
+    tried = []
+    for backend in candidates:
+        why = probe(backend)
+        if not why:
+            _use_backend(backend)
+            _CHOSEN = backend
+            return backend
+        tried.append(f"MUJOCO_GL={backend}: {why}")
+    where = "the MUJOCO_GL you set does not work" if user and tuple(candidates) == (user,) else "no OpenGL backend works"
+    raise RenderBackendError(f"cannot render offscreen, {where} ({'; '.join(tried)}); {GL_FIX}")
+
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
@@ -77,6 +127,7 @@ class SceneRenderer:
                 f"{width}x{height} is not allowed; the offscreen buffer is "
                 f"{m.vis.global_.offwidth}x{m.vis.global_.offheight} (push_render.xml <global offwidth/offheight>)"
             )
+        ensure_backend()
         self.data = mujoco.MjData(m)
         self.renderer = mujoco.Renderer(m, height=height, width=width)
         self.width, self.height = width, height

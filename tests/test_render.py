@@ -1,4 +1,4 @@
-"""Offscreen rendering (mjx_push.render, OSMesa on the CPU) and video writing (agents.video)."""
+"""Offscreen rendering (mjx_push.render: EGL, else OSMesa) and video writing (agents.video)."""
 
 import os
 
@@ -12,23 +12,15 @@ import mujoco  # noqa: E402
 W, H = 160, 120
 
 
-def _can_render() -> str:
-    """'' if an offscreen GL context can be made, else why not."""
-    try:
-        r = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
-        r.close()
-        return ""
-    except Exception as e:  # missing libOSMesa / EGL
-        return f"{type(e).__name__}: {e}"
-
-
-_WHY = _can_render()
+try:
+    _BACKEND = render.ensure_backend()  # EGL, else OSMesa (or the MUJOCO_GL you set)
+    _WHY = ""
+except render.RenderBackendError as e:
+    _BACKEND, _WHY = "", str(e)
 if _WHY:
-    msg = (f"no offscreen OpenGL ({render.GL_BACKEND}): {_WHY}. On Debian/Ubuntu: apt-get install libosmesa6 "
-           "(CPU) or use MUJOCO_GL=egl on an NVIDIA host")
     if os.environ.get("MJX_PUSH_REQUIRE_RENDER") == "1":  # CI: a broken render stack must fail, not skip
-        raise RuntimeError(msg)
-    pytest.skip(msg, allow_module_level=True)
+        raise RuntimeError(_WHY)
+    pytest.skip(_WHY, allow_module_level=True)
 
 
 def _names(m, objtype, n):
@@ -51,8 +43,62 @@ def renderer(scene):
 
 
 def test_backend_chosen():
-    assert render.GL_BACKEND == os.environ["MUJOCO_GL"]
-    assert render.GL_BACKEND in ("egl", "osmesa", "glfw", "glx")
+    assert _BACKEND == os.environ["MUJOCO_GL"] == render.ensure_backend()
+    assert _BACKEND in ("egl", "osmesa", "glfw", "glx")
+
+
+def test_backend_falls_back_in_order(monkeypatch):
+    """The first candidate that works is used; the ones before it are only tried."""
+    monkeypatch.setattr(render, "_CHOSEN", None)
+    monkeypatch.setenv("MUJOCO_GL", "")
+    tried = []
+
+    def probe(b):
+        tried.append(b)
+        return "" if b == "second" else f"{b} is broken"
+
+    assert render.ensure_backend(("first", "second", "third"), probe=probe) == "second"
+    assert tried == ["first", "second"]
+    assert os.environ["MUJOCO_GL"] == "second"
+
+
+def test_no_backend_is_one_line_with_the_fix(monkeypatch):
+    monkeypatch.setattr(render, "_CHOSEN", None)
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    with pytest.raises(render.RenderBackendError) as e:
+        render.ensure_backend(probe=lambda b: f"ImportError: no {b} here")
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert "MUJOCO_GL=egl: ImportError: no egl here" in msg and "MUJOCO_GL=osmesa: ImportError: no osmesa here" in msg
+    assert "libosmesa6" in msg and "libegl-mesa0" in msg
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")  # a backend the user set is the only one tried
+    with pytest.raises(render.RenderBackendError, match="the MUJOCO_GL you set does not work"):
+        render.ensure_backend(probe=lambda b: "broken")
+
+
+_NO_EGL = {"__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/egl_vendor.json"}  # hides every EGL driver
+
+
+def test_probe_reports_a_broken_backend():
+    """A real probe (fresh interpreter) of EGL with every EGL driver hidden fails with a reason."""
+    why = render.probe_backend("egl", env={**os.environ, **_NO_EGL})
+    assert why and "\n" not in why
+
+
+def test_video_refuses_before_compiling_without_a_backend(tmp_path):
+    """agents.video on a host whose only backend is broken: one error line and exit 2, before it reads the
+    run (here not a run at all, which would be a different error) or compiles anything."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, **_NO_EGL, "MUJOCO_GL": "egl"}
+    p = subprocess.run([sys.executable, "-m", "agents.video", str(tmp_path), "--out", str(tmp_path / "v.mp4")],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: cannot render offscreen, the MUJOCO_GL you set"), p.stderr
+    assert "libosmesa6" in lines[0]
+    assert not (tmp_path / "v.mp4").exists()  # tmp_path is no run: the GL check came before reading it
 
 
 def test_render_model_matches_physics(scene):

@@ -7,7 +7,7 @@
 
 The episodes (PRNG seed ``--seed``, default 0) run on whatever JAX device exists, in one jitted
 scan that records the physics ``qpos`` and the goal at every control step; MuJoCo then renders
-them offscreen on the CPU side (``mjx_push.render``: EGL on NVIDIA hosts, OSMesa elsewhere).
+them offscreen on the CPU side (``mjx_push.render``: EGL, else OSMesa, checked before anything compiles).
 Each episode is one tile of the grid; a finished episode holds its last frame.
 """
 
@@ -16,8 +16,7 @@ from __future__ import annotations
 import argparse
 import os
 
-# The GL backend must be chosen before anything imports mujoco.
-from mjx_push import render as _render  # noqa: F401  (sets MUJOCO_GL)
+from mjx_push import render as _render
 from agents.errors import UsageError
 from agents.replay.loop import policy_input
 from mjx_push import xla_flags
@@ -131,6 +130,10 @@ def main(argv=None):
         p.error(f"--episodes={a.episodes} is not allowed; it must be >= 1")
     if not a.out.lower().endswith((".mp4", ".gif")):
         p.error(f"--out={a.out} is not allowed; use a .mp4 or .gif file name")
+    try:  # a host that cannot render says so now, not after the episodes compile
+        _render.ensure_backend()
+    except _render.RenderBackendError as e:
+        raise UsageError(str(e)) from None
     written = make_video(a.run_dir, a.out, a.episodes, a.seed, a.policy, a.seed_index, a.cols,
                          a.width, a.height, a.camera, a.fps, a.gif)
     print("wrote " + ", ".join(written))
