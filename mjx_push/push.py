@@ -303,6 +303,7 @@ class FrankaEnv:
 
         self.model = mjx.put_model(m, impl="jax")
         self._data0 = mjx.put_data(m, d, impl="jax")
+        self._physics = jax.jit(self._physics_impl)
 
     # ------------------------------------------------------------------ construction
     def _settled_data(self, m: mujoco.MjModel) -> mujoco.MjData:
@@ -427,7 +428,14 @@ class FrankaEnv:
         return target
 
     def physics(self, data):
-        """One control period of physics: ``n_substeps`` MJX steps with the data's mocap target and ctrl."""
+        """One control period of physics: ``n_substeps`` MJX steps with the data's mocap target and ctrl.
+
+        A ``jax.jit`` made once per env: JAX traces it once per input shape and reuses that trace in
+        every program that steps this env (prefill, training chunk, evaluation), instead of tracing
+        MJX's step again in each of them; XLA inlines it, so the compiled code is the same."""
+        return self._physics(data)
+
+    def _physics_impl(self, data):
         model = self.model
         return jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(model, d), data)
 

@@ -43,6 +43,13 @@ class Program(NamedTuple):
     prefill: Callable  # jitted, donating: TrainState -> TrainState
     train_chunk: Callable  # jitted, donating: TrainState -> (TrainState, metrics (S,))
     evaluate: Callable  # jitted: (agent states, eval keys (S, 2)) -> metrics (S,)
+    state_sharding: Any  # how init lays out every TrainState leaf on the devices
+
+    def state_shapes(self):
+        """ShapeDtypeStructs, shardings included, of ``init(seed_keys())``: what prefill, train_chunk and
+        evaluate take, so they can be traced and compiled while init itself compiles."""
+        return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=self.state_sharding),
+                            jax.eval_shape(self.init, self.seed_keys()))
 
     def seed_keys(self) -> jax.Array:
         return seed_keys(self.cfg.seed, self.cfg.train.num_seeds)
@@ -141,7 +148,8 @@ def build_program(cfg: Config, env=None) -> Program:
             init=jax.jit(lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg)),
             prefill=jax.jit(jax.vmap(trainer.prefill), donate_argnums=0),
             train_chunk=jax.jit(jax.vmap(trainer.train_chunk), donate_argnums=0),
-            evaluate=jax.jit(jax.vmap(trainer.evaluate)))
+            evaluate=jax.jit(jax.vmap(trainer.evaluate)),
+            state_sharding=jax.sharding.SingleDeviceSharding(devices[0]))
     agent = make_agent(cfg.agent, axis_name=AXIS)
     pt = make_parallel_train(cfg.train, env, agent, devices)
 
@@ -154,4 +162,5 @@ def build_program(cfg: Config, env=None) -> Program:
         init=jax.jit(lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh)),
         prefill=jax.jit(pt.prefill, donate_argnums=0),
         train_chunk=jax.jit(chunk, donate_argnums=0),
-        evaluate=jax.jit(lambda a, k: combine_metrics(pt.evaluate(a, k))))
+        evaluate=jax.jit(lambda a, k: combine_metrics(pt.evaluate(a, k))),
+        state_sharding=NamedSharding(pt.mesh, PartitionSpec(AXIS)))

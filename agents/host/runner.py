@@ -116,28 +116,33 @@ def matmul_precision(name: str):
     return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(name)
 
 
-def compile_at_once(lowered: Dict[str, Any]) -> Dict[str, Any]:
-    """``{name: lowered.compile()}``, the compiles running side by side in threads (XLA releases the
-    GIL while it compiles). Daemon threads, joined with a timeout, so that Ctrl-C still ends the
-    process at once; the first compile error is raised."""
-    out, errors = {}, []
+class Compiles:
+    """XLA compiles running side by side in daemon threads (XLA releases the GIL while it compiles), each
+    started as soon as its program is lowered, so that tracing the next program overlaps compiling the
+    last. ``wait()`` joins them with a timeout, so that Ctrl-C still ends the process at once, and raises
+    the first compile error."""
 
-    def work(name, low):
-        try:
-            out[name] = low.compile()
-        except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
-            errors.append(e)
+    def __init__(self):
+        self.out, self.errors, self.threads = {}, [], []
 
-    threads = [threading.Thread(target=work, args=item, daemon=True, name=f"compile-{item[0]}")
-               for item in lowered.items()]
-    for t in threads:
+    def submit(self, name: str, lowered) -> None:
+        def work():
+            try:
+                self.out[name] = lowered.compile()
+            except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
+                self.errors.append(e)
+
+        t = threading.Thread(target=work, daemon=True, name=f"compile-{name}")
         t.start()
-    for t in threads:
-        while t.is_alive():
-            t.join(0.1)
-    if errors:
-        raise errors[0]
-    return out
+        self.threads.append(t)
+
+    def wait(self) -> Dict[str, Any]:
+        for t in self.threads:
+            while t.is_alive():
+                t.join(0.1)
+        if self.errors:
+            raise self.errors[0]
+        return self.out
 
 
 def summarise(m: Dict[str, Any]) -> Dict[str, Any]:
@@ -218,18 +223,23 @@ def _compile_and_start(loop: _Loop, resume: bool):
     p, cfg = loop.program, loop.cfg
     loop.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
     t0 = time.time()
-    ts = p.init(p.seed_keys())
-    # traced against init's state (prefill and chunk return a state of the same shapes and shardings),
-    # evaluation too, so that neither the first chunk's rate nor its ETA holds a compile
-    lowered = {"prefill": p.prefill.lower(ts), "chunk": p.train_chunk.lower(ts),
-               "evaluate": p.evaluate.lower(ts.agent, p.eval_keys(0))}
+    # init compiles while the chunk, evaluation and prefill are traced against the state it will return
+    # (prefill and chunk return a state of the same shapes and shardings). The chunk, the longest
+    # compile, goes first; evaluation is compiled now too, so that neither the first chunk's rate nor
+    # its ETA holds a compile.
+    compiles, keys = Compiles(), p.seed_keys()
+    compiles.submit("init", p.init.lower(keys))
+    shapes = p.state_shapes()
+    compiles.submit("chunk", p.train_chunk.lower(shapes))
+    compiles.submit("evaluate", p.evaluate.lower(shapes.agent, p.eval_keys(0)))
+    compiles.submit("prefill", p.prefill.lower(shapes))
     restored, saved = None, resume and loop.ckpt.latest() is not None
-    if saved and cfg.checkpoint.save_buffer:  # the whole state: read it before compiling, so a damaged
-        restored = loop.ckpt.restore(ts, warn=loop.say)  # checkpoint is found at once
-    compiled = compile_at_once(lowered)
+    if saved and cfg.checkpoint.save_buffer:  # the whole state: read it before the compiles end, so a
+        restored = loop.ckpt.restore(shapes, warn=loop.say)  # damaged checkpoint is found at once
+    compiled = compiles.wait()
     loop.chunk, loop.evaluate = compiled["chunk"], compiled["evaluate"]
     if restored is None:
-        ts = compiled["prefill"](ts)
+        ts = compiled["prefill"](compiled["init"](keys))
         if saved:  # without the buffer: the agent goes into a freshly prefilled state
             restored = loop.ckpt.restore(ts, warn=loop.say)
     start = 0

@@ -159,7 +159,8 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
     # Evaluation: eval_episodes episodes of the deterministic policy; finished episodes stay frozen.
     def eval_start(key):
         n = cfg.eval_episodes
-        return jax.vmap(env.reset)(jax.random.split(key, n)), jnp.zeros((n,), bool), jnp.zeros((n,), bool)
+        start = jax.vmap(env.reset)(jax.random.split(key, n)), jnp.zeros((n,), bool), jnp.zeros((n,), bool)
+        return batched_like(start, key)
 
     def eval_step(agent_state, ev, key):
         state, done, success = ev
@@ -178,3 +179,19 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         return eval_metrics(ev)
 
     return Trainer(init, prefill, train_chunk, evaluate, update, venv, spec)
+
+
+def batched_like(tree, key: jax.Array):
+    """``tree`` unchanged in value, with every leaf depending on ``key``.
+
+    Under an outer ``vmap`` (over seeds) a leaf of a fresh reset that does not depend on the key (the
+    arm's neutral pose, zero velocities) is unbatched. A ``lax.scan`` whose carry starts like that
+    and ends batched makes JAX batch the scan body again until the batching settles, and each round
+    re-traces MJX's step: about 10 s of tracing per evaluation program on a CPU. Tying each leaf to
+    the key (adding a zero made from it) makes the carry batched from the start."""
+    zero = jnp.zeros((), jnp.int32) * jax.random.key_data(key).ravel()[0].astype(jnp.int32)
+
+    def tie(x):
+        return x | (zero != 0) if x.dtype == jnp.bool_ else x + zero.astype(x.dtype)
+
+    return jax.tree.map(tie, tree)
