@@ -217,8 +217,8 @@ def _prepare(cfg: Config, run_dir: str, resume: bool, stream) -> _Loop:
 
 
 def _compile_and_start(loop: _Loop, resume: bool):
-    """Init, compile prefill/chunk/evaluate at once and prefill; when resuming, restore the newest intact
-    checkpoint instead (before compiling, where it holds the whole state). Returns (train state, first
+    """Compile init, chunk, evaluate and prefill at once, then init and prefill; when resuming, restore the
+    newest intact checkpoint instead (before the compiles end, where it holds the whole state). Returns (train state, first
     chunk to run)."""
     p, cfg = loop.program, loop.cfg
     loop.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
