@@ -5,9 +5,9 @@ import os
 import numpy as np
 import pytest
 
-from mjx_push import render  # noqa: E402  (chooses MUJOCO_GL before mujoco makes a context)
+from mjx_push import render
 
-import mujoco  # noqa: E402
+import mujoco
 
 W, H = 160, 120
 
