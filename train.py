@@ -116,12 +116,13 @@ def main(cfg: DictConfig) -> None:
     # Hydra logs at INFO, which would print JAX's backend probing ("Unable to initialize backend
     # 'tpu' ... libtpu.so") on every run without a TPU; JAX's warnings still show.
     logging.getLogger("jax").setLevel(logging.WARNING)
-    from agents.host.program import resolve_devices
 
     resume = cfg.get("resume")
     hydra_dir = HydraConfig.get().runtime.output_dir
     try:
-        run_cfg, run_dir, resuming = _what_to_run(cfg, resume)
+        run_cfg, run_dir, resuming = _what_to_run(cfg, resume)  # settings checked before JAX is imported
+        from agents.host.program import resolve_devices
+
         resolve_devices(run_cfg)  # device count and divisibility, before any compile
     except ValueError as e:  # before any compile
         _remove_if_empty(hydra_dir)

@@ -9,9 +9,9 @@ _xla_flags.configure_on_import()  # before anything below imports JAX (the CPU f
 
 
 def _import_mjx_quietly() -> None:
-    """Import mujoco.mjx once, without the two lines it prints on every start when the optional
-    MuJoCo Warp backend is not installed ("Failed to import warp: ..."; the env uses MJX's JAX
-    implementation, which needs neither). Anything else it prints is passed on."""
+    """Import mujoco.mjx (the modules that use it call this first) without the two lines it prints on
+    every start when the optional MuJoCo Warp backend is not installed ("Failed to import warp: ...";
+    the env uses MJX's JAX implementation, which needs neither). Anything else it prints is passed on."""
     out = _io.StringIO()
     with _contextlib.redirect_stdout(out):
         import mujoco.mjx  # noqa: F401
@@ -20,11 +20,19 @@ def _import_mjx_quietly() -> None:
             print(line)
 
 
-_import_mjx_quietly()
+from mjx_push.config import EnvConfig  # noqa: E402  (no JAX: a config error is told before JAX loads)
 
-from mjx_push.config import EnvConfig
-from mjx_push.goals import compute_reward, goal_distance, is_success
-from mjx_push.types import EnvState
+# Imported on first use (PEP 562), so that `import mjx_push` and its config cost no JAX or MJX import:
+# train.py and the tools check their arguments in about a second.
+_LAZY = {"compute_reward": "goals", "goal_distance": "goals", "is_success": "goals", "EnvState": "types"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"mjx_push.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'mjx_push' has no attribute {name!r}")
 
 
 def make_env(cfg: EnvConfig):

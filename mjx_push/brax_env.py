@@ -14,7 +14,11 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from brax.envs.base import Env, State
+
+from mjx_push import _import_mjx_quietly
+
+_import_mjx_quietly()  # brax imports mujoco.mjx
+from brax.envs.base import Env, State  # noqa: E402
 
 
 class BraxPushEnv(Env):

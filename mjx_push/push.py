@@ -19,8 +19,11 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
+from mjx_push import _import_mjx_quietly
+
+_import_mjx_quietly()
+from mujoco import mjx  # noqa: E402
 
 from mjx_push.config import EnvConfig
 from mjx_push.goals import compute_reward, goal_distance, is_success

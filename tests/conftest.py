@@ -19,6 +19,8 @@ atexit.register(shutil.rmtree, SESSION_CACHE, ignore_errors=True)
 os.environ["MJX_PUSH_COMPILE_CACHE"] = SESSION_CACHE
 
 import dataclasses  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 from typing import Any, Callable  # noqa: E402
 
 import jax  # noqa: E402
@@ -31,6 +33,7 @@ from mjx_push.wrappers import VecEnv  # noqa: E402
 compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
 
 PUSH_VEC_ENVS = 4  # slots in the shared batched push env
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,3 +66,19 @@ def push_vec(push_env):
     """VecEnv over PUSH_VEC_ENVS push slots with jitted reset/step (auto-reset)."""
     vec = VecEnv(push_env, PUSH_VEC_ENVS)
     return Compiled(env=vec, reset=jax.jit(vec.reset), step=jax.jit(vec.step))
+
+
+def train_py(*args, timeout=900):
+    """``python train.py *args`` on the CPU, output captured."""
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    return subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def point_smoke_sweep(tmp_path_factory):
+    """``python train.py -m algo=ddpg,sac,tqc env=point preset=cpu_smoke``, run once per session: (the
+    finished process, its out_dir). Its programs go to the session's compilation cache, so the other
+    train.py runs with these settings (agents.table2's) start from the cache."""
+    out = tmp_path_factory.mktemp("point_smoke_sweep")
+    return train_py("-m", "algo=ddpg,sac,tqc", "env=point", "preset=cpu_smoke", f"out_dir={out}"), out

@@ -113,7 +113,7 @@ def test_slide_sizes_and_shapes_under_jit(slide):
     env = slide.env
     assert (env.observation_size, env.goal_size, env.action_size, env.episode_length) == (18, 3, 3, 50)
     s0 = slide.vreset(jax.random.PRNGKey(1))
-    s1 = slide.vstep(s0, jnp.full((N_SLOTS, 3), 0.3))
+    s1 = slide.vstep(s0, jnp.full((N_SLOTS, 3), 0.3, jnp.float32))  # float32 as every caller: no weak-typed recompile
     for s in (s0, s1):
         assert s.obs["observation"].shape == (N_SLOTS, 18) and s.obs["observation"].dtype == jnp.float32
         for k in ("achieved_goal", "desired_goal"):

@@ -14,13 +14,15 @@ SCRIPT = textwrap.dedent(
     os.environ["XLA_FLAGS"] = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
     from mjx_push import xla_flags; xla_flags.configure()
     import jax, jax.numpy as jnp, numpy as np
+    from agents.host import compile_cache
+    compile_cache.enable(os.environ.get("MJX_PUSH_COMPILE_CACHE"))  # the session's: the resume below reads it
     from jax.sharding import Mesh, PartitionSpec as P
     from agents.algos import Spec, Transition, make_agent
     from agents.algos.common import get_hparams
     from agents.config import AgentConfig, build as build_config
     from agents.host.program import build_program, seed_keys
     from agents.replay.loop import make_train
-    from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train
+    from agents.replay.parallel import AXIS, make_parallel_train
     from mjx_push import make_env
     assert len(jax.devices()) == 4
 
@@ -56,23 +58,25 @@ SCRIPT = textwrap.dedent(
                       learning_starts=80, eval_every=64, eval_episodes=8), "tensorboard": False}
     rc = build_config(rc_dict)
     env = make_env(rc.env)
-    pt = make_parallel_train(rc.train, env, make_agent(rc.agent, axis_name=AXIS))
-    ts = jax.jit(pt.prefill)(jax.jit(pt.init)(seed_keys(0, 2)))
-    chunk = jax.jit(pt.train_chunk)
+    # the runner's programs (section 3 runs them again, from the compilation cache)
+    rc4 = dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=4, total_env_steps=160 + 3 * 64))
+    program = build_program(rc4)
+    ts = program.prefill(program.init(program.seed_keys()))
     for _ in range(2):
-        ts, m = chunk(ts)
-    m = combine_metrics(m)
+        ts, m = program.train_chunk(ts)  # metrics combined over the devices
     single = make_train(rc.train, env, make_agent(rc.agent))
     s1 = jax.jit(jax.vmap(single.prefill))(jax.jit(jax.vmap(single.init))(seed_keys(0, 2)))
+    single_chunk = jax.jit(jax.vmap(single.train_chunk))
     for _ in range(2):
-        s1, m1 = jax.jit(jax.vmap(single.train_chunk))(s1)
+        s1, m1 = single_chunk(s1)
     assert np.array_equal(np.asarray(m["env_steps"]), np.asarray(m1["env_steps"])), (m["env_steps"], m1["env_steps"])
     assert np.array_equal(np.asarray(m["grad_steps"]), np.asarray(m1["grad_steps"]))
     leaves = jax.tree.leaves((ts.agent.actor_params, ts.agent.critic_params, ts.agent.normalizer, ts.agent.log_alpha))
     assert all(bool(jnp.all(l == l[0:1])) for l in leaves), "parameters diverged across devices"
     assert not bool(jnp.all(leaves[0][:, 0] == leaves[0][:, 1])), "seeds should differ"
     assert ts.env.obs["observation"].sharding.spec == P(AXIS)
-    ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))
+    pt = make_parallel_train(rc.train, env, make_agent(rc.agent, axis_name=AXIS))
+    ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))  # per device, before combining
     assert ev["eval_success"].shape == (4, 2)
     # swept values come out of the program's init sharded over the devices like every other leaf
     rcs = dataclasses.replace(build_config({**dict(rc_dict), "sweep": {"critic_lr": [1e-3, 5e-4]}}),
@@ -87,7 +91,6 @@ SCRIPT = textwrap.dedent(
     import tempfile
     from agents.host.runner import run
     d = tempfile.mkdtemp()
-    rc4 = dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=4, total_env_steps=160 + 3 * 64))
     first = run(rc4, d, stop_after_chunks=2)
     assert first["chunks"] == 2 and first["env_steps"] == 160 + 2 * 64, first
     done = run(rc4, d, resume=True)

@@ -385,7 +385,7 @@ def test_nonfinite_state_ends_only_that_slot_point(point_loop):
     cfg, trainer, chunk, ts = point_loop
     venv = trainer.venv
     step = jax.jit(venv.step)
-    action = jnp.full((4, 2), 0.1)
+    action = jnp.full((4, 2), 0.1, jnp.float32)
     bad_env = ts.env.replace(data=ts.env.data.at[2].set(jnp.nan))
     clean, out = step(ts.env, action), step(bad_env, action)
     assert np.asarray(out.info["nonfinite"]).tolist() == [False, False, True, False]

@@ -28,6 +28,9 @@ def test_table2_refuses_a_bad_override_once_before_starting_anything(tmp_path):
     assert not (tmp_path / "t2").exists()
 
 
+TABLE2_STEPS = 16000  # env steps of each run: with the programs cached, ~10 s of training each on 2 cores
+
+
 def _training(run_dir) -> bool:
     try:
         return any(l.startswith("[#") or l.startswith("[-") for l in open(os.path.join(run_dir, "train.log")))
@@ -65,13 +68,15 @@ def test_check_runs_refuses_other_settings_for_a_table_already_there(tmp_path):
         check_runs(["ddpg"], str(tmp_path), 5, ["train.num_envs=8"])
 
 
-def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command_finishes_them(tmp_path):
-    """Stopped by SIGHUP (the terminal closed), which the launcher handles as Ctrl-C and SIGTERM."""
+def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command_finishes_them(tmp_path,
+                                                                                                point_smoke_sweep):
+    """Stopped by SIGHUP (the terminal closed), which the launcher handles as Ctrl-C and SIGTERM. The runs have the
+    smoke sweep's programs (point_smoke_sweep puts them in the session's compilation cache), so both start
+    training within seconds of each other and a short run is still in training in both when the signal comes."""
     out = tmp_path / "t2"
     cmd = [sys.executable, "-m", "agents.table2", "--out", str(out), "--algos", "ddpg", "sac", "--seeds", "1",
-           "--poll", "1", "env=point", "preset=cpu_smoke", "train.num_envs=4", "train.total_env_steps=12000",
-           "train.updates_per_env_step=8", "train.batch_size=128",  # ~15 s of training each alone on 2 cores
-           "tensorboard=false", f"compile_cache={tmp_path / 'xla'}"]
+           "--poll", "1", "env=point", "preset=cpu_smoke", "train.num_envs=4", "train.update_unroll=1",
+           f"train.total_env_steps={TABLE2_STEPS}", "tensorboard=false"]
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
     p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 400
@@ -83,13 +88,13 @@ def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command
     assert "The same command continues them" in text
     for algo in ("ddpg", "sac"):
         s = json.load(open(out / algo / "summary.json"))
-        assert s["stopped_by"] == "SIGINT" and not s["complete"] and s["env_steps"] < 12000, (algo, s)
+        assert s["stopped_by"] == "SIGINT" and not s["complete"] and s["env_steps"] < TABLE2_STEPS, (algo, s)
         assert os.listdir(out / algo / "checkpoints")
     p = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     for algo in ("ddpg", "sac"):
         s = json.load(open(out / algo / "summary.json"))
-        assert s["complete"] and s["env_steps"] >= 12000 and s["algo"] == algo, (algo, s)
+        assert s["complete"] and s["env_steps"] >= TABLE2_STEPS and s["algo"] == algo, (algo, s)
         assert "resumed" in open(out / algo / "train.log").read()
     assert (out / "table2.png").exists()
     assert "| DDPG |" in p.stdout and "| SAC |" in p.stdout, p.stdout

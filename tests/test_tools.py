@@ -89,7 +89,7 @@ def test_plot_groups_a_sweep_by_its_values(tmp_path, stored):
 
 def test_wandb_offline_logging(tmp_path, monkeypatch):
     monkeypatch.setenv("WANDB_SILENT", "true")
-    cfg = build_config({**CFG, "train": {**CFG["train"], "num_seeds": 1, "total_env_steps": 120},
+    cfg = build_config({**CFG, "train": {**CFG["train"], "total_env_steps": 120},  # run_dir's programs, cached
                         "wandb": {"enabled": True, "mode": "offline", "project": "t"}})
     d = str(tmp_path / "w")
     run(cfg, d)

@@ -11,6 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from conftest import train_py
+
 from agents.algos import make_agent
 from agents.config import build as build_config
 from agents.host.program import seed_keys
@@ -114,10 +116,7 @@ def test_bad_config_names_the_key(override, key):
         build_config(d)
 
 
-def _train_py(*args, timeout=900):
-    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    return subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+_train_py = train_py
 
 
 def test_train_py_rejects_bad_value_before_compiling(tmp_path):
@@ -128,9 +127,9 @@ def test_train_py_rejects_bad_value_before_compiling(tmp_path):
     assert p.returncode != 0 and "ppo" in p.stderr
 
 
-def test_train_py_sweep_of_each_algo_writes_run_directories(tmp_path):
+def test_train_py_sweep_of_each_algo_writes_run_directories(point_smoke_sweep):
     """`python train.py -m algo=ddpg,sac,tqc` (a Hydra multirun: one process, three runs)."""
-    p = _train_py("-m", "algo=ddpg,sac,tqc", "env=point", "preset=cpu_smoke", f"out_dir={tmp_path}")
+    p, tmp_path = point_smoke_sweep
     assert p.returncode == 0, p.stdout + p.stderr
     (sweep,) = os.listdir(os.path.join(tmp_path, "multirun"))
     sweep = os.path.join(tmp_path, "multirun", sweep)
