@@ -1,24 +1,8 @@
 """mjx_push: goal-conditioned manipulation tasks on MJX, batched and jitted."""
 
-import contextlib as _contextlib
-import io as _io
-
 from mjx_push import xla_flags as _xla_flags
 
 _xla_flags.configure_on_import()  # before anything below imports JAX (the CPU flag, see xla_flags)
-
-
-def _import_mjx_quietly() -> None:
-    """Import mujoco.mjx (the modules that use it call this first) without the two lines it prints on
-    every start when the optional MuJoCo Warp backend is not installed ("Failed to import warp: ...";
-    the env uses MJX's JAX implementation, which needs neither). Anything else it prints is passed on."""
-    out = _io.StringIO()
-    with _contextlib.redirect_stdout(out):
-        import mujoco.mjx  # noqa: F401
-    for line in out.getvalue().splitlines():
-        if not line.startswith(("Failed to import warp:", "Failed to import mujoco_warp:")):
-            print(line)
-
 
 from mjx_push.config import EnvConfig  # noqa: E402  (no JAX: a config error is told before JAX loads)
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from mjx_push import _import_mjx_quietly
+from mjx_push.quiet_mjx import import_mjx_quietly
 
-_import_mjx_quietly()  # brax imports mujoco.mjx
+import_mjx_quietly()  # brax imports mujoco.mjx
 from brax.envs.base import Env, State  # noqa: E402
 
 

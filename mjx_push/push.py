@@ -20,9 +20,9 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from mjx_push import _import_mjx_quietly
+from mjx_push.quiet_mjx import import_mjx_quietly
 
-_import_mjx_quietly()
+import_mjx_quietly()
 from mujoco import mjx  # noqa: E402
 
 from mjx_push.config import EnvConfig
