@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import train_py
 
 from agents.replay import buffer as rb
 from agents.algos import make_agent
@@ -165,8 +166,7 @@ def test_sigkill_anywhere_and_mid_checkpoint_then_resume(tmp_path):
     assert n_logged >= stalled_step  # chunks past the last complete checkpoint were logged and must go
 
     # (3) resume again: it must ignore the half-written one and finish.
-    p = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *resume[:1], f"hydra.run.dir={tmp_path / 'hydra3'}"],
-                       cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=300)
+    p = train_py(*resume[:1], f"hydra.run.dir={tmp_path / 'hydra3'}", timeout=300)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     (tmp_path / "3.log").write_text(p.stdout + p.stderr)
     assert _resumed_from(tmp_path / "3.log") == max(after_2)
@@ -218,9 +218,7 @@ def test_sigterm_checkpoints_the_chunk_and_resume_finishes(tmp_path):
     assert "resume=" in log
     assert "SIGTERM received: finishing the chunk in progress" in log  # acknowledged, not silent
 
-    p = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), f"resume={run_dir}",
-                        f"hydra.run.dir={tmp_path / 'hydra2'}"], cwd=ROOT, env=_env(), capture_output=True,
-                       text=True, timeout=300)
+    p = train_py(f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'hydra2'}", timeout=300)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     assert f"from the checkpoint after chunk {n}" in p.stdout + p.stderr
     recs = _records(run_dir)
@@ -306,8 +304,7 @@ def test_base_config_is_valid():
 )
 def test_train_py_bad_config_exits_2_before_compiling(args, key, tmp_path):
     t0 = time.time()
-    p = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), "env=point", *args, f"out_dir={tmp_path}"],
-                       cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=300)
+    p = train_py("env=point", *args, f"out_dir={tmp_path}", timeout=300)
     assert p.returncode == 2, p.stdout + p.stderr
     assert key in p.stderr and "is not allowed" in p.stderr, p.stderr
     assert "run directory" not in p.stdout and "compile" not in p.stdout  # the runner never started

@@ -116,14 +116,11 @@ def test_bad_config_names_the_key(override, key):
         build_config(d)
 
 
-_train_py = train_py
-
-
 def test_train_py_rejects_bad_value_before_compiling(tmp_path):
-    p = _train_py("algo=sac", "train.batch_size=-1", f"out_dir={tmp_path}")
+    p = train_py("algo=sac", "train.batch_size=-1", f"out_dir={tmp_path}")
     assert p.returncode == 2, p.stderr
     assert "train.batch_size=-1" in p.stderr
-    p = _train_py("algo=ppo", f"out_dir={tmp_path}")
+    p = train_py("algo=ppo", f"out_dir={tmp_path}")
     assert p.returncode != 0 and "ppo" in p.stderr
 
 
@@ -149,7 +146,7 @@ def test_train_py_push_cpu_smoke(tmp_path):
     """The main job on FrankaPush itself, with the CPU smoke preset; its compiled programs go to the
     persistent compilation cache given (the training chunk among them)."""
     cache = tmp_path / "xla_cache"
-    p = _train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path / 'runs'}", f"compile_cache={cache}")
+    p = train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path / 'runs'}", f"compile_cache={cache}")
     assert p.returncode == 0, p.stdout + p.stderr
     assert any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), os.listdir(cache)
     assert "Unable to initialize backend" not in p.stdout + p.stderr  # JAX's INFO lines stay out
@@ -181,22 +178,22 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
     holds a run with the same settings, and refuses other settings."""
     d = str(tmp_path / "run")
     base = ["env=point", "preset=cpu_smoke", f"hydra.run.dir={d}", "tensorboard=false"]
-    p = _train_py(*base, "resume=auto")  # nothing there yet: a new run
+    p = train_py(*base, "resume=auto")  # nothing there yet: a new run
     assert p.returncode == 0, p.stdout + p.stderr
     assert "resumed" not in p.stdout and json.load(open(os.path.join(d, "summary.json")))["complete"]
     metrics = open(os.path.join(d, "metrics.jsonl")).read()
     ckpts = sorted(os.listdir(os.path.join(d, "checkpoints")))
 
-    p = _train_py(*base)  # a plain new run there: refused before anything is written
+    p = train_py(*base)  # a plain new run there: refused before anything is written
     assert p.returncode == 2, p.stdout + p.stderr
     assert "already holds a run" in p.stderr and f"resume={d}" in p.stderr
-    p = _train_py(*base, "resume=auto", "agent.actor_lr=0.01")  # other settings: refused, naming them
+    p = train_py(*base, "resume=auto", "agent.actor_lr=0.01")  # other settings: refused, naming them
     assert p.returncode == 2, p.stdout + p.stderr
     assert "agent.actor_lr: stored 0.001, given 0.01" in p.stderr
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
     assert sorted(os.listdir(os.path.join(d, "checkpoints"))) == ckpts
 
-    p = _train_py(*base, "resume=auto")  # same settings, a finished run: nothing to train, nothing compiled
+    p = train_py(*base, "resume=auto")  # same settings, a finished run: nothing to train, nothing compiled
     assert p.returncode == 0, p.stdout + p.stderr
     assert "is already complete; nothing to train" in p.stdout and "compil" not in p.stdout
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
@@ -205,10 +202,10 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
     # silently ignored); settings equal to the stored ones are fine. Hydra's own time-stamped
     # directory under out_dir is removed, since the run's records go to <dir>.
     out = str(tmp_path / "out")
-    p = _train_py(f"resume={d}", "train.total_env_steps=2000", f"out_dir={out}")
+    p = train_py(f"resume={d}", "train.total_env_steps=2000", f"out_dir={out}")
     assert p.returncode == 2, p.stdout + p.stderr
     assert "train.total_env_steps: stored 800, given 2000" in p.stderr and "drop them" in p.stderr
-    p = _train_py(f"resume={d}", "env=point", "train.total_env_steps=800", f"out_dir={out}")
+    p = train_py(f"resume={d}", "env=point", "train.total_env_steps=800", f"out_dir={out}")
     assert p.returncode == 0 and "already complete" in p.stdout, p.stdout + p.stderr
     assert not os.path.exists(out) or os.listdir(out) == [], os.listdir(out)
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
@@ -217,7 +214,7 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
 def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
     """The cluster path of README: `-m hydra/launcher=submitit_slurm resume=auto ...`, here through
     submitit's local launcher (the same plugin and job pickling, without a SLURM scheduler)."""
-    p = _train_py("-m", "hydra/launcher=submitit_local", "env=point", "preset=cpu_smoke", "seed=0,1",
+    p = train_py("-m", "hydra/launcher=submitit_local", "env=point", "preset=cpu_smoke", "seed=0,1",
                   "resume=auto", "tensorboard=false", f"out_dir={tmp_path}")
     assert p.returncode == 0, p.stdout + p.stderr
     (sweep,) = os.listdir(os.path.join(tmp_path, "multirun"))
@@ -304,9 +301,9 @@ def test_integral_floats_are_accepted_for_integer_settings():
 
 
 def test_train_py_misspelled_key_exits_2_without_a_run_directory(tmp_path):
-    p = _train_py("train.num_env=4", f"out_dir={tmp_path}")
+    p = train_py("train.num_env=4", f"out_dir={tmp_path}")
     assert p.returncode == 2 and "did you mean train.num_envs" in p.stderr, p.stdout + p.stderr
-    p = _train_py("train.batch_size=-1", f"out_dir={tmp_path}")  # a bad value, found after Hydra made the dir
+    p = train_py("train.batch_size=-1", f"out_dir={tmp_path}")  # a bad value, found after Hydra made the dir
     assert p.returncode == 2 and "train.batch_size" in p.stderr, p.stdout + p.stderr
     assert os.listdir(tmp_path) == []
 
@@ -340,7 +337,7 @@ def test_a_second_process_is_refused_a_run_directory_in_use(tmp_path):
 
     run_dir = tmp_path / "run"
     with run_lock.held(str(run_dir)):
-        p = _train_py("env=point", "preset=cpu_smoke", f"hydra.run.dir={run_dir}", "resume=auto")
+        p = train_py("env=point", "preset=cpu_smoke", f"hydra.run.dir={run_dir}", "resume=auto")
     assert p.returncode == 2, p.stdout + p.stderr
     assert f"error: {run_dir} is in use: another process (pid {os.getpid()}) is training that run" in p.stderr
     assert not (run_dir / "config.json").exists()  # nothing of a run written (Hydra's own train.log aside)
