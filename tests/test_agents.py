@@ -13,6 +13,7 @@ import pytest
 from agents.algos import Spec, Transition, common, ddpg, make_agent, normalizer, sac, tqc
 from agents.config import AgentConfig, target_entropy
 from agents.algos.networks import sample_tanh_gaussian, tanh_gaussian_log_prob
+from conftest import jit_quick
 
 ALGOS = ("ddpg", "sac", "tqc")
 SPEC = Spec(obs_size=6, action_size=2)
@@ -50,9 +51,9 @@ class Compiled:
             self.traces += 1
             return self.agent.update(state, batch, key)
 
-        self.update = jax.jit(counted_update)
-        self.act = jax.jit(self.agent.act)
-        self.init = jax.jit(lambda k: self.agent.init(k, SPEC))
+        self.update = jit_quick(counted_update)
+        self.act = jit_quick(self.agent.act)
+        self.init = jit_quick(lambda k: self.agent.init(k, SPEC))
         self.state0 = self.init(jax.random.key(0))
 
 
@@ -279,13 +280,13 @@ def test_vmap_over_seeds(compiled):
         pytest.skip("SAC shares the update skeleton with TQC (agents.algos.common); vmap compiles are slow on CPU")
     agent = compiled.agent
     keys = jax.random.split(jax.random.key(7), 3)
-    states = jax.jit(jax.vmap(compiled.init))(keys)
+    states = jit_quick(jax.vmap(lambda k: agent.init(k, SPEC)))(keys)
     assert states.step.shape == (3,)
     leaf = max(jax.tree.leaves(states.actor_params), key=lambda x: x.ndim)  # a kernel
     assert leaf.shape[0] == 3 and not np.allclose(leaf[0], leaf[1])
     batch = make_batch()
     upd_keys = jax.random.split(jax.random.key(8), 3)
-    new, metrics = jax.jit(jax.vmap(agent.update, in_axes=(0, None, 0)))(states, batch, upd_keys)
+    new, metrics = jit_quick(jax.vmap(agent.update, in_axes=(0, None, 0)))(states, batch, upd_keys)
     assert metrics["critic_loss"].shape == (3,)
     single, m0 = compiled.update(jax.tree.map(lambda x: x[0], states), batch, upd_keys[0])
     np.testing.assert_allclose(metrics["critic_loss"][0], m0["critic_loss"], rtol=1e-4, atol=1e-6)
@@ -307,8 +308,8 @@ def test_critic_loss_decreases_on_fixed_batch(compiled):
 def test_policy_delay_and_no_normalization():
     cfg = tiny_cfg("sac", policy_delay=2, normalize_obs=False)
     agent = make_agent(cfg)
-    update = jax.jit(agent.update)
-    s0 = jax.jit(lambda k: agent.init(k, SPEC))(jax.random.key(0))
+    update = jit_quick(agent.update)
+    s0 = jit_quick(lambda k: agent.init(k, SPEC))(jax.random.key(0))
     s1, _ = update(s0, make_batch(), jax.random.key(1))  # step 0: actor and alpha move
     s2, _ = update(s1, make_batch(), jax.random.key(2))  # step 1: only the critic moves
     changed = lambda a, b: not jax.tree.all(jax.tree.map(lambda x, y: bool(jnp.array_equal(x, y)), a, b))

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from conftest import all_finite
+from conftest import all_finite, jit_quick
 
 import mjx_push
 from mjx_push import push as push_mod
@@ -325,7 +325,7 @@ def test_brax_adapter_steps_under_jit(push_env):
     benv = BraxPushEnv(push_env)
     assert (benv.observation_size, benv.action_size, benv.backend) == (21, 3, "mjx")
     env = training.wrap(benv, episode_length=2)  # EpisodeWrapper + VmapWrapper + AutoResetWrapper
-    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    reset, step = jit_quick(env.reset), jit_quick(env.step)
     s = reset(jax.random.split(jax.random.PRNGKey(0), 2))
     assert s.obs.shape == (2, 21)
     first = np.asarray(s.obs)

@@ -14,6 +14,7 @@ from mjx_push import push as push_mod
 from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
 from _scripted import goal_line_frame
+from conftest import jit_quick
 
 N_SLOTS = 4
 
@@ -24,8 +25,8 @@ class _Compiled:
     def __init__(self, env, n=N_SLOTS):
         self.env = env
         self.vec = VecEnv(env, n)
-        self.vreset = jax.jit(self.vec.reset)
-        self.vstep = jax.jit(self.vec.step)
+        self.vreset = jit_quick(self.vec.reset)
+        self.vstep = jit_quick(self.vec.step)
 
 
 @pytest.fixture(scope="module")

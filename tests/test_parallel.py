@@ -25,6 +25,7 @@ SCRIPT = textwrap.dedent(
     from agents.replay.parallel import AXIS, make_parallel_train
     from mjx_push import make_env
     assert len(jax.devices()) == 4
+    Q = {"xla_backend_optimization_level": 0}  # the script's own programs (conftest.QUICK_COMPILE)
 
     # 1. one DDPG update on a global batch split over 4 devices == the same update on one device
     cfg = AgentConfig(algo="ddpg", hidden_sizes=(16, 16))
@@ -44,7 +45,8 @@ SCRIPT = textwrap.dedent(
         for _ in range(3):
             s, _ = dp.update(s, b, jax.random.PRNGKey(2))
         return s
-    f = jax.jit(jax.shard_map(three, mesh=mesh, in_specs=(P(), P(AXIS)), out_specs=P(), check_vma=False))
+    f = jax.jit(jax.shard_map(three, mesh=mesh, in_specs=(P(), P(AXIS)), out_specs=P(), check_vma=False),
+                compiler_options=Q)
     got = f(state, batch)
     for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(got)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=2e-5, atol=1e-6)
@@ -65,8 +67,9 @@ SCRIPT = textwrap.dedent(
     for _ in range(2):
         ts, m = program.train_chunk(ts)  # metrics combined over the devices
     single = make_train(rc.train, env, make_agent(rc.agent))
-    s1 = jax.jit(jax.vmap(single.prefill))(jax.jit(jax.vmap(single.init))(seed_keys(0, 2)))
-    single_chunk = jax.jit(jax.vmap(single.train_chunk))
+    s0 = jax.jit(jax.vmap(single.init), compiler_options=Q)(seed_keys(0, 2))
+    s1 = jax.jit(jax.vmap(single.prefill), compiler_options=Q)(s0)
+    single_chunk = jax.jit(jax.vmap(single.train_chunk), compiler_options=Q)
     for _ in range(2):
         s1, m1 = single_chunk(s1)
     assert np.array_equal(np.asarray(m["env_steps"]), np.asarray(m1["env_steps"])), (m["env_steps"], m1["env_steps"])
@@ -76,7 +79,7 @@ SCRIPT = textwrap.dedent(
     assert not bool(jnp.all(leaves[0][:, 0] == leaves[0][:, 1])), "seeds should differ"
     assert ts.env.obs["observation"].sharding.spec == P(AXIS)
     pt = make_parallel_train(rc.train, env, make_agent(rc.agent, axis_name=AXIS))
-    ev = jax.jit(pt.evaluate)(ts.agent, seed_keys(5, 2))  # per device, before combining
+    ev = jax.jit(pt.evaluate, compiler_options=Q)(ts.agent, seed_keys(5, 2))  # per device, before combining
     assert ev["eval_success"].shape == (4, 2)
     # swept values come out of the program's init sharded over the devices like every other leaf
     rcs = dataclasses.replace(build_config({**dict(rc_dict), "sweep": {"critic_lr": [1e-3, 5e-4]}}),

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import all_finite, train_py
+from conftest import all_finite, jit_quick, train_py
 
 from agents.replay import buffer as rb
 from agents.algos import make_agent
@@ -318,7 +318,7 @@ def test_buffer_estimate_equals_allocated_bytes():
     buf = rb.init(cfg.train.buffer_size, cfg.train.num_envs, env.episode_length, env.observation_size,
                   env.goal_size, env.action_size)
     assert est["buffer"] == sum(x.nbytes for x in jax.tree.leaves(buf))
-    ts = jax.jit(trainer.init)(jax.random.PRNGKey(0))
+    ts = jit_quick(trainer.init)(jax.random.PRNGKey(0))
     assert est["agent_state"] == sum(x.nbytes for x in jax.tree.leaves(ts.agent))
     assert est["env_state"] == sum(x.nbytes for x in jax.tree.leaves(jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 4))))
     assert est["total"] == 2 * est["per_seed"] and est["per_seed"] > est["buffer"] + est["agent_state"]
@@ -368,14 +368,14 @@ def point_loop():
     cfg = _cfg(train={"num_envs": 4})
     env, agent = make_env(cfg.env), make_agent(cfg.agent)
     trainer = make_train(cfg.train, env, agent)
-    ts = jax.jit(trainer.prefill)(jax.jit(trainer.init)(jax.random.PRNGKey(1)))
-    return cfg, trainer, jax.jit(trainer.train_chunk), ts
+    ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(1)))
+    return cfg, trainer, jit_quick(trainer.train_chunk), ts
 
 
 def test_nonfinite_state_ends_only_that_slot_point(point_loop):
     cfg, trainer, chunk, ts = point_loop
     venv = trainer.venv
-    step = jax.jit(venv.step)
+    step = jit_quick(venv.step)
     action = jnp.full((4, 2), 0.1, jnp.float32)
     bad_env = ts.env.replace(data=ts.env.data.at[2].set(jnp.nan))
     clean, out = step(ts.env, action), step(bad_env, action)

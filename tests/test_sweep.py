@@ -14,6 +14,7 @@ from agents.config import build as build_config
 from agents.host.settings import load_run_config
 from agents.host.runner import run
 from agents.config import HPARAMS, AgentConfig, sweep_groups, swept
+from conftest import jit_quick
 
 POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
 POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
@@ -78,7 +79,7 @@ def test_traced_learning_rate_is_used_per_seed(algo):
     k = jax.random.split(jax.random.PRNGKey(1), 4)
     batch = Transition(obs=jax.random.normal(k[0], (32, 6)), action=jax.random.uniform(k[1], (32, 2), minval=-1),
                        reward=-jnp.ones((32,)), next_obs=jax.random.normal(k[2], (32, 6)), discount=jnp.ones((32,)))
-    new, _ = jax.jit(jax.vmap(agent.update, in_axes=(0, None, None)))(states, batch, k[3])
+    new, _ = jit_quick(jax.vmap(agent.update, in_axes=(0, None, None)))(states, batch, k[3])
     def moved(new_tree, old_tree):
         return [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
                     zip(jax.tree.leaves(new_tree), jax.tree.leaves(old_tree))) for i in range(3)]
@@ -126,7 +127,7 @@ def test_sac_tqc_action_noise_is_traced_off_by_default_and_clipped(algo):
                  .hparams["exploration_noise"]) == pytest.approx(0.2)  # DDPG default (Table 1)
     obs, key = jax.random.normal(jax.random.PRNGKey(1), (256, 6)), jax.random.PRNGKey(2)
     noisy = state.replace(hparams={**state.hparams, "exploration_noise": jnp.float32(0.5)})
-    act = jax.jit(agent.act)
+    act = jit_quick(agent.act)
     a0, a1 = act(state, obs, key, False), act(noisy, obs, key, False)
     assert float(jnp.max(jnp.abs(a1))) <= 1.0
     d = np.asarray(a1 - a0)

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import train_py
+from conftest import jit_quick, train_py
 
 from agents.algos import make_agent
 from agents.config import build as build_config
@@ -64,8 +64,8 @@ def test_chunk_compiles_once_and_key_advances():
         traces.append(1)
         return trainer.train_chunk(ts)
 
-    chunk = jax.jit(counted, donate_argnums=0)
-    ts = jax.jit(trainer.prefill)(jax.jit(trainer.init)(jax.random.PRNGKey(0)))
+    chunk = jit_quick(counted, donate_argnums=0)
+    ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(0)))
     keys, steps = [], []
     for _ in range(3):
         keys.append(np.asarray(ts.key))
@@ -85,8 +85,8 @@ def test_vmapped_seeds_equal_separate_runs_and_differ():
         return m["critic_loss"]
 
     keys = seed_keys(3, 2)
-    vm = np.asarray(jax.jit(jax.vmap(one))(keys))
-    single = np.array([jax.jit(one)(keys[i]) for i in range(2)])
+    vm = np.asarray(jit_quick(jax.vmap(one))(keys))
+    single = np.array([jit_quick(one)(keys[i]) for i in range(2)])
     np.testing.assert_allclose(vm, single, rtol=1e-4, atol=1e-6)
     assert vm[0] != vm[1]
 
