@@ -40,19 +40,19 @@ from mjx_push.wrappers import VecEnv  # noqa: E402
 compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
 
 PUSH_VEC_ENVS = 4  # slots in the shared batched push env
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # A program a test jits itself and runs for only a few steps compiles at LLVM optimisation level 0:
 # XLA's CPU compile of an MJX step then takes about 40 % less time (9.6 s instead of 15.6 s for a
-# batch-2 push reset and step) and the results agree to rounding. Programs that run many steps (the
-# scripted episodes on push_vec) and the product's own programs (agents.host.compile_options) keep
-# their levels.
+# batch-2 push reset and step) and the results agree to rounding (the cube's position after 10
+# random push steps to 6e-9 m). Programs that run many steps (the scripted episodes on push_vec)
+# and the product's own programs (agents.host.compile_options) keep their levels.
 QUICK_COMPILE = {"xla_backend_optimization_level": 0}
 
 
 def jit_quick(fn, **kw):
     """``jax.jit(fn, **kw)`` compiled at LLVM level 0: for a test's own short-running program."""
     return jax.jit(fn, compiler_options=QUICK_COMPILE, **kw)
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @dataclasses.dataclass(frozen=True)
