@@ -152,3 +152,19 @@ def test_resume_skips_a_damaged_checkpoint_and_fails_in_one_line_without_one(tmp
         _damage(os.path.join(d, "checkpoints", str(step)))
     with pytest.raises(ValueError, match="resume: no checkpoint in .* can be read"):
         run(cfg, d, resume=True)
+
+
+def test_state_template_is_the_state_after_prefill_and_chunks():
+    """A checkpoint's template is built from init's shapes alone: prefill and the chunk must keep them (with a
+    sweep, whose values init's state carries per seed)."""
+    from agents.host.program import build_program, state_template
+
+    cfg = build_config({**CFG, "sweep": {"critic_lr": [1e-3, 5e-4]}})
+    program = build_program(cfg)
+    after = jax.eval_shape(program.prefill, program.state_shapes())
+    after_chunk, _ = jax.eval_shape(program.train_chunk, after)
+    template = state_template(cfg)
+    for other in (after, after_chunk):
+        assert jax.tree.structure(template) == jax.tree.structure(other)
+        assert [(t.shape, t.dtype) for t in jax.tree.leaves(template)] == \
+            [(o.shape, o.dtype) for o in jax.tree.leaves(other)]

@@ -122,15 +122,18 @@ def _by_device(ts, mesh):
 
 def state_template(cfg: Config, trainer: Trainer | None = None):
     """ShapeDtypeStructs of a run's TrainState after prefill, on this machine's first device, built
-    without the devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run."""
+    without the devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run.
+
+    Prefill and the training chunk map a TrainState to one of the same shapes (a scan's carry), so
+    init's shapes are every checkpoint's: only init is traced, not the env step."""
     d = cfg.train.num_devices
     if d == 0:
         raise ValueError("train.num_devices=0 is not allowed here: the state's layout needs the device count the "
                          "run trained with (runs store it in config.json)")
     if trainer is None or d != 1:
         trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent, AXIS if d > 1 else None))
-    shapes = jax.eval_shape(lambda k: jax.vmap(trainer.prefill)(apply_sweep(jax.vmap(trainer.init)(k), cfg)),
-                            seed_keys(cfg.seed, cfg.train.num_seeds))
+    keys = seed_keys(cfg.seed, cfg.train.num_seeds)
+    shapes = jax.eval_shape(lambda k: apply_sweep(jax.vmap(trainer.init)(k), cfg), keys)
     dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
     lead = () if d == 1 else (d,)
     return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
