@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import mjx_push  # noqa: E402
-from agents.host import compile_cache  # noqa: E402
+from agents.host import compile_cache, compile_options  # noqa: E402
 from mjx_push.wrappers import VecEnv  # noqa: E402
 
 compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
@@ -47,7 +47,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # batch-2 push reset and step) and the results agree to rounding (the cube's position after 10
 # random push steps to 6e-9 m). Programs that run many steps (the scripted episodes on push_vec)
 # and the product's own programs (agents.host.compile_options) keep their levels.
-QUICK_COMPILE = {"xla_backend_optimization_level": 0}
+QUICK_COMPILE = {compile_options.OPTION: 0}
 
 
 def jit_quick(fn, **kw):

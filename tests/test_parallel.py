@@ -25,7 +25,8 @@ SCRIPT = textwrap.dedent(
     from agents.replay.parallel import AXIS, make_parallel_train
     from mjx_push import make_env
     assert len(jax.devices()) == 4
-    Q = {"xla_backend_optimization_level": 0}  # the script's own programs (conftest.QUICK_COMPILE)
+    from agents.host.compile_options import OPTION
+    Q = {OPTION: 0}  # the script's own programs (conftest.QUICK_COMPILE)
 
     # 1. one DDPG update on a global batch split over 4 devices == the same update on one device
     cfg = AgentConfig(algo="ddpg", hidden_sizes=(16, 16))

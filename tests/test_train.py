@@ -176,10 +176,9 @@ def test_cpu_programs_compile_at_their_optimisation_levels(monkeypatch):
     """On the CPU, init compiles at LLVM level 0 and the chunk at level 1 (agents.host.compile_options),
     prefill and evaluate at XLA's default; other platforms, and a level the user put into XLA_FLAGS, keep
     XLA's own. The program's jits carry the options into the runner's lower().compile()."""
-    from agents.host.compile_options import compiler_options
+    from agents.host.compile_options import OPTION as level, compiler_options
     from agents.host.program import build_program
 
-    level = "xla_backend_optimization_level"
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
     cfg = _point_cfg("ddpg", num_envs=4, eval_every=16, batch_size=16, buffer_size=800, learning_starts=16)
     p = build_program(cfg)
