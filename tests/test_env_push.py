@@ -226,8 +226,7 @@ def test_auto_reset_and_no_nan_over_random_rollout(push_vec):
         key, k = jax.random.split(key)
         prev = s
         s = push_vec.step(s, jax.random.uniform(k, (n, 3), minval=-1, maxval=1))
-        for leaf in jax.tree.leaves((s.obs, s.info["final_obs"], s.reward)):
-            assert np.all(np.isfinite(np.asarray(leaf)))
+        assert all_finite((s.obs, s.info["final_obs"], s.reward))
         assert not np.any(np.asarray(s.info["nonfinite"]))
         ended = np.asarray(s.terminated | s.truncated)
         if t == push_vec.env.episode_length - 1:
@@ -264,9 +263,7 @@ def test_nonfinite_physics_is_caught(push_reset, push_step):
     assert bool(out.terminated) and bool(out.info["nonfinite"])
     assert float(out.reward) == 0.0 and float(out.metrics["nonfinite"]) == 1.0
     assert not bool(out.truncated)
-    for leaf in jax.tree.leaves(out.obs):
-        assert np.all(np.isfinite(np.asarray(leaf)))
-    assert np.all(np.isfinite(np.asarray(out.data.qpos)))
+    assert all_finite(out.obs) and all_finite(out.data.qpos)
     # a healthy step reports no fault
     ok = push_step(s, jnp.array([0.5, 0.0, 0.0]))
     assert not bool(ok.info["nonfinite"]) and float(ok.metrics["nonfinite"]) == 0.0
