@@ -9,8 +9,9 @@ compile time, and it buys that code nothing measurable at level 1 instead of XLA
 - ``train_chunk`` compiles at level 1: 8 s of CPU instead of 23 s (point smoke), 40 s instead of
   52 s (push smoke), and it runs as fast (``preset=cpu``'s push chunk: 10.66 s at level 1, 10.65 s
   at level 2);
-- ``prefill`` and ``evaluate`` keep the default: they are mostly MJX, whose compile time does not
-  depend on the level, and prefill at level 0 would run 5 times slower.
+- ``prefill`` and ``evaluate`` keep the default: they are mostly MJX, whose compile level 1 does not
+  shorten, and level 0, which does, runs them about 5 times slower (push smoke prefill: 8.1 s
+  instead of 1.5 s).
 
 GPUs and other backends keep XLA's defaults. An ``--xla_backend_optimization_level`` of the user's
 in ``XLA_FLAGS`` applies to every program instead.
