@@ -5,6 +5,9 @@ from mjx_push import xla_flags as _xla_flags
 _xla_flags.configure_on_import()  # before anything below imports JAX (the CPU flag, see xla_flags)
 
 from mjx_push.config import EnvConfig  # noqa: E402  (no JAX: a config error is told before JAX loads)
+from mjx_push import registration as _registration  # noqa: E402  (Gymnasium ids; no JAX either)
+
+_registration.register_envs()
 
 # Imported on first use (PEP 562), so that `import mjx_push` and its config cost no JAX or MJX import:
 # train.py and the tools check their arguments in about a second.

@@ -24,12 +24,21 @@ whole batch):
   50-step time limit.
 * ``reset(seed=s)`` draws every slot's cube and goal from ``PRNGKey(s)``; a later ``reset()``
   without a seed continues from the last key. Per-slot seed lists are not supported.
+
+``MJXGoalEnv`` is one env behind the Gymnasium ``Env`` API with gymnasium-robotics' goal-env methods
+(``compute_reward``, ``compute_terminated``, ``compute_truncated``), what ``gymnasium.make`` of an
+``mjx_push/Franka*-v0`` id returns inside its 50-step ``TimeLimit`` (mjx_push.registration);
+``make_vec`` is those ids' vector entry point.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import functools
 from typing import Any
 
+import gymnasium as gym
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -40,6 +49,7 @@ from gymnasium.vector.utils import batch_space
 import mjx_push
 from mjx_push.config import EnvConfig
 from mjx_push.goals import compute_reward as _compute_reward
+from mjx_push.goals import is_success as _is_success
 from mjx_push.wrappers import VecEnv
 
 _INFO_KEYS = ("is_success", "nonfinite")
@@ -170,9 +180,156 @@ class MJXVectorEnv(VectorEnv):
             self._renderer = None
 
 
-def make_vec(num_envs: int = 1, **env_cfg) -> MJXVectorEnv:
-    """``MJXVectorEnv(num_envs, EnvConfig(**env_cfg))``."""
-    return MJXVectorEnv(num_envs, EnvConfig(**env_cfg))
+def env_config(**fields) -> EnvConfig:
+    """``EnvConfig(**fields)``; a name that is not a field is a ValueError naming the nearest one."""
+    names = [f.name for f in dataclasses.fields(EnvConfig)]
+    for k in fields:
+        if k not in names:
+            near = difflib.get_close_matches(k, names, n=1)
+            hint = f"did you mean {near[0]!r}? " if near else ""
+            raise ValueError(f"{k}={fields[k]!r} is not an env setting; {hint}the settings are {names}")
+    return EnvConfig(**fields)
 
 
-__all__ = ["MJXVectorEnv", "make_vec"]
+def _check_num_envs(num_envs) -> None:
+    if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
+        raise ValueError(f"num_envs={num_envs!r} is not allowed; it must be an integer >= 1")
+
+
+def make_vec(num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
+             compiled=None, **env_cfg) -> MJXVectorEnv:
+    """``MJXVectorEnv(num_envs, EnvConfig(**env_cfg))``: the vector entry point of the registered ids
+    (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``), whose
+    ``max_episode_steps`` becomes the env's ``episode_length``. ``compiled``: as ``MJXVectorEnv``'s."""
+    _check_num_envs(num_envs)  # before the env is built
+    if max_episode_steps is not None:
+        if env_cfg.get("episode_length", max_episode_steps) != max_episode_steps:
+            raise ValueError(f"episode_length={env_cfg['episode_length']!r} and max_episode_steps={max_episode_steps!r} "
+                             "disagree; give one of them")
+        env_cfg["episode_length"] = max_episode_steps
+    cfg = env_config(**env_cfg)
+    if compiled is not None:
+        if compiled.env.num_envs != num_envs or compiled.env.cfg != cfg:
+            raise ValueError(f"compiled is a VecEnv of {compiled.env.num_envs} slots of {compiled.env.cfg}; "
+                             f"asked for {num_envs} of {cfg}")
+        return MJXVectorEnv(render_mode=render_mode, compiled=compiled)
+    return MJXVectorEnv(int(num_envs), cfg, render_mode=render_mode)
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled_single(cfg: EnvConfig):
+    """(env, jitted reset, jitted step) of one env instance, shared by every ``MJXGoalEnv`` of ``cfg``."""
+    env = mjx_push.make_env(cfg)
+    return _Single(env, jax.jit(env.reset), jax.jit(env.step))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Single:
+    env: Any
+    reset: Any
+    step: Any
+
+
+class MJXGoalEnv(gym.Env):
+    """One MJX env (FrankaPush by default) behind the Gymnasium ``Env`` API, numpy at the boundary.
+
+    observation: a dict of float32 arrays ``observation`` (O,), ``achieved_goal`` (3,), ``desired_goal``
+    (3,); action: (A,) in [-1, 1]. ``terminated``: success (with ``terminate_on_success``, the
+    report env's rule) or a physics fault (``info["nonfinite"]``); the time limit is Gymnasium's
+    ``TimeLimit`` (``gymnasium.make`` adds it, ``max_episode_steps=50``), so ``truncated`` is
+    always False here. ``reset(seed=s)`` draws the cube and goal from ``s``; a ``reset()`` without
+    a seed continues the env's random stream. The jitted reset and step are compiled once per
+    ``EnvConfig`` and process, whatever the number of envs made.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, render_mode: str | None = None, compiled=None, **env_cfg):
+        """``env_cfg``: ``EnvConfig`` fields (default FrankaPush, sparse). ``compiled``: an object with
+        ``env`` (a single-instance env), ``reset`` and ``step`` (jitted) to use instead."""
+        if "episode_length" in env_cfg:
+            raise ValueError("episode_length is not a setting of the single env: its time limit is gymnasium's "
+                             "max_episode_steps (gymnasium.make(id, max_episode_steps=N))")
+        cfg = env_config(**env_cfg) if compiled is None else compiled.env.cfg
+        if compiled is not None and env_cfg and env_config(**{**dataclasses.asdict(cfg), **env_cfg}) != cfg:
+            raise ValueError(f"compiled is an env of {cfg}; asked for {env_cfg}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
+        if render_mode is not None and cfg.task != "push":
+            raise ValueError(f"render_mode={render_mode!r} needs task='push' (the only task with a scene); got {cfg.task!r}")
+        self._fns = compiled if compiled is not None else _compiled_single(cfg)
+        self.env = self._fns.env
+        self.cfg = self.env.cfg
+        self.render_mode = render_mode
+        self._state = None
+        self._renderer = None
+        inf = np.float32(np.inf)
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-inf, inf, (self.env.observation_size,), np.float32),
+                "achieved_goal": spaces.Box(-inf, inf, (self.env.goal_size,), np.float32),
+                "desired_goal": spaces.Box(-inf, inf, (self.env.goal_size,), np.float32),
+            }
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (self.env.action_size,), np.float32)
+
+    def _host(self, s):
+        h = jax.device_get({"obs": s.obs, "reward": s.reward, "terminated": s.terminated,
+                            "info": {k: s.info[k] for k in _INFO_KEYS}, "distance": s.metrics["distance"]})
+        obs = {k: np.asarray(v, dtype=np.float32) for k, v in h["obs"].items()}
+        info = {k: bool(h["info"][k]) for k in _INFO_KEYS}
+        info["distance"] = float(h["distance"])
+        return obs, float(h["reward"]), bool(h["terminated"]), info
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        key = jax.random.PRNGKey(int(self.np_random.integers(0, 2**31 - 1)))
+        self._state = self._fns.reset(key)
+        obs, _, _, info = self._host(self._state)
+        return obs, info
+
+    def step(self, action):
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float32)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}; expected (action_size,) = {self.action_space.shape}")
+        self._state = self._fns.step(self._state, jnp.asarray(a))
+        obs, reward, terminated, info = self._host(self._state)
+        return obs, reward, terminated, False, info
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        """The env's reward (``mjx_push.goals.compute_reward``), numpy in and out; broadcasts."""
+        r = _compute_reward(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg)
+        return np.asarray(r)
+
+    def compute_terminated(self, achieved_goal, desired_goal, info=None):
+        """Success ends the episode where ``terminate_on_success`` (a physics fault, ``info["nonfinite"]``,
+        ends it too, in ``step``); broadcasts."""
+        done = np.asarray(_is_success(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg))
+        return done & self.cfg.terminate_on_success
+
+    def compute_truncated(self, achieved_goal, desired_goal, info=None):
+        """Always False: the time limit is the ``TimeLimit`` wrapper's."""
+        return np.zeros(np.broadcast_shapes(np.shape(achieved_goal)[:-1], np.shape(desired_goal)[:-1]), bool)
+
+    def render(self):
+        """``rgb_array``: one (240, 320, 3) uint8 image of the current state."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._state is None:
+            raise RuntimeError("call reset() before render()")
+        from mjx_push import render as r
+
+        if self._renderer is None:
+            self._renderer = r.SceneRenderer(320, 240, self.cfg.distance_threshold)
+        h = jax.device_get({"qpos": self._state.data.qpos, "goal": self._state.obs["desired_goal"]})
+        return self._renderer.frame(np.asarray(h["qpos"]), np.asarray(h["goal"]))
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+__all__ = ["MJXGoalEnv", "MJXVectorEnv", "env_config", "make_vec"]

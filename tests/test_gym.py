@@ -74,3 +74,110 @@ def test_bad_actions_rejected(gym_vec):
     gym_vec.reset(seed=1)
     with pytest.raises(ValueError, match="num_envs, action_size"):
         gym_vec.step(np.zeros((gym_vec.num_envs + 1, 3)))
+
+
+# ----------------------------------------------------------------------------- registered ids
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import warnings  # noqa: E402
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from conftest import Compiled  # noqa: E402
+from mjx_push.gym_env import MJXGoalEnv  # noqa: E402
+from mjx_push.registration import ENV_IDS  # noqa: E402
+
+PUSH_ID = "mjx_push/FrankaPushSparse-v0"
+
+
+@pytest.fixture()
+def push_single(push_env, push_reset, push_step):
+    """``gymnasium.make(PUSH_ID)`` on the session's jitted single-env reset/step."""
+    env = gym.make(PUSH_ID, compiled=Compiled(push_env, push_reset, push_step))
+    yield env
+    env.close()
+
+
+def test_import_registers_the_report_ids_without_jax():
+    r = subprocess.run([sys.executable, "-c", "import sys, mjx_push, gymnasium as g; "
+                        "print(sorted(k for k in g.registry if k.startswith('mjx_push/'))); print('jax' in sys.modules)"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    ids, jax_loaded = r.stdout.splitlines()
+    assert eval(ids) == sorted(ENV_IDS) == sorted(
+        f"mjx_push/Franka{t}{w}-v0" for t in ("Push", "Slide", "PickAndPlace") for w in ("Sparse", "Dense"))
+    assert jax_loaded == "False"
+    for i in ENV_IDS:
+        spec = gym.spec(i)
+        assert spec.max_episode_steps == 50
+        assert spec.kwargs["reward_type"] == ("dense" if "Dense" in i else "sparse")
+    assert gym.spec("mjx_push/FrankaPickAndPlaceDense-v0").kwargs["task"] == "pick_and_place"
+
+
+def test_made_env_is_a_goal_env_with_a_50_step_time_limit(push_single):
+    env = push_single
+    assert isinstance(env.unwrapped, MJXGoalEnv) and env.spec.max_episode_steps == 50
+    assert set(env.observation_space.spaces) == {"observation", "achieved_goal", "desired_goal"}
+    obs, info = env.reset(seed=3)
+    env.action_space.seed(3)
+    for t in range(1, 51):
+        obs, rew, term, trunc, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+        ag, dg = obs["achieved_goal"], obs["desired_goal"]
+        assert rew == env.unwrapped.compute_reward(ag, dg, info) and isinstance(rew, float)
+        assert term == (bool(env.unwrapped.compute_terminated(ag, dg, info)) or info["nonfinite"])
+        assert not env.unwrapped.compute_truncated(ag, dg, info)
+        assert info["is_success"] == (rew == 0.0)
+        if term:
+            break
+        assert trunc == (t == 50)  # the TimeLimit's truncation, at step 50
+    assert term or (t == 50 and trunc)
+    batch = env.unwrapped.compute_reward(np.zeros((4, 3)), np.full((4, 3), [0.0, 0.0, 0.1]), {})
+    assert batch.shape == (4,) and np.all(batch == -1.0)
+
+
+def test_check_env_passes(push_single):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(push_single.unwrapped, skip_render_check=True)
+    # Gymnasium only remarks that the (unbounded) observation boxes are unbounded, as for the report env.
+    assert all("infinity" in str(w.message) for w in caught), [str(w.message) for w in caught]
+
+
+def test_seeded_reset_repeats_and_unseeded_resets_differ(push_single):
+    a, _ = push_single.reset(seed=7)
+    b, _ = push_single.reset(seed=7)
+    c, _ = push_single.reset()
+    np.testing.assert_array_equal(a["desired_goal"], b["desired_goal"])
+    assert not np.array_equal(a["desired_goal"], c["desired_goal"])
+
+
+def test_make_vec_gives_the_batched_mjx_env(push_vec):
+    envs = gym.make_vec(PUSH_ID, num_envs=push_vec.env.num_envs, vectorization_mode="vector_entry_point",
+                        compiled=push_vec)
+    assert isinstance(envs, MJXVectorEnv) and envs.num_envs == push_vec.env.num_envs
+    assert envs.cfg.episode_length == 50 and envs.spec.id == PUSH_ID
+    obs, _ = envs.reset(seed=0)
+    assert obs["observation"].shape == (envs.num_envs, 18)
+
+
+def test_pick_and_place_id_has_the_gripper_action():
+    env = gym.make("mjx_push/FrankaPickAndPlaceDense-v0")  # built, not compiled: nothing is stepped
+    assert env.action_space.shape == (4,) and env.observation_space["observation"].shape == (19,)
+    assert env.unwrapped.cfg.reward_type == "dense" and env.unwrapped.cfg.task == "pick_and_place"
+
+
+@pytest.mark.parametrize("make,error,message", [
+    (lambda: gym.make("mjx_push/FrankaPushSprase-v0"), gym.error.NameNotFound, "FrankaPushSprase"),
+    (lambda: gym.make(PUSH_ID, reward_typ="dense"), ValueError, "did you mean 'reward_type'"),
+    (lambda: gym.make(PUSH_ID, dynamics="slow"), ValueError, "env.dynamics='slow' is not allowed"),
+    (lambda: gym.make(PUSH_ID, episode_length=10), ValueError, "max_episode_steps"),
+    (lambda: gym.make_vec(PUSH_ID, num_envs=0, vectorization_mode="vector_entry_point"), ValueError,
+     "num_envs=0 is not allowed; it must be an integer >= 1"),
+    (lambda: gym.make_vec(PUSH_ID, num_envs=2.5, vectorization_mode="vector_entry_point"), ValueError,
+     "num_envs=2.5 is not allowed"),
+])
+def test_bad_ids_and_settings_are_refused_before_anything_is_built(make, error, message):
+    with pytest.raises(error, match=message):
+        make()

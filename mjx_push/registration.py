@@ -1,0 +1,43 @@
+"""Gymnasium ids of the Franka tasks, registered by ``import mjx_push`` (no JAX work: the env is built
+and compiled by ``gymnasium.make`` / ``make_vec``). The names mirror panda_mujoco_gym's
+(``FrankaPushSparse-v0`` there is ``mjx_push/FrankaPushSparse-v0`` here):
+
+    env = gymnasium.make("mjx_push/FrankaPushSparse-v0")                 # one env, 50-step TimeLimit
+    envs = gymnasium.make_vec("mjx_push/FrankaPushSparse-v0", num_envs=64,
+                              vectorization_mode="vector_entry_point")   # the batched MJX env
+
+Keyword arguments of either are ``EnvConfig`` fields (``dynamics="fast"``, ``distance_threshold=0.03``).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+NAMESPACE = "mjx_push"
+EPISODE_STEPS = 50  # the report env's max_episode_steps
+TASK_NAMES = {"push": "Push", "slide": "Slide", "pick_and_place": "PickAndPlace"}  # EnvConfig.task -> id part
+REWARD_NAMES = {"sparse": "Sparse", "dense": "Dense"}  # EnvConfig.reward_type -> id part
+
+
+def env_id(task: str, reward_type: str = "sparse") -> str:
+    """``mjx_push/Franka<Task><Reward>-v0`` for ``EnvConfig.task`` and ``reward_type``."""
+    return f"{NAMESPACE}/Franka{TASK_NAMES[task]}{REWARD_NAMES[reward_type]}-v0"
+
+
+ENV_IDS = tuple(env_id(t, r) for t in TASK_NAMES for r in REWARD_NAMES)
+
+
+def register_envs() -> None:
+    """Register every id in ``ENV_IDS`` with Gymnasium (ids already there are left as they are)."""
+    for task in TASK_NAMES:
+        for reward_type in REWARD_NAMES:
+            name = env_id(task, reward_type)
+            if name in gymnasium.registry:
+                continue
+            gymnasium.register(
+                id=name,
+                entry_point="mjx_push.gym_env:MJXGoalEnv",
+                vector_entry_point="mjx_push.gym_env:make_vec",
+                max_episode_steps=EPISODE_STEPS,
+                kwargs={"task": task, "reward_type": reward_type},
+            )
