@@ -1,6 +1,6 @@
-# Every setting, its default, unit and meaning: the dataclasses of agents/config.py (the structured
-# config "schema"; `python train.py --cfg job` prints them all). This file and the groups only choose
-# and override. Override on the command line: python train.py algo=tqc train.num_envs=64
+# Every setting, its default, range and meaning: the dataclasses of agents/config.py, whose defaults
+# are the config "schema" (`python train.py --cfg job` prints them all). This file and the groups only
+# choose and override. Override on the command line: python train.py algo=tqc train.num_envs=64
 defaults:
   - schema
   - _self_
@@ -16,3 +16,6 @@ hydra:
     subdir: ${hydra.job.num}_${agent.algo}_${env.task}_s${seed}
   job:
     chdir: false
+  callbacks:
+    check_jobs:  # every job's config is checked before Hydra makes a directory for any
+      _target_: agents.host.settings.CheckJobs

@@ -92,6 +92,41 @@ def all_finite(tree) -> bool:
     return all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves(tree) if np.asarray(x).dtype.kind == "f")
 
 
+POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
+TINY_TRAIN = dict(num_envs=4, total_env_steps=80 + 3 * 40, batch_size=16, buffer_size=400, learning_starts=80,
+                  eval_every=40, eval_episodes=4)  # three 40-step chunks after an 80-step prefill
+TMP_SUFFIX = ".orbax-checkpoint-tmp"  # a checkpoint orbax is still writing
+
+
+def tiny_point_cfg(algo="sac", train=None, agent=None, **top):
+    """The point task with [8] networks and TINY_TRAIN (``train``/``agent`` update them)."""
+    from agents.config import build
+
+    return build({"env": POINT_ENV, "agent": {"algo": algo, "hidden_sizes": [8], **(agent or {})},
+                  "train": {**TINY_TRAIN, **(train or {})}, "tensorboard": False, **top})
+
+
+def checkpoint_steps(ck_dir) -> list:
+    return sorted(int(n) for n in os.listdir(ck_dir) if n.isdigit()) if os.path.isdir(ck_dir) else []
+
+
+def unfinished_checkpoints(ck_dir) -> list:
+    return [n for n in os.listdir(ck_dir) if TMP_SUFFIX in n] if os.path.isdir(ck_dir) else []
+
+
+def restore_step(run_dir, cfg, step):
+    """(state, host record) of checkpoint ``step`` of a run."""
+    from agents.host.checkpoint import Checkpointer
+    from agents.host.program import state_template
+
+    ck = Checkpointer(run_dir, cfg.checkpoint)
+    try:
+        ck.latest = lambda: step  # restore this step rather than the newest
+        return ck.restore(state_template(cfg))
+    finally:
+        ck.close()
+
+
 def train_py(*args, timeout=900):
     """``python train.py *args`` on the CPU, output captured."""
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}

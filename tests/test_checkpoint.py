@@ -7,6 +7,7 @@ import os
 import jax
 import numpy as np
 import pytest
+from conftest import POINT_ENV, checkpoint_steps
 
 from agents.host.checkpoint import Checkpointer
 from agents.host.metrics import read_metrics
@@ -15,7 +16,7 @@ from agents.host.settings import load_run_config
 from agents.host.runner import run
 
 CFG = {
-    "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
+    "env": POINT_ENV,
     "agent": dict(algo="tqc", hidden_sizes=[16], n_quantiles=5, top_quantiles_to_drop=1),
     "train": dict(num_envs=4, num_seeds=2, total_env_steps=80 + 3 * 40, batch_size=16, buffer_size=400,
                   learning_starts=80, eval_every=40, eval_episodes=4),
@@ -148,7 +149,7 @@ def test_resume_skips_a_damaged_checkpoint_and_fails_in_one_line_without_one(tmp
     out = capsys.readouterr().out
     assert "the checkpoint(s) after chunk 2 could not be read" in out and "continuing from the one after chunk 1" in out
     assert summary["complete"] and [r["chunk"] for r in _records(d)] == [1, 2, 3]
-    for step in Checkpointer(d, cfg.checkpoint).mgr.all_steps():
+    for step in checkpoint_steps(os.path.join(d, "checkpoints")):
         _damage(os.path.join(d, "checkpoints", str(step)))
     with pytest.raises(ValueError, match="resume: no checkpoint in .* can be read"):
         run(cfg, d, resume=True)

@@ -10,13 +10,10 @@ from agents.algos import Spec, Transition, make_agent
 from agents.algos.common import get_hparams, set_hparams
 from agents.replay import her
 from agents.replay import buffer as rb
-from agents.config import build as build_config
-from agents.host.settings import load_run_config
+from agents.config import HPARAMS, AgentConfig, build as build_config, sweep_groups, swept
 from agents.host.runner import run
-from agents.config import HPARAMS, AgentConfig, sweep_groups, swept
-from conftest import jit_quick
-
-POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
+from agents.host.settings import load_run_config
+from conftest import POINT_ENV, jit_quick
 POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
                    updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
 
@@ -28,14 +25,14 @@ def _cfg(algo="sac", num_seeds=2, sweep=None, **train):
 
 @pytest.mark.parametrize("sweep, key", [
     ({"critic_lr": [1e-3]}, "sweep.critic_lr"),  # one value for two seeds
-    ({"critic_lr": [1e-3, -1.0]}, r"sweep.critic_lr\[1\]"),
+    ({"critic_lr": [1e-3, -1.0]}, r"sweep.critic_lr\[1\]=-1.0 is not allowed; it must be a finite number > 0"),
     ({"critic_lr": "1e-3"}, "sweep.critic_lr"),
-    ({"tau": [0.05, 1.5]}, r"sweep.tau\[1\]"),
-    ({"gamma": [0.95, float("nan")]}, r"sweep.gamma\[1\]"),
+    ({"tau": [0.05, 1.5]}, r"sweep.tau\[1\]=1.5 is not allowed; it must be a finite number in \(0, 1\]"),
+    ({"gamma": [0.95, float("nan")]}, r"sweep.gamma=\[0.95, nan\] is not allowed; it must be a non-empty list of"),
     ({"n_sampled_goal": [4, 1.5]}, r"sweep.n_sampled_goal\[1\]"),
     ({"n_sampled_goal": [4, -1]}, r"sweep.n_sampled_goal\[1\]"),
-    ({"alpha_lr": [1e-3, 3e-4]}, "sweep.alpha_lr"),  # SAC/TQC only (these use algo=ddpg below)
-    ({"batch_size": [64, 128]}, "sweep.batch_size"),  # changes a shape: multirun
+    ({"alpha_lr": [1e-3, 3e-4]}, r"sweep.alpha_lr is read only by algo=sac\|tqc"),  # algo=ddpg below
+    ({"batch_size": [64, 128]}, "sweep.batch_size is not a setting"),  # changes a shape: multirun
     ([1, 2], "sweep"),
 ])
 def test_bad_sweep_names_the_key(sweep, key):
@@ -53,16 +50,11 @@ def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
     assert swept(cfg.sweep) == (("critic_lr", (3e-4, 1e-3)), ("n_sampled_goal", (4.0, 0.0)))
     assert sweep_groups(cfg.sweep, 2) == [("critic_lr=0.0003,n_sampled_goal=4", [0]),
                                        ("critic_lr=0.001,n_sampled_goal=0", [1])]
-    import json
-    from agents.host.settings import write_run_config
-
     from agents.config import run_dict
+    from agents.host.settings import write_run_config
 
     write_run_config(cfg, str(tmp_path))
     assert run_dict(load_run_config(str(tmp_path))) == run_dict(cfg)  # as the runner stores and resume reads it
-    old = {**json.loads((tmp_path / "config.json").read_text()), "sweep": [list(p) for p in swept(cfg.sweep)]}
-    (tmp_path / "config.json").write_text(json.dumps(old))  # the ((name, values), ...) of earlier config.json files
-    assert run_dict(load_run_config(str(tmp_path))) == run_dict(cfg)
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])

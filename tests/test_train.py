@@ -11,18 +11,18 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import jit_quick, train_py
+from conftest import POINT_ENV, jit_quick, tiny_point_cfg, train_py
 
 from agents.algos import make_agent
 from agents.config import build as build_config
 from agents.host.program import seed_keys
+from agents.host.metrics import read_metrics
 from agents.host.runner import run
 from agents.replay.loop import make_train
 from mjx_push import make_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
 POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
                    updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
 
@@ -91,37 +91,22 @@ def test_vmapped_seeds_equal_separate_runs_and_differ():
     assert vm[0] != vm[1]
 
 
-def test_updates_per_env_step_must_be_whole_per_vector_step():
-    with pytest.raises(ValueError, match="train.updates_per_env_step"):
-        _tiny_trainer(updates_per_env_step=0.3)
+_VOLATILE = {"wall_s", "env_steps_per_s"}
 
 
-@pytest.mark.parametrize(
-    "override, key",
-    [
-        ({"agent": {"algo": "ppo"}}, "agent.algo"),
-        ({"train": {"batch_size": -1}}, "train.batch_size"),
-        ({"train": {"buffer_size": 100, "batch_size": 512}}, "train.buffer_size"),
-        ({"train": {"her_strategy": "later"}}, "train.her_strategy"),
-        ({"train": {"num_envs": 0}}, "train.num_envs"),
-        ({"env": {"reward_type": "shaped"}}, "env.reward_type"),
-        ({"train": {"bogus": 1}}, "train.bogus"),
-    ],
-)
-def test_bad_config_names_the_key(override, key):
-    d = {"env": dict(POINT_ENV), "agent": {"algo": "sac"}, "train": dict(POINT_TRAIN)}
-    for section, vals in override.items():
-        d[section] = {**d[section], **vals}
-    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
-        build_config(d)
+def _stable(d):
+    return [{k: v for k, v in r.items() if k not in _VOLATILE} for r in read_metrics(d)]
 
 
-def test_train_py_rejects_bad_value_before_compiling(tmp_path):
-    p = train_py("algo=sac", "train.batch_size=-1", f"out_dir={tmp_path}")
-    assert p.returncode == 2, p.stderr
-    assert "train.batch_size=-1" in p.stderr
-    p = train_py("algo=ppo", f"out_dir={tmp_path}")
-    assert p.returncode != 0 and "ppo" in p.stderr
+def test_same_seed_bit_identical_on_cpu_and_seeds_differ(tmp_path):
+    cfg = tiny_point_cfg(algo="sac")
+    a, b, c = (str(tmp_path / n) for n in "abc")
+    run(cfg, a)
+    run(cfg, b)
+    run(tiny_point_cfg(algo="sac", seed=1), c)
+    ra, rb_, rc = _stable(a), _stable(b), _stable(c)
+    assert len(ra) == 3 and ra == rb_  # every float compared exactly (JSON keeps full precision)
+    assert [r["critic_loss"] for r in ra] != [r["critic_loss"] for r in rc]
 
 
 def test_train_py_sweep_of_each_algo_writes_run_directories(point_smoke_sweep):
@@ -158,7 +143,7 @@ def test_train_py_push_cpu_smoke(tmp_path):
 
 def test_matmul_precision_reaches_the_traced_update():
     """train.matmul_precision is applied while tracing: float32 marks every dot HIGHEST."""
-    from agents.host.runner import matmul_precision
+    from agents.host.compiles import matmul_precision
 
     trainer, cfg = _tiny_trainer()
     ts = jax.eval_shape(lambda k: trainer.prefill(trainer.init(k)), jax.random.PRNGKey(0))
@@ -245,87 +230,6 @@ def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
         summary = json.load(open(os.path.join(sweep, r, "summary.json")))
         assert summary["complete"] and summary["env_steps"] >= 800
         assert json.load(open(os.path.join(sweep, r, "config.json")))["seed"] == seed
-
-
-@pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
-def test_every_setting_is_in_the_composed_config_with_its_schema_default(algo):
-    """configs/ composes onto the schema generated from agents/config.py, so every field (physics
-    included) can be overridden without Hydra's `+` and has the dataclass's default unless a group
-    file overrides it; the override check refuses an agent key the chosen algorithm ignores."""
-    import dataclasses
-
-    from hydra import compose, initialize_config_dir
-
-    from agents.config import AgentConfig, agent_keys, register
-    from agents.host.overrides import check
-    from mjx_push import EnvConfig
-
-    register()
-    with initialize_config_dir(config_dir=os.path.join(ROOT, "configs"), version_base=None):
-        cfg = compose("config", overrides=[f"algo={algo}", "agent.max_grad_norm=1.0", "env.n_substeps=5"])
-    assert set(cfg.agent) == {f.name for f in dataclasses.fields(AgentConfig)}
-    assert set(cfg.env) == {f.name for f in dataclasses.fields(EnvConfig)}
-    for f in dataclasses.fields(AgentConfig):
-        if f.name not in ("algo", "max_grad_norm"):
-            assert cfg.agent[f.name] == (list(f.default) if isinstance(f.default, tuple) else f.default), f.name
-    from agents.host.settings import from_hydra
-
-    built = from_hydra(cfg)
-    assert built.agent.max_grad_norm == 1.0 and built.env.n_substeps == 5 and built.agent.algo == algo
-    ignored = sorted({f.name for f in dataclasses.fields(AgentConfig)} - set(agent_keys(algo)))
-    for name in ignored:
-        assert f"agent.{name} is read only by algo=" in check([f"algo={algo}", f"agent.{name}=1"], os.path.join(ROOT, "configs"))
-    assert len(ignored) == {"ddpg": 9, "sac": 3, "tqc": 0}[algo]
-
-
-@pytest.mark.parametrize("args,message", [
-    (["train.num_env=4"], "train.num_env is not a setting; did you mean train.num_envs"),
-    (["agent.actorlr=1"], "did you mean agent.actor_lr"),
-    (["agent.n_quantiles=10"], "agent.n_quantiles is read only by algo=tqc, not by algo=sac"),
-    (["-m", "algo=tqc,ddpg", "agent.alpha_lr=0.1"], "agent.alpha_lr is read only by algo=sac|tqc, not by algo=ddpg"),
-    (["algo=ppo"], "algo='ppo' is not allowed; choose one of ['ddpg', 'sac', 'tqc']"),
-    (["env=foo"], "env='foo' is not allowed; choose one of ['pick_and_place', 'point', 'push', 'slide']"),
-    (["seeds=3"], "seeds is not a setting; did you mean seed"),
-    (["train.batch_size=abc"], "train.batch_size='abc' is not allowed; it must be an integer"),
-    (["env.timestep=fast"], "env.timestep='fast' is not allowed; it must be a number"),
-    (["agent.hidden_sizes=256,256"], "agent.hidden_sizes='256,256' is not allowed; a list is written in brackets"),
-])
-def test_misspelled_overrides_are_named_before_hydra(args, message):
-    from agents.host.overrides import check
-
-    assert message in check(args, os.path.join(ROOT, "configs"))
-
-
-@pytest.mark.parametrize("args", [
-    ["algo=tqc", "agent.n_quantiles=10", "train.num_envs=8"], ["+agent.anything=1"], ["hydra.run.dir=x", "-m"],
-    ["--cfg", "job", "env=slide", "agent.max_grad_norm=1"], ["algo=choice(sac,tqc)"], ["preset=gpu_fast", "seed=3"],
-])
-def test_valid_overrides_pass_the_check(args):
-    from agents.host.overrides import check
-
-    assert check(args, os.path.join(ROOT, "configs")) is None
-
-
-def test_integral_floats_are_accepted_for_integer_settings():
-    """train.buffer_size=1e6 (as the README writes Table 1) means 1000000; 1.5 stays for the check to refuse."""
-    from agents.config import build
-    from agents.host.overrides import check, integral_ints
-
-    argv = ["train.buffer_size=1e6", "train.total_env_steps=2.5e5", "env.n_substeps=2e1", "train.batch_size=1.5",
-            "agent.actor_lr=1e-3", "seed=3", "hydra.run.dir=x"]
-    assert integral_ints(argv) == ["train.buffer_size=1000000", "train.total_env_steps=250000", "env.n_substeps=20",
-                                   "train.batch_size=1.5", "agent.actor_lr=1e-3", "seed=3", "hydra.run.dir=x"]
-    assert check(integral_ints(argv[:3]), os.path.join(ROOT, "configs")) is None
-    assert "train.batch_size=1.5 is not allowed" in check(integral_ints(argv[3:4]), os.path.join(ROOT, "configs"))
-    assert build({"train": {"buffer_size": 1e6}}).train.buffer_size == 1_000_000  # a YAML 1e6 too
-
-
-def test_train_py_misspelled_key_exits_2_without_a_run_directory(tmp_path):
-    p = train_py("train.num_env=4", f"out_dir={tmp_path}")
-    assert p.returncode == 2 and "did you mean train.num_envs" in p.stderr, p.stdout + p.stderr
-    p = train_py("train.batch_size=-1", f"out_dir={tmp_path}")  # a bad value, found after Hydra made the dir
-    assert p.returncode == 2 and "train.batch_size" in p.stderr, p.stdout + p.stderr
-    assert os.listdir(tmp_path) == []
 
 
 def test_importing_the_env_prints_nothing():

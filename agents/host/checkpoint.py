@@ -141,6 +141,10 @@ class Checkpointer:
             f"written by an older or newer version, or with other settings). {todo}"
             f"orbax says: {lines[0]} {' '.join(lines[1:4])}".rstrip())
 
+    def wait(self) -> None:
+        """Until the asynchronous write of the last save is complete."""
+        self.mgr.wait_until_finished()
+
     def close(self) -> None:
         self.mgr.wait_until_finished()
         self.mgr.close()

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from agents.algos import make_agent
+from agents.errors import UsageError
 from agents.replay import buffer as rb
 
 # Share of the device's memory a run may plan to use: XLA needs scratch space for the compiled
@@ -25,8 +26,8 @@ from agents.replay import buffer as rb
 HEADROOM = 0.8
 
 
-class MemoryBudgetError(ValueError, MemoryError):
-    """The run's estimated memory exceeds what the device has (a config error: exit before compile)."""
+class MemoryBudgetError(UsageError, MemoryError):
+    """The run's estimated memory exceeds what the device has: a config error, told before compiling."""
 
 
 def _nbytes(tree) -> int:

@@ -3,6 +3,7 @@ progress; ``read_metrics`` for every reader (the runner on resume, plot, the tes
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import gzip
 import io
@@ -31,6 +32,35 @@ def complete_lines(f) -> List[str]:
     if lines and not lines[-1].endswith("\n"):
         lines.pop()
     return [l for l in lines if l.strip()]
+
+
+def is_complete(run_dir: str) -> bool:
+    """Whether a run's summary.json says it trained to the end."""
+    try:
+        with open(os.path.join(run_dir, "summary.json")) as f:
+            return bool(json.load(f).get("complete"))
+    except (OSError, ValueError):
+        return False
+
+
+@contextlib.contextmanager
+def tee(stream, path: str):
+    """A stream that writes to ``stream`` and appends to the file ``path`` (a run's train.log)."""
+    with open(path, "a") as f:
+        yield _Tee(stream, f)
+
+
+class _Tee:
+    def __init__(self, stream, file):
+        self.stream, self.file = stream, file
+
+    def write(self, s):
+        self.stream.write(s)
+        self.file.write(s)
+
+    def flush(self):
+        self.stream.flush()
+        self.file.flush()
 
 
 def read_metrics(run_dir: str) -> List[Dict[str, Any]]:
@@ -137,6 +167,9 @@ class RunLogger:
         if self._wandb is not None:
             scalars = {k: v for k, v in flat.items() if isinstance(v, (int, float)) and v is not None}
             self._wandb.log(scalars, step=int(rec.get("env_steps", 0)))
+
+    def say(self, msg: str) -> None:
+        print(msg, file=self.stream, flush=True)
 
     def progress(self, rec: Dict[str, Any], total: int, start: float, start_steps: int = 0) -> None:
         """One progress line; ``start``/``start_steps``: wall time and env steps when this process

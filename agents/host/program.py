@@ -16,6 +16,7 @@ export, video, benchmark and profiling tools all build through here.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Callable, List, NamedTuple
 
 import jax
@@ -24,7 +25,7 @@ from jax.sharding import NamedSharding, PartitionSpec
 
 from agents.algos import Agent, Spec, make_agent
 from agents.algos.common import set_hparams
-from agents.config import Config, TrainConfig, per_device, relabel_prob, swept
+from agents.config import Config, TrainConfig, chunk_steps, per_device, prefill_steps, relabel_prob, swept
 from agents.host.compile_options import compiler_options
 from agents.replay.loop import Trainer, make_train
 from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train
@@ -59,6 +60,15 @@ class Program(NamedTuple):
         """The evaluation keys after chunk ``chunk`` (0-based), one per seed."""
         base = jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + EVAL_SEED_OFFSET), chunk)
         return jax.vmap(lambda s: jax.random.fold_in(base, s))(jnp.arange(self.cfg.train.num_seeds))
+
+    def chunk_env_steps(self) -> int:
+        """Env steps per seed in one chunk."""
+        return chunk_steps(local_train(self.cfg)) * self.cfg.train.num_envs
+
+    def n_chunks(self) -> int:
+        """Chunks of the whole run: the env steps of ``train.total_env_steps`` after the prefill's."""
+        prefill = prefill_steps(local_train(self.cfg), self.env.episode_length) * self.cfg.train.num_envs
+        return max(1, math.ceil((self.cfg.train.total_env_steps - prefill) / self.chunk_env_steps()))
 
     def state_template(self):
         """ShapeDtypeStructs of the TrainState a checkpoint of this run holds, on this machine's first

@@ -36,7 +36,7 @@ import jax.numpy as jnp  # noqa: E402
 
 from agents.config import relabel_prob  # noqa: E402
 from agents.host.program import build_program, seed_keys  # noqa: E402
-from agents.host.runner import matmul_precision  # noqa: E402
+from agents.host.compiles import matmul_precision  # noqa: E402
 from agents.host.settings import compose_config  # noqa: E402
 from agents.replay import buffer as rb  # noqa: E402
 from agents.replay.loop import make_update  # noqa: E402

@@ -49,17 +49,13 @@ def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
     a bad value for any of the algorithms, or a run already in ``<out>/<algo>`` that was started with
     other settings (resume=auto would refuse to continue it)."""
     from agents.errors import UsageError
-    from agents.host.overrides import check
-    from agents.host.settings import CONFIG_DIR, compose_config, config_differences, holds_run, load_run_config
+    from agents.host.settings import compose, config_differences, from_hydra, holds_run, load_run_config
 
     for algo in algos:
-        args = run_args(algo, out, num_seeds, overrides)[:-2]  # without hydra.run.dir and resume
-        error = check(args, CONFIG_DIR)
-        if error:
-            raise UsageError(error)
+        composed = compose(run_args(algo, out, num_seeds, overrides)[:-2])  # without hydra.run.dir and resume
         try:
-            given = compose_config(args)
-        except UsageError as e:
+            given = from_hydra(composed)
+        except ValueError as e:
             raise UsageError(f"algo={algo}: {e}") from e
         run_dir = os.path.join(out, algo)
         if holds_run(run_dir):
