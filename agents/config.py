@@ -23,9 +23,8 @@ MAX_SEED = 2**32 - 1 - 1_000_003  # evaluation keys use seed + 1000003, and PRNG
 
 
 def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, algos=None, host=False):
-    """A field: its default (a section's dataclass), help, allowed values (``choices``, or ``ge``/``gt``
-    <= v <= ``le``), the algorithms that read it (None: all), and ``host``: it says how this process
-    runs, not what the run is (config.json leaves it out)."""
+    """A field: default, help, allowed values (``choices``; ``ge``/``gt`` <= v <= ``le``), the algorithms
+    that read it (None: all); ``host``: how this process runs, not what the run is (not in config.json)."""
     meta = dict(help=help, choices=choices, ge=ge, gt=gt, le=le, algos=algos, host=host)
     if isinstance(default, type):
         return dataclasses.field(default_factory=default, metadata=meta)
@@ -81,8 +80,7 @@ def _ok(v, m: Mapping) -> bool:
 
 
 def value(key: str, t, m: Mapping, v):
-    """``v`` as a field of type ``t`` declared with ``m`` holds it (lists as tuples); else the config
-    error naming ``key``."""
+    """``v`` as the field (type ``t``, declaration ``m``) holds it, or the config error naming ``key``."""
     base = _base(t)
     if v is None and base is not t:
         return None
@@ -265,7 +263,7 @@ class Config(_Section):
             yield len(values) == t.num_seeds, message(f"sweep.{name}", values, f"it must have one value per seed: "
                                                       f"{t.num_seeds} (train.num_seeds), not {len(values)}")
             hints, fields = _declared(TrainConfig if name == "n_sampled_goal" else AgentConfig)
-            for i, v in enumerate(values):  # each in the range of the setting it stands for
+            for i, v in enumerate(values):
                 value(f"sweep.{name}[{i}]", _base(hints[name]), fields[name].metadata, v)
             yield name != "n_sampled_goal" or t.her_strategy != "none", message(
                 f"sweep.{name}", values, "train.her_strategy is 'none', so no seed relabels: use future")
@@ -324,8 +322,8 @@ def updates_per_step(c: TrainConfig) -> int:
 
 
 def prefill_steps(c: TrainConfig, episode_length: int) -> int:
-    """Vector env steps of random actions before learning: ``learning_starts`` transitions or more, and
-    one episode or more, so that every slot has finished one (only finished episodes are sampled)."""
+    """Vector env steps of random actions before learning: ``learning_starts`` transitions, and one
+    episode in every slot at least (only finished episodes are sampled)."""
     return max(-(-c.learning_starts // c.num_envs), episode_length)
 
 

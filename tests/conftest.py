@@ -42,11 +42,9 @@ compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
 PUSH_VEC_ENVS = 4  # slots in the shared batched push env
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-# A program a test jits itself and runs for only a few steps compiles at LLVM optimisation level 0:
-# XLA's CPU compile of an MJX step then takes about 40 % less time (9.6 s instead of 15.6 s for a
-# batch-2 push reset and step) and the results agree to rounding (the cube's position after 10
-# random push steps to 6e-9 m). Programs that run many steps (the scripted episodes on push_vec)
-# and the product's own programs (agents.host.compile_options) keep their levels.
+# A program a test jits itself and runs for only a few steps compiles at LLVM optimisation level 0,
+# which compiles an MJX step sooner and agrees with XLA's default level to rounding. Programs that run
+# many steps (the scripted episodes on push_vec) and the product's own keep their levels.
 QUICK_COMPILE = {compile_options.OPTION: 0}
 
 

@@ -12,7 +12,7 @@ from conftest import POINT_ENV, checkpoint_steps
 from agents.host.checkpoint import Checkpointer
 from agents.host.metrics import read_metrics
 from agents.config import build as build_config
-from agents.host.settings import load_run_config
+from agents.host.run_config import load_run_config
 from agents.host.runner import run
 
 CFG = {

@@ -16,7 +16,7 @@ from conftest import (ROOT, all_finite, checkpoint_steps, restore_step, tiny_poi
 
 from agents.host.metrics import read_metrics
 from agents.host.runner import run
-from agents.host.settings import load_run_config
+from agents.host.run_config import load_run_config
 
 KILL_ARGS = ["algo=sac", "env=point", "agent.hidden_sizes=[8]", "train.num_envs=4",
              f"train.total_env_steps={80 + 40 * 40}", "train.batch_size=16", "train.buffer_size=400",

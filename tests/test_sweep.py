@@ -12,7 +12,7 @@ from agents.replay import her
 from agents.replay import buffer as rb
 from agents.config import HPARAMS, AgentConfig, build as build_config, sweep_groups, swept
 from agents.host.runner import run
-from agents.host.settings import load_run_config
+from agents.host.run_config import load_run_config
 from conftest import POINT_ENV, jit_quick
 POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
                    updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
@@ -51,7 +51,7 @@ def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
     assert sweep_groups(cfg.sweep, 2) == [("critic_lr=0.0003,n_sampled_goal=4", [0]),
                                        ("critic_lr=0.001,n_sampled_goal=0", [1])]
     from agents.config import run_dict
-    from agents.host.settings import write_run_config
+    from agents.host.run_config import write_run_config
 
     write_run_config(cfg, str(tmp_path))
     assert run_dict(load_run_config(str(tmp_path))) == run_dict(cfg)  # as the runner stores and resume reads it

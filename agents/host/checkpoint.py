@@ -1,13 +1,5 @@
-"""Checkpoints of the whole training state with orbax: atomic, the last K kept, resumable.
-
-A checkpoint at chunk ``c`` holds the TrainState (env states, replay buffer, agent params,
-target params, optimizer states, entropy coefficient, normalizer statistics, counters, PRNG
-keys), for every vmapped seed, plus a small JSON of host-loop state (chunk index, first times
-to reach success levels, elapsed wall-clock). Orbax writes each step to a temporary directory
-and renames it when complete, so a crash mid-write leaves the previous checkpoint intact.
-With ``save_buffer=false`` the replay buffer and env states are left out (much smaller files);
-a resumed run then refills its buffer with random actions and restarts its episodes.
-"""
+"""Checkpoints with orbax, atomic, the last K kept: every seed's TrainState (without buffer and env
+states where ``save_buffer=false``: a resume then prefills anew) and the host loop's state as JSON."""
 
 from __future__ import annotations
 
@@ -61,8 +53,7 @@ class Checkpointer:
             self.dir, options=ocp.CheckpointManagerOptions(
                 max_to_keep=cfg.keep,
                 create=True,
-                # a run killed mid-save leaves <step>.orbax-checkpoint-tmp*; never listed as a step,
-                # removed when the run is resumed
+                # what a run killed mid-save leaves (<step>.orbax-checkpoint-tmp*) goes at the resume
                 cleanup_tmp_directories=True,
             ),
         )
@@ -114,8 +105,7 @@ class Checkpointer:
                          f"directory")
 
     def restore_agent(self, ts_template) -> Tuple[Any, Any]:
-        """(agent state, env_steps) of the latest checkpoint, read without the replay buffer and the
-        env states (most of a checkpoint's bytes), for evaluation, export and video."""
+        """(agent state, env_steps) of the latest checkpoint, read without buffer and env states."""
         part = {"agent": ts_template.agent, "env_steps": ts_template.env_steps}
         want = {k: v for k, v in _flat(_saved_part(ts_template, self.cfg.save_buffer)).items()
                 if k.startswith(("['agent']", ".agent", "['env_steps']", ".env_steps"))}

@@ -1,11 +1,6 @@
-"""A run's four programs compiled side by side: ``compiles = Compiles(program)`` lowers each and starts
-its XLA compile in a daemon thread at once (XLA releases the GIL while it compiles, so lowering the
-next program overlaps compiling the last); ``compiles.wait(poll)`` returns them compiled.
-
-The chunk, the longest compile, starts right after init, against ``compiles.shapes`` (the state init
-returns, which prefill and the chunk keep), so a caller can read a checkpoint of that shape meanwhile.
-Evaluation is compiled here too, so that the first chunk's rate holds no compile.
-"""
+"""A run's four programs compiled side by side: ``Compiles(program)`` lowers each and compiles it in a
+daemon thread at once (XLA releases the GIL), the chunk, the longest, right after init, against
+``shapes`` (init's state, which the others keep); ``wait(poll)`` returns them compiled."""
 
 from __future__ import annotations
 

@@ -1,12 +1,6 @@
-"""How much device memory a run needs, checked before anything is allocated.
-
-``estimate_bytes`` reads the real array shapes of the replay buffer, the env states and the
-agent state (parameters, target copies, optimizer moments, normalizer) with ``jax.eval_shape``,
-so nothing is allocated; only the per-gradient-step working set (the sampled batch and the
-network activations and their gradients) is a formula. ``check_fits`` compares the total over
-``train.num_seeds`` vmapped seeds with the device's memory and raises ``MemoryBudgetError``
-naming ``train.buffer_size`` / ``train.num_seeds`` with a value that would fit.
-"""
+"""How much device memory a run needs, checked before anything is allocated: the buffer, env and
+agent states from ``jax.eval_shape`` of the real init functions, one gradient step's working set
+by a formula; ``MemoryBudgetError`` names ``train.buffer_size`` / ``train.num_seeds`` values that fit."""
 
 from __future__ import annotations
 
@@ -21,8 +15,7 @@ from agents.algos import make_agent
 from agents.errors import UsageError
 from agents.replay import buffer as rb
 
-# Share of the device's memory a run may plan to use: XLA needs scratch space for the compiled
-# chunk (scan carries, sorting in HER sampling), and orbax copies the state to the host to save it.
+# The device memory a run may plan for: XLA's scratch space and orbax's host copy take the rest.
 HEADROOM = 0.8
 
 
@@ -46,12 +39,8 @@ def buffer_shapes(cfg, env):
 
 
 def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
-    """Bytes one seed needs, by part, and the total over ``cfg.train.num_seeds``.
-
-    env: the single-instance env or a ``VecEnv``; spec: ``agents.Spec`` of the agent input.
-    Keys: buffer, env_state, agent_state, working_set (batch + activations + gradients, an
-    estimate), per_seed, num_seeds, total, bytes_per_buffer_row, buffer_rows.
-    """
+    """Bytes one seed needs (``env``: single or ``VecEnv``): buffer, env_state, agent_state,
+    working_set, per_seed, num_seeds, total (over seeds), bytes_per_buffer_row, buffer_rows."""
     tc = cfg.train
     buf = buffer_shapes(cfg, env)
     buffer_bytes = _nbytes(buf)
@@ -61,9 +50,8 @@ def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
     env_bytes = _nbytes(jax.eval_shape(jax.vmap(base_env.reset), keys))
     agent = make_agent(cfg.agent)
     agent_bytes = _nbytes(jax.eval_shape(lambda k: agent.init(k, spec), jax.ShapeDtypeStruct((2,), jnp.uint32)))
-    # Working set of one gradient step: the HER batch (obs, next_obs, action, reward, discount and
-    # the sampled indices/goals), and per network layer the activations kept for the backward pass
-    # plus their gradients, for the actor and every critic (current, target and next-action passes).
+    # One gradient step: the HER batch, and per layer the activations kept for the backward pass and
+    # their gradients, for the actor and every critic (current, target and next-action passes).
     b = tc.batch_size
     batch = b * (2 * spec.obs_size + spec.action_size + 8) * 4
     width = sum(cfg.agent.hidden_sizes) + spec.obs_size + spec.action_size
@@ -114,11 +102,8 @@ def _gib(n: float) -> str:
 
 
 def check_fits(cfg, env, spec, limit_bytes: Optional[int] = None) -> Dict[str, Any]:
-    """Raise MemoryBudgetError unless the run's estimate fits ``HEADROOM`` of the device memory.
-
-    limit_bytes: the memory to compare against; default ``device_memory_bytes()``. Unknown
-    memory (None) skips the check. Returns the estimate (with ``limit`` and ``budget`` added).
-    """
+    """The estimate, with ``limit`` and ``budget``; MemoryBudgetError unless it fits ``HEADROOM`` of
+    ``limit_bytes`` (default ``device_memory_bytes()``; unknown memory skips the check)."""
     est = estimate_bytes(cfg, env, spec)
     limit = device_memory_bytes() if limit_bytes is None else int(limit_bytes)
     est["limit"] = limit

@@ -25,9 +25,8 @@ def _plain(v):
 
 
 def complete_lines(f) -> List[str]:
-    """The non-blank lines of an append-only log file ``f`` that their writer finished. A last line
-    without its newline is left out: a record being written while it is read (a live plot, a test
-    that polls), or one cut off by a crash or a full disk."""
+    """The non-blank lines of an append-only log file ``f`` that their writer finished (a last line
+    without its newline is being written, or was cut off by a crash)."""
     lines = f.read().splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines.pop()
@@ -64,8 +63,7 @@ class _Tee:
 
 
 def read_metrics(run_dir: str) -> List[Dict[str, Any]]:
-    """The records of a run's metrics.jsonl (or metrics.jsonl.gz); a last line still being written is
-    left out."""
+    """The finished records of a run's metrics.jsonl (or metrics.jsonl.gz)."""
     path = os.path.join(run_dir, "metrics.jsonl")
     if not os.path.exists(path) and not os.path.exists(path + ".gz"):
         raise FileNotFoundError(f"{run_dir!r} holds no metrics.jsonl(.gz): it is not a run directory")
@@ -74,9 +72,7 @@ def read_metrics(run_dir: str) -> List[Dict[str, Any]]:
         return [json.loads(l) for l in complete_lines(f)]
 
 
-# Success rates are multiples of 1/(episodes x seeds) but arrive as float32 (0.47999998...), so a
-# mean of exactly 0.5 can sum to 0.49999999 in float64: thresholds are compared with this slack,
-# far below any real step of the rate, by both the run's summary.json and agents.plot's table.
+# Success rates arrive as float32 (0.47999998...): a mean of exactly 0.5 can sum to 0.49999999.
 REACH_TOL = 1e-6
 
 
@@ -88,8 +84,7 @@ def reached(mean, thr):
 
 
 def _append(path: str, text: str) -> None:
-    """Appends ``text`` with one write call (a loop only if the OS writes part of it): a process
-    killed between two records leaves whole lines, and readers never see half of a short one."""
+    """Append ``text`` in one write call, so that a killed process leaves whole lines."""
     data = memoryview(text.encode())
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
@@ -128,9 +123,8 @@ class RunLogger:
         self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
-        """Drop records after ``chunk`` (those of a crashed run past its last checkpoint), TensorBoard's
-        too: its events from the first dropped env step on are purged (tensorboardX's purge_step), so a
-        resumed run shows no step twice."""
+        """Drop records after ``chunk``, TensorBoard's too (its purge step), so a resumed run shows no
+        step twice."""
         keep = []
         if os.path.exists(self.jsonl_path):
             with open(self.jsonl_path) as f:
@@ -172,9 +166,8 @@ class RunLogger:
         print(msg, file=self.stream, flush=True)
 
     def progress(self, rec: Dict[str, Any], total: int, start: float, start_steps: int = 0) -> None:
-        """One progress line; ``start``/``start_steps``: wall time and env steps when this process
-        began training (after compile, and after the checkpoint a resumed run continues from), so
-        the ETA is this process's rate applied to the steps left."""
+        """One progress line; the ETA is the rate since ``start`` / ``start_steps`` (when and where this
+        process began training) applied to the steps left."""
         done = int(rec["env_steps"])
         frac = min(done / max(total, 1), 1.0)
         elapsed = time.time() - start
@@ -190,8 +183,8 @@ class RunLogger:
         print(msg, file=self.stream, flush=True)
 
     def _writer(self):
-        """The TensorBoard writer, opened at the first record: after a resume's truncate, with its purge step.
-        Its file name is unique per writer (a resume in the same second would otherwise overwrite the file)."""
+        """The TensorBoard writer, opened at the first record (after a resume's truncate), its file name
+        unique per writer."""
         if self._tb is None:
             from tensorboardX import SummaryWriter
 
@@ -207,8 +200,7 @@ class RunLogger:
 
 
 def _start_wandb(run_dir: str, opts: dict, config: dict | None):
-    """A Weights & Biases run in ``run_dir`` (offline by default: nothing leaves the machine;
-    ``wandb sync <run dir>/wandb`` uploads later). A resumed run continues the same W&B run."""
+    """A Weights & Biases run in ``run_dir`` (offline by default); a resumed run continues it."""
     mode = opts.get("mode", "offline")
     try:
         import wandb

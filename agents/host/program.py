@@ -1,17 +1,7 @@
-"""The one doorway from a Config to a compiled-ready training program.
-
-    program = build_program(cfg)
-    ts = program.init(program.seed_keys())            # (S, ...) TrainState, sweep values set per seed
-    ts = program.prefill(ts)
-    ts, metrics = program.train_chunk(ts)             # metrics (S,) per seed
-    ev = program.evaluate(ts.agent, program.eval_keys(chunk))
-
-On one device the loop's functions are vmapped over seeds; with ``train.num_devices != 1`` they
-are data-parallel over the devices (agents.replay.parallel) and vmapped over seeds on each, and
-the metrics are combined over devices, so the caller sees (S,) metrics either way. The jitted
-functions donate the state they take (init, evaluate excepted). The runner, the evaluation,
-export, video, benchmark and profiling tools all build through here.
-"""
+"""The one doorway from a Config to a training program: ``program = build_program(cfg)``, then
+``program.init(program.seed_keys())`` -> (S, ...) TrainState, ``prefill``, ``train_chunk`` ->
+(state, (S,) metrics), ``evaluate(agent, eval_keys(chunk))``. On several devices the functions are
+data-parallel (agents.replay.parallel) and the metrics combined, so callers see (S,) either way."""
 
 from __future__ import annotations
 
@@ -36,7 +26,7 @@ EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded wi
 
 class Program(NamedTuple):
     cfg: Config
-    devices: List[Any]  # the devices it trains on
+    devices: List[Any]
     env: Any  # the single-instance env
     agent: Agent  # the agent's pure functions (one device's)
     trainer: Trainer  # one device's pure loop functions (its venv, spec, update), for tools that time pieces
@@ -48,8 +38,7 @@ class Program(NamedTuple):
     state_sharding: Any  # how init lays out every TrainState leaf on the devices
 
     def state_shapes(self):
-        """ShapeDtypeStructs, shardings included, of ``init(seed_keys())``: what prefill, train_chunk and
-        evaluate take, so they can be traced and compiled while init itself compiles."""
+        """ShapeDtypeStructs, shardings included, of ``init(seed_keys())``: what the other programs take."""
         return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=self.state_sharding),
                             jax.eval_shape(self.init, self.seed_keys()))
 
@@ -71,8 +60,7 @@ class Program(NamedTuple):
         return max(1, math.ceil((self.cfg.train.total_env_steps - prefill) / self.chunk_env_steps()))
 
     def state_template(self):
-        """ShapeDtypeStructs of the TrainState a checkpoint of this run holds, on this machine's first
-        device (nothing compiled or allocated)."""
+        """What a checkpoint of this run holds (``state_template``)."""
         return state_template(self.cfg, self.trainer)
 
 
@@ -83,8 +71,7 @@ def seed_keys(seed: int, num_seeds: int) -> jax.Array:
 
 
 def apply_sweep(ts, cfg: Config):
-    """A vmapped TrainState (leading seed axis; any device axis before it) with each seed's swept
-    values (cfg.sweep) in place of the config's."""
+    """A vmapped TrainState ((S, ...) or (D, S, ...)) with each seed's swept values in place."""
     pairs = dict(swept(cfg.sweep))
     if not pairs:
         return ts
@@ -103,39 +90,33 @@ def local_train(cfg: Config) -> TrainConfig:
 
 
 def resolve_devices(cfg: Config) -> list:
-    """The devices a run trains on; raises ValueError naming train.num_devices or the setting
-    that cannot be split over them (call before compiling)."""
+    """The devices a run trains on; ValueError naming a setting that cannot be split over them."""
     available = jax.devices()
     n = len(available) if cfg.train.num_devices == 0 else cfg.train.num_devices
     if n > len(available):
         raise ValueError(f"train.num_devices={cfg.train.num_devices!r} is not allowed; only {len(available)} "
                          f"device(s) are visible: use 0 (all) or 1..{len(available)}")
     if n > 1:
-        per_device(cfg.train, n)  # divisibility checks
+        per_device(cfg.train, n)
     return available[:n]
 
 
 def with_device_count(cfg: Config) -> Config:
-    """``train.num_devices=0`` ("all local devices") as the count it means here: the state's layout
-    depends on it, so a run stores the count it trained with."""
+    """``train.num_devices=0`` as the count it means here (the state's layout depends on it)."""
     if cfg.train.num_devices != 0:
         return cfg
     return dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, num_devices=len(resolve_devices(cfg))))
 
 
 def _by_device(ts, mesh):
-    """Every leaf sharded over its leading (device) axis, as the parallel init makes them: the swept
-    values apply_sweep writes are broadcast constants, which XLA would otherwise lay out replicated."""
+    """Every leaf sharded over its device axis (swept values are constants XLA would replicate)."""
     spec = NamedSharding(mesh, PartitionSpec(AXIS))
     return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), ts)
 
 
 def state_template(cfg: Config, trainer: Trainer | None = None):
-    """ShapeDtypeStructs of a run's TrainState after prefill, on this machine's first device, built
-    without the devices the run trained on: (S, ...) leaves, or (D, S, ...) for a data-parallel run.
-
-    Prefill and the training chunk map a TrainState to one of the same shapes (a scan's carry), so
-    init's shapes are every checkpoint's: only init is traced, not the env step."""
+    """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on this machine's first device.
+    Prefill and the chunk keep init's shapes (a scan's carry), so only init is traced."""
     d = cfg.train.num_devices
     if d == 0:
         raise ValueError("train.num_devices=0 is not allowed here: the state's layout needs the device count the "
@@ -150,12 +131,11 @@ def state_template(cfg: Config, trainer: Trainer | None = None):
 
 
 def build_program(cfg: Config, env=None) -> Program:
-    """The jitted pieces of a run on the devices ``cfg.train.num_devices`` names (``env``: the
-    single-instance env when the caller built it already, e.g. to read its sizes)."""
+    """The jitted pieces of a run (``env``: the single-instance env, where the caller built it)."""
     env = env if env is not None else make_env(cfg.env)
     devices = resolve_devices(cfg)
 
-    def jit(name, fn, **kw):  # XLA's compile options for this program on these devices (compile_options)
+    def jit(name, fn, **kw):
         return jax.jit(fn, compiler_options=compiler_options(devices[0].platform, name), **kw)
 
     if len(devices) == 1:

@@ -93,7 +93,7 @@ def summary(cfg: Config, rec: Dict[str, Any], chunks: int, complete: bool, stopp
         "first_reached": first,
         **times,
         "device": str(jax.devices()[0]),
-        "device_kind": jax.devices()[0].device_kind,  # e.g. "NVIDIA H100 80GB HBM3"
+        "device_kind": jax.devices()[0].device_kind,
         "jax": jax.__version__,
     }
 

@@ -1,12 +1,6 @@
-"""One training process per run directory.
-
-Two processes writing one run (a second terminal, a launcher started again while its first runs
-still train, a requeued job whose old copy is still alive) would interleave metrics.jsonl and mix
-checkpoints of two histories. ``held(run_dir)`` takes an exclusive ``flock`` on
-``<run_dir>/.train.lock`` for as long as the run trains; a second process is refused at once, naming
-the process that holds it. The kernel drops the lock when its holder ends in any way (crash, kill
--9), so a lock is never left stale. Where ``fcntl`` does not exist (Windows) there is no lock.
-"""
+"""One training process per run directory (two would interleave metrics.jsonl and mix checkpoints of
+two histories): an exclusive ``flock`` on ``<run_dir>/.train.lock``, which the kernel drops however
+its holder ends, so it is never left stale. Where ``fcntl`` does not exist (Windows) there is none."""
 
 from __future__ import annotations
 
@@ -20,8 +14,7 @@ LOCK_NAME = ".train.lock"
 
 @contextlib.contextmanager
 def held(run_dir: str):
-    """Hold ``run_dir``'s training lock inside the ``with`` block; raise UsageError if another process
-    holds it."""
+    """Hold ``run_dir``'s training lock inside the block; UsageError where another process holds it."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX

@@ -20,7 +20,7 @@ from agents.host.metrics import RunLogger, read_metrics
 from agents.host.program import Program, build_program, local_train, with_device_count
 from agents.host.report import chunk_record, closing_lines, mark_reached, nonfinite, opening_line, summary
 from agents.host.report import mark_first  # noqa: F401 - tests/test_tools.py reads it here
-from agents.host.settings import holds_run, write_run_config
+from agents.host.run_config import holds_run, write_run_config
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 
@@ -38,11 +38,9 @@ class _Loop:
 
 def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
         stop_after_chunks: Optional[int] = None) -> Dict[str, Any]:
-    """Train ``cfg.train.num_seeds`` agents; write config.json, metrics, checkpoints and summary.json;
-    return the summary. ``resume``: continue from the newest intact checkpoint in ``run_dir`` (records
-    past it are dropped). ``stop_after_chunks``: stop, with a checkpoint, once that many are done.
-    SIGTERM / SIGINT while training stop after the chunk in progress, with a checkpoint: the summary's
-    ``stopped_by`` is then the signal's name. Everything is traced under train.matmul_precision."""
+    """Train the run (``resume``: continue it from its newest intact checkpoint) and return its summary.
+    ``stop_after_chunks``: stop, with a checkpoint, once that many are done. SIGTERM / SIGINT stop after
+    the chunk in progress, with a checkpoint (``stopped_by``: the signal's name)."""
     cfg = with_device_count(cfg)
     with matmul_precision(cfg.train.matmul_precision):
         program = build_program(cfg)
@@ -72,7 +70,7 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
                 ckpt.close()
                 log.close()
     n = program.n_chunks()
-    if start >= n:  # a finished run resumed: its last record is the result
+    if start >= n:  # a finished run, resumed
         rec = (read_metrics(run_dir) or [{}])[-1]
     stopped_by = (stop.name or ("stop_at_success" if learned else None)) if last < n else None
     out = summary(cfg, rec, last, last >= n, stopped_by, loop.first,
@@ -85,9 +83,8 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
 
 
 def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
-    """Compile the programs, and meanwhile read the checkpoint a resume continues from where it holds the
-    whole state (a damaged one is found at once); then the first state: restored, or initialised and
-    prefilled. Returns (compiled, state, the checkpoint's host record or None)."""
+    """(compiled programs, first state, its checkpoint's host record or None). A checkpoint of the whole
+    state is read while the programs compile, so that a damaged one is found at once."""
     compiles = Compiles(program)
     saved = resume and ckpt.latest() is not None
     whole = saved and program.cfg.checkpoint.save_buffer
@@ -103,16 +100,15 @@ def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
 
 
 def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopRequest):
-    """Chunks start..n_chunks-1, each checkpointed as checkpoint.every_chunks says, and always the last
-    one and the one a stop ends on. Returns (chunks done, last record, whether train.stop_at_success
-    ended the run, seconds of training)."""
+    """Chunks start.., saved as checkpoint.every_chunks says and where they stop. Returns (chunks done,
+    last record, whether train.stop_at_success ended the run, seconds of training)."""
     tc, n, t_train = loop.program.cfg.train, loop.program.n_chunks(), time.time()
     last, rec, streak, learned = start, {}, 0, False
     for i in range(start, n):
         ts, rec = _chunk(loop, ts, i)
         last = i + 1
         if i == start:
-            steps0 = rec["env_steps"] - loop.program.chunk_env_steps()  # where this process's ETA starts
+            steps0 = rec["env_steps"] - loop.program.chunk_env_steps()
         loop.log.progress(rec, tc.total_env_steps, t_train, steps0)
         above = tc.stop_at_success is not None and rec["eval_success_mean"] >= tc.stop_at_success
         streak = streak + 1 if above else 0

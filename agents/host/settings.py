@@ -1,27 +1,26 @@
-"""Where a run's Config comes from: Hydra's composition of configs/ over the schema's defaults
-(train.py, the tools) or a run directory's config.json (resume, evaluation); how two configs differ;
-the one-line message for a bad command line."""
+"""A run's Config from the command line: Hydra composes configs/ over the schema's defaults (train.py,
+the tools); a bad command line is told in one line, before Hydra makes a directory for any job."""
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import sys
-from typing import Any, Mapping, Optional
+from typing import Optional
 
 from hydra.experimental.callback import Callback
 
-from agents.config import HOST_KEYS, Config, build, run_dict, unknown
+from agents.config import Config, build, unknown
 from agents.errors import UsageError
+from agents.host.run_config import flat
+from agents.host.run_config import load_run_config  # noqa: F401 - read here by agents.host.policy, tools.video
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "configs")
 PACKAGES = {"algo": "agent.", "env": "env.", "preset": ""}  # where each config group's files put their keys
 
 
 def register() -> None:
-    """Store the schema's defaults as Hydra's config ``schema`` (configs/config.yaml composes onto it):
-    every field is a command-line key, and Hydra refuses a key that is none."""
+    """The dataclasses' defaults as Hydra's config ``schema``, which configs/config.yaml composes onto."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="schema", node=dataclasses.asdict(Config()))
@@ -36,8 +35,7 @@ def from_hydra(cfg) -> Config:
 
 
 def hydra_error(e: BaseException) -> Optional[str]:
-    """The one line for a Hydra or OmegaConf error in composing the command line (a key that names no
-    setting, a group choice that does not exist, bad override syntax); None for any other error."""
+    """The one line for an error in composing the command line; None for an error of another kind."""
     from hydra.errors import HydraException, MissingConfigException
     from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
 
@@ -60,15 +58,13 @@ def exit_config_error(message: str):
 
 
 def _refuse_if_bad(compose, job: str = "") -> None:
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
     try:
         from_hydra(compose())
-    except (HydraException, OmegaConfBaseException) as e:
-        exit_config_error(job + hydra_error(e))
-    except ValueError as e:
-        exit_config_error(job + str(e))
+    except Exception as e:  # noqa: BLE001 - a bad config exits here; anything else is Hydra's to report
+        message = hydra_error(e) or (str(e) if isinstance(e, ValueError) else None)
+        if message is None:
+            raise
+        exit_config_error(job + message)
 
 
 class CheckJobs(Callback):
@@ -91,8 +87,7 @@ class CheckJobs(Callback):
 
 
 def compose(overrides, config_dir: str = CONFIG_DIR):
-    """The Hydra config ``train.py <overrides>`` composes, outside a Hydra app (the tools'); UsageError
-    with train.py's message where Hydra cannot compose it."""
+    """The Hydra config ``train.py <overrides>`` composes (for the tools); UsageError where it cannot."""
     from hydra import compose as hydra_compose, initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
@@ -124,60 +119,7 @@ def named_keys(overrides, config_dir: str = CONFIG_DIR) -> set:
         key, _, choice = o.lstrip("+~").partition("=")
         if key in PACKAGES:
             group_file = OmegaConf.load(os.path.join(config_dir, key, f"{choice}.yaml"))
-            named |= {PACKAGES[key] + k for k in _flat(OmegaConf.to_container(group_file) or {})}
+            named |= {PACKAGES[key] + k for k in flat(OmegaConf.to_container(group_file) or {})}
         else:
             named.add(key)
     return named
-
-
-def holds_run(run_dir: str) -> bool:
-    """Whether a directory holds a run of this project (the config.json the runner writes)."""
-    return os.path.exists(os.path.join(run_dir, "config.json"))
-
-
-def load_run_config(run_dir: str, key: str = "run_dir") -> Config:
-    """The validated config a run directory was started with (its config.json); ``key`` names the
-    argument that gave the directory in the error for one that holds no run."""
-    path = os.path.join(run_dir, "config.json")
-    if not os.path.exists(path):
-        raise UsageError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
-    try:
-        with open(path) as f:
-            stored = json.load(f)
-        missing = [k for k in ("env", "agent", "train") if not isinstance(stored, dict) or k not in stored]
-        if missing:
-            raise ValueError(f"it is not a run's config (no {', '.join(missing)} section)")
-        return build(stored)
-    except ValueError as e:  # not JSON (a damaged file), not a run's, or settings this version does not accept
-        raise UsageError(f"{path}: {e}") from e
-
-
-def write_run_config(cfg: Config, run_dir: str) -> None:
-    """config.json: the run's settings (host settings left out), written atomically."""
-    path = os.path.join(run_dir, "config.json")
-    with open(path + ".tmp", "w") as f:
-        json.dump(run_dict(cfg), f, indent=2)
-    os.replace(path + ".tmp", path)
-
-
-def with_host_settings(stored: Config, given: Config) -> Config:
-    """A stored run's settings with this command's host settings (where it logs, its cache)."""
-    return dataclasses.replace(stored, **{k: getattr(given, k) for k in HOST_KEYS})
-
-
-def _flat(d: Mapping[str, Any], prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
-    return out
-
-
-def config_differences(given: Config, stored: Config, only=None) -> list:
-    """'section.key: stored X, given Y' for each run setting where two configs differ (of the dotted
-    keys in ``only``, when given). A given train.num_devices=0 (all local devices) matches the count
-    the stored run resolved it to."""
-    a, b = _flat(run_dict(given)), _flat(run_dict(stored))
-    if a.get("train.num_devices") == 0:
-        a["train.num_devices"] = b.get("train.num_devices")
-    keys = sorted(set(a) | set(b)) if only is None else sorted((set(a) | set(b)) & set(only))
-    return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in keys if a.get(k) != b.get(k)]

@@ -1,7 +1,6 @@
-"""What SIGTERM and SIGINT do to a run. While it compiles a Ctrl-C ends it, as in any Python program
-(``CompileInterrupts``); while it trains they ask it to stop after the chunk in progress, with a
-checkpoint (``StopRequest``). Handlers are installed only in the main thread, the one Python runs
-them in."""
+"""What SIGTERM and SIGINT do to a run: while it compiles a Ctrl-C ends it (``CompileInterrupts``);
+while it trains they stop it after the chunk in progress, with a checkpoint (``StopRequest``).
+Handlers go only into the main thread, the one Python runs them in."""
 
 from __future__ import annotations
 

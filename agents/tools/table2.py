@@ -49,7 +49,8 @@ def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
     a bad value for any of the algorithms, or a run already in ``<out>/<algo>`` that was started with
     other settings (resume=auto would refuse to continue it)."""
     from agents.errors import UsageError
-    from agents.host.settings import compose, config_differences, from_hydra, holds_run, load_run_config
+    from agents.host.run_config import config_differences, holds_run, load_run_config
+    from agents.host.settings import compose, from_hydra
 
     for algo in algos:
         composed = compose(run_args(algo, out, num_seeds, overrides)[:-2])  # without hydra.run.dir and resume

@@ -1,0 +1,89 @@
+"""A run directory's config.json: whether a directory holds a run, the settings a run was started
+with, how other settings differ from them, and which run a train.py command trains where."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+from typing import Any, Mapping
+
+from agents.config import HOST_KEYS, Config, build, run_dict
+from agents.errors import UsageError
+
+
+def holds_run(run_dir: str) -> bool:
+    return os.path.exists(os.path.join(run_dir, "config.json"))
+
+
+def load_run_config(run_dir: str, key: str = "run_dir") -> Config:
+    """The validated config a run was started with; ``key`` names the argument that gave the directory
+    in the error for one that holds no run."""
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(path):
+        raise UsageError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
+    try:
+        with open(path) as f:
+            stored = json.load(f)
+        missing = [k for k in ("env", "agent", "train") if not isinstance(stored, dict) or k not in stored]
+        if missing:
+            raise ValueError(f"it is not a run's config (no {', '.join(missing)} section)")
+        return build(stored)
+    except ValueError as e:  # not JSON (a damaged file), not a run's, or settings this version does not accept
+        raise UsageError(f"{path}: {e}") from e
+
+
+def write_run_config(cfg: Config, run_dir: str) -> None:
+    """config.json, written atomically: the run's settings, the host settings left out."""
+    path = os.path.join(run_dir, "config.json")
+    with open(path + ".tmp", "w") as f:
+        json.dump(run_dict(cfg), f, indent=2)
+    os.replace(path + ".tmp", path)
+
+
+def flat(d: Mapping[str, Any], prefix: str = "") -> dict:
+    """{dotted key: value} of a nested mapping."""
+    out = {}
+    for k, v in d.items():
+        out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+    return out
+
+
+def config_differences(given: Config, stored: Config, only=None) -> list:
+    """'section.key: stored X, given Y' where two configs differ (in the keys ``only``); a given
+    train.num_devices=0 matches the count the stored run resolved it to."""
+    a, b = flat(run_dict(given)), flat(run_dict(stored))
+    if a.get("train.num_devices") == 0:
+        a["train.num_devices"] = b.get("train.num_devices")
+    keys = sorted(set(a) | set(b)) if only is None else sorted((set(a) | set(b)) & set(only))
+    return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in keys if a.get(k) != b.get(k)]
+
+
+def choose_run(given: Config, job_dir: str, named: set):
+    """(settings, run dir, resuming) of a train.py command, or ValueError. resume=null: a new run in
+    ``job_dir``; resume=<dir>: that run, if the keys the command names (``named``) are as stored;
+    resume=auto: the run in ``job_dir`` if all settings are as stored, else a new one there."""
+    resume = given.resume
+    run_dir = job_dir if resume in (None, "auto") else resume
+    if resume is None or (resume == "auto" and not holds_run(run_dir)):
+        if holds_run(run_dir):
+            raise ValueError(f"{run_dir} already holds a run (its config.json): a new run there would overwrite "
+                             f"its files. Continue it with resume={run_dir} (its own stored settings) or resume=auto "
+                             f"(only with the same settings), or start the new run elsewhere (hydra.run.dir=...)")
+        return given, run_dir, False
+    stored = dataclasses.replace(load_run_config(run_dir, key="resume"), **{k: getattr(given, k) for k in HOST_KEYS})
+    diff = config_differences(given, stored, only=named if resume != "auto" else None)
+    if diff and resume == "auto":
+        raise ValueError(f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
+                         f"pass the same overrides, or continue that run as it was with resume={run_dir}")
+    if diff:
+        raise ValueError(f"resume={resume} continues that run with its stored settings, but the command line also "
+                         f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them elsewhere")
+    return stored, run_dir, True
+
+
+def remove_if_empty(path: str) -> None:
+    """Remove a directory Hydra made for a command where nothing but Hydra's own records went into it."""
+    if os.path.isdir(path) and not holds_run(path) and set(os.listdir(path)) <= {".hydra", "train.log"}:
+        shutil.rmtree(path, ignore_errors=True)
