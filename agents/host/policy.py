@@ -2,28 +2,31 @@
 policy file format (actor parameters, normalizer statistics, network config).
 
     cfg, agent_state, env_steps = load_agent(run_dir)    # (S, ...) leaves, on this machine's first device
-    export_policy(agent_state, cfg.agent, path, seed_index=0)
+    export_policy(agent_state, cfg.agent, path, seed_index=0, env_cfg=cfg.env)
     policy, spec = load_policy(path)                     # jitted deterministic policy(obs) -> action
+    loaded = read_policy(path)                           # a msgpack or ONNX file (agents.host.onnx_policy)
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import serialization
 
-from agents.algos import Spec, make_agent
+from agents.algos import Spec, common, ddpg, make_agent
 from agents.config import AgentConfig
 from agents.errors import UsageError
 from agents.host.checkpoint import Checkpointer
 from agents.host.program import state_template
 from agents.host.settings import load_run_config
 
-FORMAT = "mjx-push-policy-v1"
+FORMAT = "mjx-push-policy-v1"  # files written before the env config was stored have no "env" entry
 
 
 def check_seed_index(seed_index: int, num_seeds: int) -> None:
@@ -69,18 +72,76 @@ def checkpoint_policy(run_dir: str, seed_index: int = 0):
     return cfg.env, (lambda obs: agent.act(state, obs, key, True))
 
 
-def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None) -> None:
-    """Write the deterministic policy of ``agent_state`` (of seed ``seed_index`` if it has a seed axis)."""
+def deterministic_policy(agent_cfg: AgentConfig, state):
+    """``policy(obs (..., obs_size)) -> action (..., A)``: ``agent.act(state, obs, key, True)`` without the
+    sampling branch, so the traced program has no PRNG operation (what the ONNX export converts)."""
+    if agent_cfg.algo == "ddpg":
+        actor, _ = ddpg.networks(agent_cfg, state.spec)
+        return lambda obs: actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))
+    actor, _ = common.gaussian_networks(agent_cfg, state.spec)
+    return lambda obs: jnp.tanh(actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))[0])
+
+
+def pick_seed(agent_state, seed_index: int | None):
+    """The agent state of vmapped seed ``seed_index`` (``agent_state`` itself if None), as numpy leaves."""
     pick = (lambda x: np.asarray(x)[seed_index]) if seed_index is not None else np.asarray
+    return agent_state.replace(actor_params=jax.tree.map(pick, agent_state.actor_params),
+                               normalizer=jax.tree.map(pick, agent_state.normalizer))
+
+
+def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
+    """Write the deterministic policy of ``agent_state`` (of seed ``seed_index`` if it has a seed axis);
+    ``env_cfg`` (the run's EnvConfig) is stored with it, so a reader can tell which task it is for."""
+    state = pick_seed(agent_state, seed_index)
     payload = {
         "format": FORMAT,
         "config": json.dumps(dataclasses.asdict(agent_cfg)),
         "spec": json.dumps(list(agent_state.spec)),
-        "actor_params": jax.tree.map(pick, agent_state.actor_params),
-        "normalizer": serialization.to_state_dict(jax.tree.map(pick, agent_state.normalizer)),
+        "actor_params": state.actor_params,
+        "normalizer": serialization.to_state_dict(state.normalizer),
     }
-    with open(path, "wb") as f:
-        f.write(serialization.msgpack_serialize(payload))
+    if env_cfg is not None:
+        payload["env"] = json.dumps(dataclasses.asdict(env_cfg))
+    write_atomically(path, serialization.msgpack_serialize(payload))
+
+
+def write_atomically(path: str, data: bytes) -> None:
+    """``data`` to ``path`` through a temporary file beside it: a reader never sees half a file."""
+    tmp = f"{path}.tmp{os.getpid()}"
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _read_msgpack(path: str) -> dict:
+    with open(path, "rb") as f:
+        raw = f.read()
+    try:
+        payload = serialization.msgpack_restore(raw)
+    except Exception as e:  # msgpack's errors for a file cut short or of another kind share no base class
+        raise UsageError(f"{path} is not a readable mjx-push policy file (cut short or of another format: "
+                         f"{type(e).__name__}: {e})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        fmt = payload.get("format") if isinstance(payload, dict) else None
+        raise UsageError(f"{path} is not an exported mjx-push policy (format {fmt!r})")
+    return payload
+
+
+def _policy_from_payload(payload: dict):
+    """(jitted deterministic policy, spec) of a file's payload. The state's structure comes from tracing
+    ``agent.init`` (nothing runs); only the actor parameters and input statistics are real arrays."""
+    cfg = AgentConfig(**json.loads(payload["config"]))
+    spec = Spec(*json.loads(payload["spec"]))
+    template = jax.eval_shape(lambda key: make_agent(cfg).init(key, spec), jax.random.PRNGKey(0))
+    state = template.replace(
+        actor_params=jax.tree.map(jnp.asarray, serialization.from_state_dict(template.actor_params, payload["actor_params"])),
+        normalizer=jax.tree.map(jnp.asarray, serialization.from_state_dict(template.normalizer, payload["normalizer"])),
+    )
+    return jax.jit(deterministic_policy(cfg, state)), spec
 
 
 def load_policy(path: str):
@@ -88,17 +149,64 @@ def load_policy(path: str):
 
     ``obs`` is [observation, desired_goal] concatenated, as in training.
     """
-    with open(path, "rb") as f:
-        payload = serialization.msgpack_restore(f.read())
-    if payload.get("format") != FORMAT:
-        raise UsageError(f"{path} is not an exported mjx-push policy (format {payload.get('format')!r})")
-    cfg = AgentConfig(**json.loads(payload["config"]))
-    spec = Spec(*json.loads(payload["spec"]))
-    agent = make_agent(cfg)
-    state = agent.init(jax.random.PRNGKey(0), spec)
-    state = state.replace(
-        actor_params=serialization.from_state_dict(state.actor_params, payload["actor_params"]),
-        normalizer=serialization.from_state_dict(state.normalizer, payload["normalizer"]),
-    )
-    key = jax.random.PRNGKey(0)
-    return jax.jit(lambda obs: agent.act(state, obs, key, True)), spec
+    return _policy_from_payload(_read_msgpack(path))
+
+
+class LoadedPolicy(NamedTuple):
+    """A policy file read back: ``policy(obs (N, obs_size)) -> action (N, A)`` (jittable: an ONNX policy
+    runs through ``jax.pure_callback``), its sizes, the EnvConfig it was exported with (None for a file
+    written before that was stored) and the file's kind (``msgpack`` | ``onnx``)."""
+
+    policy: Callable
+    spec: Spec
+    env_cfg: Any
+    kind: str
+
+
+def read_policy(path: str) -> LoadedPolicy:
+    """Read a policy file: ONNX (``.onnx``, agents.host.onnx_policy) or msgpack (any other name)."""
+    if not os.path.isfile(path):
+        raise UsageError(f"--policy={path} is not allowed; it must be a policy file (agents.export)")
+    if path.lower().endswith(".onnx"):
+        from agents.host.onnx_policy import load_onnx_policy
+
+        return load_onnx_policy(path)
+    payload = _read_msgpack(path)
+    policy, spec = _policy_from_payload(payload)
+    env_cfg = env_config_from_json(payload["env"]) if "env" in payload else None
+    return LoadedPolicy(policy, spec, env_cfg, "msgpack")
+
+
+def env_config_from_json(text: str):
+    from mjx_push import EnvConfig
+
+    return EnvConfig(**json.loads(text))
+
+
+def check_policy_env(loaded: LoadedPolicy, env_cfg, path: str, env) -> None:
+    """UsageError unless the policy in ``path`` fits ``env`` (built from ``env_cfg``): the same task as the one
+    it was exported with, and the env's input and action sizes."""
+    if loaded.env_cfg is not None and loaded.env_cfg.task != env_cfg.task:
+        raise UsageError(f"{path} is a policy for env.task={loaded.env_cfg.task!r}; the env here is "
+                         f"env.task={env_cfg.task!r}")
+    want = Spec(env.observation_size + env.goal_size, env.action_size)
+    if tuple(loaded.spec) != tuple(want):
+        raise UsageError(f"{path} is a policy for inputs of {loaded.spec.obs_size} and actions of "
+                         f"{loaded.spec.action_size}; env.task={env_cfg.task!r} has {want.obs_size} and "
+                         f"{want.action_size}: it is a policy of another task")
+
+
+def resolve_policy(path: str, run_dir: str | None = None):
+    """(EnvConfig, env, LoadedPolicy) for a policy file: the run's env config if ``run_dir`` is given, else
+    the one stored in the file (FrankaPush's default for a file written before files held one);
+    UsageError if the policy is of another task than that env."""
+    from mjx_push import EnvConfig, make_env
+
+    loaded = read_policy(path)
+    if run_dir is not None:
+        env_cfg = load_run_config(run_dir).env
+    else:
+        env_cfg = loaded.env_cfg if loaded.env_cfg is not None else EnvConfig(task="push")
+    env = make_env(env_cfg)
+    check_policy_env(loaded, env_cfg, path, env)
+    return env_cfg, env, loaded

@@ -1,6 +1,9 @@
-"""Evaluate a run's latest checkpoint: deterministic episodes, success rate and final distance.
+"""Evaluate a run's latest checkpoint, or an exported policy file (msgpack or ONNX): deterministic
+episodes, success rate and final distance.
 
     python -m agents.evaluate runs/<run dir> --episodes 100
+    python -m agents.evaluate --policy policy_s0.onnx --episodes 100     # the env config stored in the file
+    python -m agents.evaluate runs/<run dir> --policy policy_s0.onnx     # the run's env config (same task)
 """
 
 from __future__ import annotations
@@ -40,19 +43,58 @@ def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
     return out
 
 
+def evaluate_policy(env, policy, episodes: int, seed: int = 0) -> dict:
+    """``episodes`` deterministic episodes of ``policy(obs (N, obs_size)) -> action (N, A)`` on ``env`` (PRNG
+    seed ``seed``), in one jitted scan; an episode succeeds if it reaches the goal before it ends (the
+    training loop's evaluation rule). Returns success and mean final distance (m)."""
+    import jax
+    import jax.numpy as jnp
+
+    from agents.replay.loop import policy_input
+    from mjx_push.wrappers import select_slots
+
+    def run(key):
+        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
+
+        def body(carry, _):
+            state, done, success = carry
+            nxt = jax.vmap(env.step)(state, policy(policy_input(state.obs)))
+            success = success | (~done & nxt.info["is_success"])
+            return (select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success), None
+
+        zeros = jnp.zeros((episodes,), bool)
+        (state, _, success), _ = jax.lax.scan(body, (state, zeros, zeros), None, length=env.episode_length)
+        dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
+        return jnp.mean(success.astype(jnp.float32)), jnp.mean(dist)
+
+    success, dist = jax.device_get(jax.jit(run)(jax.random.PRNGKey(seed)))
+    return {"episodes": episodes, "success": float(success), "final_distance": float(dist)}
+
+
 def main(argv=None):
     xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
+    p.add_argument("--policy", default=None, help="an exported policy file (agents.export: .msgpack or .onnx) "
+                   "instead of the checkpoint; with run_dir, evaluated on the run's env")
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the evaluation episodes")
     a = p.parse_args(argv)
+    if a.run_dir is None and a.policy is None:
+        p.error("give a run directory or --policy FILE")
     if a.episodes < 1:
         p.error(f"--episodes={a.episodes} is not allowed; it must be >= 1")
+    if a.policy is not None:
+        from agents.host.policy import resolve_policy
+
+        env_cfg, env, loaded = resolve_policy(a.policy, a.run_dir)
+        out = evaluate_policy(env, loaded.policy, a.episodes, a.seed)
+        print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}): success {out['success']:.3f}, mean final "
+              f"distance {out['final_distance']:.4f} m over {a.episodes} episodes")
+        return
     out = evaluate_run(a.run_dir, a.episodes, a.seed)
     print(
         f"{a.run_dir}: success {out['success_mean']:.3f} per seed {['%.3f' % s for s in out['success']]}, "
         f"mean final distance {out['final_distance_mean']:.4f} m over {a.episodes} episodes per seed "
         f"(at {out['env_steps']:,} env steps); saved eval.json"
     )
-

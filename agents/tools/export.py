@@ -1,26 +1,48 @@
-"""Export the policy of a run's latest checkpoint to one small file; ``agents.host.policy.load_policy(path)``
-returns a jitted deterministic ``policy(obs) -> action`` from it.
+"""Export the policy of a run's latest checkpoint to one small file: msgpack (``agents.host.policy.load_policy``
+reads it back as a jitted deterministic ``policy(obs) -> action``) or ONNX (any ONNX runtime runs it;
+``pip install -e '.[onnx]'``). Both store the run's env config, so evaluate and video know its task.
 
     python -m agents.export runs/<run dir> --seed-index 0 --out policy.msgpack
+    python -m agents.export runs/<run dir> --format onnx              # <run dir>/policy_s0.onnx
 """
 
 from __future__ import annotations
 
 import argparse
 
+from agents.errors import UsageError
 from agents.host.policy import export_policy, load_agent
+
+FORMATS = ("msgpack", "onnx")
 
 
 def main(argv=None):
     from mjx_push import xla_flags
 
     xla_flags.configure()
-    p = argparse.ArgumentParser(description="Export the policy of a run's latest checkpoint.")
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir")
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed to export")
-    p.add_argument("--out", default=None, help="output file (default <run dir>/policy_s<i>.msgpack)")
+    p.add_argument("--format", default=None, choices=FORMATS,
+                   help="msgpack (this package) or onnx (any ONNX runtime); default: onnx for an --out ending in .onnx, else msgpack")
+    p.add_argument("--out", default=None, help="output file (default <run dir>/policy_s<i>.<format>)")
     a = p.parse_args(argv)
+    is_onnx_name = bool(a.out) and a.out.lower().endswith(".onnx")
+    a.format = a.format or ("onnx" if is_onnx_name else "msgpack")
+    if a.out and is_onnx_name != (a.format == "onnx"):
+        raise UsageError(f"--out={a.out} is not allowed with --format={a.format}: readers tell an ONNX file by its "
+                         ".onnx name, so name an ONNX file *.onnx and only an ONNX file")
+    if a.format == "onnx":
+        try:
+            import jax2onnx  # noqa: F401  (asked before the checkpoint is read)
+        except ImportError:
+            raise UsageError("--format=onnx needs jax2onnx: pip install -e '.[onnx]'") from None
     cfg, agent_state, _ = load_agent(a.run_dir, a.seed_index)
-    out = a.out or f"{a.run_dir}/policy_s{a.seed_index}.msgpack"
-    export_policy(agent_state, cfg.agent, out, a.seed_index)
+    out = a.out or f"{a.run_dir}/policy_s{a.seed_index}.{a.format}"
+    if a.format == "onnx":
+        from agents.host.onnx_policy import export_onnx
+
+        export_onnx(agent_state, cfg.agent, out, a.seed_index, env_cfg=cfg.env)
+    else:
+        export_policy(agent_state, cfg.agent, out, a.seed_index, env_cfg=cfg.env)
     print(f"wrote {out}")

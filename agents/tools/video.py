@@ -4,6 +4,7 @@
     python -m agents.video runs/<run dir> --episodes 4 --out video.gif          # GIF by extension
     python -m agents.video runs/<run dir> --out video.mp4 --gif                 # both (video.gif too)
     python -m agents.video --policy policy.msgpack --episodes 4 --out video.mp4 # an exported policy
+    python -m agents.video --policy policy_s0.onnx --out video.mp4              # or an ONNX one (agents.export)
 
 The episodes (PRNG seed ``--seed``, default 0) run on whatever JAX device exists, in one jitted
 scan that records the physics ``qpos`` and the goal at every control step; MuJoCo then renders
@@ -60,16 +61,6 @@ def rollout(env, policy, episodes: int, seed: int = 0):
     return out
 
 
-def load_exported_policy(path: str, run_dir: str | None = None):
-    """(EnvConfig, policy) from an exported policy file; the env config is the run's if given."""
-    from agents.host.policy import load_policy
-    from agents.host.settings import load_run_config
-    from mjx_push import EnvConfig
-
-    policy, _ = load_policy(path)
-    return (load_run_config(run_dir).env if run_dir else EnvConfig(task="push")), policy
-
-
 def make_video(
     run_dir: str | None,
     out: str,
@@ -91,14 +82,18 @@ def make_video(
     from mjx_push.render import render_tiled, write_video
 
     if policy_path:
-        env_cfg, policy = load_exported_policy(policy_path, run_dir)
+        from agents.host.policy import resolve_policy
+
+        env_cfg, env, loaded = resolve_policy(policy_path, run_dir)  # the file's env config, or the run's
+        policy = loaded.policy
     else:
         from agents.host.policy import checkpoint_policy
 
         env_cfg, policy = checkpoint_policy(run_dir, seed_index)
+        env = None
     if env_cfg.task != "push":
         raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; only 'push' has a scene")
-    env = make_env(env_cfg)
+    env = env or make_env(env_cfg)
     trajs = rollout(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))
     frames = render_tiled(trajs, cols, width, height, camera, env_cfg.distance_threshold)
@@ -112,7 +107,8 @@ def main(argv=None):
     xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
-    p.add_argument("--policy", default=None, help="an exported policy file (agents.export) instead of a checkpoint")
+    p.add_argument("--policy", default=None, help="an exported policy file (agents.export: .msgpack or .onnx) instead "
+                   "of a checkpoint; with run_dir, shown on the run's env")
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the episodes")
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed of the run to show")
