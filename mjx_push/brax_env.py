@@ -1,4 +1,9 @@
-"""Adapter: any mjx_push env as a ``brax.envs.base.Env`` for Brax's own trainers.
+"""Adapter: any mjx_push env as a ``brax.envs.base.Env`` for Brax's own trainers, and its names in
+Brax's registry (importing this module registers them; ``import mjx_push`` alone does not import Brax):
+
+    import mjx_push.brax_env
+    env = brax.envs.get_environment("mjx_push_franka_push")            # kwargs: EnvConfig fields
+    brax.training.agents.sac.train.train(environment=env, episode_length=50, ...)
 
 The observation is ``concat(observation, desired_goal)``; the task's ``EnvState`` travels as
 ``pipeline_state`` (so Brax's AutoResetWrapper can select it), ``done`` is the task's own
@@ -6,19 +11,51 @@ termination (success, physics fault) and time limits come from Brax's EpisodeWra
 
     env = brax.envs.wrappers.training.wrap(BraxPushEnv(push_env), episode_length=push_env.episode_length)
 
+``state.info["achieved_goal"]`` and ``["desired_goal"]`` (3,) are the goals of the state the step
+reached, so a user can relabel (``desired_goal`` is the observation's last 3 entries); after a step that
+ended an episode they still describe that episode's last state, while Brax's AutoResetWrapper has put
+the first state's observation in ``obs``.
+
 Note that Brax's AutoResetWrapper restarts a finished slot at that slot's *first* cube and goal;
 ``mjx_push.wrappers.VecEnv`` samples a fresh one instead.
+
+Brax 0.14.2's trainers (``sac.train``, ``ppo.train``) call ``jax.device_put_replicated``, which JAX 0.10
+removed; importing this module puts the replacement of JAX's migration guide in its place where
+``jax`` lacks it (``restore_device_put_replicated``), and changes nothing where it exists.
 """
 
 from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from mjx_push.quiet_mjx import import_mjx_quietly
 
 import_mjx_quietly()  # brax imports mujoco.mjx
+from brax import envs as _brax_envs  # noqa: E402
 from brax.envs.base import Env, State  # noqa: E402
+
+import mjx_push  # noqa: E402
+from mjx_push.registration import env_config  # noqa: E402
+
+# Brax registry name -> EnvConfig.task
+BRAX_NAMES = {"mjx_push_franka_push": "push", "mjx_push_franka_slide": "slide",
+              "mjx_push_franka_pick_and_place": "pick_and_place", "mjx_push_point": "point"}
+
+
+def _device_put_replicated(x, devices):
+    """``x`` stacked once per device along a new leading axis, one slice on each device (pmap's input)."""
+    sharding = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devices), ("d",)), jax.sharding.PartitionSpec("d"))
+    return jax.tree.map(lambda a: jax.device_put(jnp.stack([jnp.asarray(a)] * len(devices)), sharding), x)
+
+
+def restore_device_put_replicated() -> None:
+    """Give ``jax`` back ``device_put_replicated`` (removed in JAX 0.10, still called by Brax's trainers)."""
+    try:
+        jax.device_put_replicated  # noqa: B018
+    except AttributeError:
+        jax.device_put_replicated = _device_put_replicated
 
 
 class BraxPushEnv(Env):
@@ -38,7 +75,8 @@ class BraxPushEnv(Env):
             reward=s.reward,
             done=s.terminated.astype(jnp.float32),
             metrics=dict(s.metrics),
-            info={k: v.astype(jnp.float32) for k, v in s.info.items()},
+            info={**{k: v.astype(jnp.float32) for k, v in s.info.items()},
+                  "achieved_goal": s.obs["achieved_goal"], "desired_goal": s.obs["desired_goal"]},
         )
 
     def reset(self, rng: jax.Array) -> State:
@@ -62,3 +100,19 @@ class BraxPushEnv(Env):
     @property
     def backend(self) -> str:
         return "mjx"
+
+
+def make_brax_env(task: str = "push", **env_cfg) -> BraxPushEnv:
+    """``BraxPushEnv(make_env(EnvConfig(task=task, **env_cfg)))``; an unknown setting is a ValueError naming
+    the nearest one."""
+    return BraxPushEnv(mjx_push.make_env(env_config(task=task, **env_cfg)))
+
+
+def register_brax_envs() -> None:
+    """Put every name of ``BRAX_NAMES`` in Brax's registry (``brax.envs.get_environment(name, **env_cfg)``)."""
+    for name, task in BRAX_NAMES.items():
+        _brax_envs.register_environment(name, lambda task=task, **kw: make_brax_env(task, **kw))
+
+
+register_brax_envs()
+restore_device_put_replicated()

@@ -34,7 +34,6 @@ whole batch):
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import functools
 from typing import Any
 
@@ -50,6 +49,7 @@ import mjx_push
 from mjx_push.config import EnvConfig
 from mjx_push.goals import compute_reward as _compute_reward
 from mjx_push.goals import is_success as _is_success
+from mjx_push.registration import env_config
 from mjx_push.wrappers import VecEnv
 
 _INFO_KEYS = ("is_success", "nonfinite")
@@ -178,17 +178,6 @@ class MJXVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-
-def env_config(**fields) -> EnvConfig:
-    """``EnvConfig(**fields)``; a name that is not a field is a ValueError naming the nearest one."""
-    names = [f.name for f in dataclasses.fields(EnvConfig)]
-    for k in fields:
-        if k not in names:
-            near = difflib.get_close_matches(k, names, n=1)
-            hint = f"did you mean {near[0]!r}? " if near else ""
-            raise ValueError(f"{k}={fields[k]!r} is not an env setting; {hint}the settings are {names}")
-    return EnvConfig(**fields)
 
 
 def _check_num_envs(num_envs) -> None:

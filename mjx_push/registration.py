@@ -6,17 +6,34 @@ and compiled by ``gymnasium.make`` / ``make_vec``). The names mirror panda_mujoc
     envs = gymnasium.make_vec("mjx_push/FrankaPushSparse-v0", num_envs=64,
                               vectorization_mode="vector_entry_point")   # the batched MJX env
 
-Keyword arguments of either are ``EnvConfig`` fields (``dynamics="fast"``, ``distance_threshold=0.03``).
+Keyword arguments of either are ``EnvConfig`` fields (``dynamics="fast"``, ``distance_threshold=0.03``),
+checked by ``env_config`` (mjx_push.brax_env's names take them too).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+
 import gymnasium
+
+from mjx_push.config import EnvConfig
 
 NAMESPACE = "mjx_push"
 EPISODE_STEPS = 50  # the report env's max_episode_steps
 TASK_NAMES = {"push": "Push", "slide": "Slide", "pick_and_place": "PickAndPlace"}  # EnvConfig.task -> id part
 REWARD_NAMES = {"sparse": "Sparse", "dense": "Dense"}  # EnvConfig.reward_type -> id part
+
+
+def env_config(**fields) -> EnvConfig:
+    """``EnvConfig(**fields)``; a name that is not a field is a ValueError naming the nearest one."""
+    names = [f.name for f in dataclasses.fields(EnvConfig)]
+    for k in fields:
+        if k not in names:
+            near = difflib.get_close_matches(k, names, n=1)
+            hint = f"did you mean {near[0]!r}? " if near else ""
+            raise ValueError(f"{k}={fields[k]!r} is not an env setting; {hint}the settings are {names}")
+    return EnvConfig(**fields)
 
 
 def env_id(task: str, reward_type: str = "sparse") -> str:
