@@ -181,3 +181,23 @@ def test_pick_and_place_id_has_the_gripper_action():
 def test_bad_ids_and_settings_are_refused_before_anything_is_built(make, error, message):
     with pytest.raises(error, match=message):
         make()
+
+
+def test_single_env_renders_its_state(push_env, push_reset, push_step):
+    import os
+
+    from mjx_push import render
+
+    try:
+        render.ensure_backend()
+    except render.RenderBackendError as e:
+        if os.environ.get("MJX_PUSH_REQUIRE_RENDER") == "1":
+            raise
+        pytest.skip(str(e))
+    env = gym.make(PUSH_ID, render_mode="rgb_array", compiled=Compiled(push_env, push_reset, push_step))
+    env.reset(seed=0)
+    img = env.render()
+    env.close()
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 10
+    with pytest.raises(ValueError, match="needs task='push'"):
+        gym.make("mjx_push/FrankaSlideSparse-v0", render_mode="rgb_array")
