@@ -52,8 +52,8 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
                         config=run_dict(cfg))
         ckpt = Checkpointer(run_dir, cfg.checkpoint)
         t0 = time.time()
-        log.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
         with CompileInterrupts() as interrupt:
+            log.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
             compiled, ts, meta = _start(program, ckpt, resume, log.say, interrupt.raise_if_hit)
         start, offset = (int(meta["chunk"]), float(meta["wall_s"])) if meta else (0, 0.0)
         if meta or resume:

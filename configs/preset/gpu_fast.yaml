@@ -1,7 +1,6 @@
 # @package _global_
-# GPU scale: 1024 envs, batch 4096, 16 gradient steps per vector env step (update-to-data 1/64).
-# Measured on one H100 on the old env dynamics (docs/RESULTS.md): SAC reached 95% eval success in about 2 minutes,
-# compile included (1.1M env steps per seed, 3 seeds vmapped).
+# GPU scale: 1024 envs, batch 4096, 16 gradient steps per vector env step (update-to-data 1/64);
+# its runs: docs/RESULTS.md.
 train:
   num_envs: 1024
   num_seeds: 1
