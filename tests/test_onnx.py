@@ -38,16 +38,19 @@ PUSH = EnvConfig(task="push")
 
 
 def _agent_state(algo: str, spec: Spec, seed: int = 0, hidden=(256, 256, 256)):
-    """A freshly initialised actor whose input statistics are far from (0, 1), so normalisation matters. The
-    rest of the agent state only has its structure (``jax.eval_shape``): exporting never reads it."""
+    """An actor with random weights (numpy, scaled as a fresh init) and input statistics far from (0, 1), so
+    normalisation matters. The rest of the agent state only has its structure (``jax.eval_shape``):
+    exporting never reads it. Nothing here compiles."""
     cfg = AgentConfig(algo=algo, hidden_sizes=hidden)
-    agent = make_agent(cfg)
-    key = jax.random.PRNGKey(seed)
-    template = jax.eval_shape(lambda k: agent.init(k, spec), key)
-    data = jax.random.normal(jax.random.PRNGKey(seed + 1), (256, spec.obs_size)) * 0.3 + 0.5
+    template = jax.eval_shape(lambda k: make_agent(cfg).init(k, spec), jax.random.PRNGKey(seed))
+    rng = np.random.default_rng(seed)
+    weight = lambda s: (rng.normal(size=s.shape) / np.sqrt(s.shape[0]) if len(s.shape) == 2  # noqa: E731
+                        else 0.1 * rng.normal(size=s.shape)).astype(np.float32)
     return cfg, template.replace(
-        actor_params=jax.jit(lambda k: agent.init(k, spec).actor_params)(key),  # the actor's part of init only
-        normalizer=norm.update(norm.init(spec.obs_size), data),
+        actor_params=jax.tree.map(weight, template.actor_params),
+        normalizer=norm.NormalizerState(mean=rng.uniform(0.2, 0.8, spec.obs_size).astype(np.float32),
+                                        var=rng.uniform(0.05, 0.2, spec.obs_size).astype(np.float32),
+                                        count=np.float32(256)),
         hparams=jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), template.hparams),
     )
 
