@@ -29,11 +29,11 @@ def make_env(cfg: EnvConfig):
 
         return PushEnv(cfg)
     if cfg.task == "slide":
-        from mjx_push.push import SlideEnv
+        from mjx_push.slide import SlideEnv
 
         return SlideEnv(cfg)
     if cfg.task == "pick_and_place":
-        from mjx_push.push import PickAndPlaceEnv
+        from mjx_push.pick_and_place import PickAndPlaceEnv
 
         return PickAndPlaceEnv(cfg)
     if cfg.task == "point":

@@ -10,7 +10,6 @@ import pytest
 from conftest import all_finite, jit_quick
 
 import mjx_push
-from mjx_push import push as push_mod
 from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
 from mjx_push.scripted import scripted_push

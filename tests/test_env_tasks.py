@@ -1,6 +1,6 @@
 """FrankaSlide and FrankaPickAndPlace (issue 9): shapes, sampling, reward, reach guard, scripted policies.
 
-Both tasks run on push's code path (mjx_push.push.FrankaEnv with a TaskSpec); these tests
+Both tasks run on the Franka base (mjx_push.franka.FrankaEnv with a TaskSpec); these tests
 compile each task's reset/step once (module-scoped fixtures) on tiny batches.
 """
 
@@ -10,7 +10,11 @@ import numpy as np
 import pytest
 
 import mjx_push
-from mjx_push import push as push_mod
+from mjx_push import pick_and_place as pnp_mod
+from mjx_push.pick_and_place import PICK_AND_PLACE, PickAndPlaceEnv, add_gripper
+from mjx_push.push import PUSH
+from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, build_model
+from mjx_push.slide import SLIDE
 from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
 from _scripted import goal_line_frame
@@ -37,14 +41,14 @@ def slide():
 @pytest.fixture(scope="module")
 def pnp_env():
     """Pick-and-place with the default EnvConfig (reset and eager checks only)."""
-    return push_mod.PickAndPlaceEnv(EnvConfig())
+    return PickAndPlaceEnv(EnvConfig())
 
 
 @pytest.fixture(scope="module")
 def pnp():
     """Pick-and-place compiled once, without termination on success: every episode runs its 50
     steps, so a scripted episode only counts if the cube is still held at the goal at the end."""
-    return _Compiled(push_mod.PickAndPlaceEnv(EnvConfig(terminate_on_success=False)))
+    return _Compiled(PickAndPlaceEnv(EnvConfig(terminate_on_success=False)))
 
 
 def _play(c, policy, episodes_per_slot, seed):
@@ -72,18 +76,18 @@ def test_make_env_dispatch_and_bad_task():
     with pytest.raises(ValueError, match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'pick_and_place', 'point'\)"):
         EnvConfig(task="lift")
     env = mjx_push.make_env(EnvConfig(task="pick_and_place"))
-    assert isinstance(env, push_mod.PickAndPlaceEnv) and env.task is push_mod.PICK_AND_PLACE
+    assert isinstance(env, PickAndPlaceEnv) and env.task is PICK_AND_PLACE
     assert (env.observation_size, env.action_size) == (19, 4)
-    with pytest.raises(ValueError, match="env.task='point' is not allowed for a Franka env"):
-        push_mod.task_spec("point")
+    with pytest.raises(ValueError, match="env.dynamics='report' is not allowed for pick_and_place"):
+        PickAndPlaceEnv(EnvConfig(task="pick_and_place", dynamics="report"))
 
 
 def test_task_models_share_push_scene():
     """Slide / pick-and-place are push.xml with the object, floor friction, cone and fingers edited."""
     cfg = EnvConfig()
-    push = push_mod.load_mj_model(cfg, push_mod.PUSH)
-    slide = push_mod.load_mj_model(cfg, push_mod.SLIDE)
-    pnp = push_mod.load_mj_model(cfg, push_mod.PICK_AND_PLACE)
+    push = build_model(cfg, PUSH)
+    slide = build_model(cfg, SLIDE)
+    pnp = build_model(cfg, PICK_AND_PLACE, add_gripper)
     for m in (slide, pnp):  # the arm is the same in all three
         for name in ("link1", "link4", "link7", "hand"):
             np.testing.assert_allclose(m.body(name).pos, push.body(name).pos)
@@ -99,7 +103,7 @@ def test_task_models_share_push_scene():
     assert {pnp.geom(pnp.pair_geom1[i]).name for i in range(pnp.npair)} == {"pad_left", "pad_right", "floor", "hand_col"}
     for side in ("left", "right"):
         j = pnp.joint(f"finger_{side}").id
-        np.testing.assert_allclose(pnp.jnt_range[j], [0.0, push_mod.FINGER_MAX])
+        np.testing.assert_allclose(pnp.jnt_range[j], [0.0, pnp_mod.FINGER_MAX])
         assert np.isclose(pnp.dof_armature[pnp.jnt_dofadr[j]], 5.0)  # heavy, stiff fingers (docs/ENV.md)
         a = pnp.actuator(f"finger_{side}").id
         assert np.isclose(pnp.actuator_gainprm[a, 0], 10000.0) and np.allclose(pnp.actuator_forcerange[a], [-300, 300])
@@ -160,7 +164,7 @@ def test_slide_sampling_ranges(slide):
     np.testing.assert_allclose(goal[:, 2], 0.03)
     assert np.ptp(goal[:, 0]) > 0.25 and np.ptp(goal[:, 1]) > 0.25 and np.ptp(obj[:, 0]) > 0.25
     # goals lie beyond the arm's reach: the puck must slide there
-    assert np.all(np.linalg.norm(goal[:, :2], axis=1) > push_mod.REACH_R_MAX)
+    assert np.all(np.linalg.norm(goal[:, :2], axis=1) > REACH_R_MAX)
     # every goal starts at least 10 cm from its puck, so no episode starts solved
     assert not np.any(np.asarray(mjx_push.is_success(obj, goal, slide.env.cfg)))
 
@@ -213,10 +217,10 @@ def test_reach_guard_keeps_arm_stable(slide):
         assert not np.any(np.asarray(s.info["nonfinite"]))
     ee = np.asarray(s.obs["observation"][:, :3])
     r = np.linalg.norm(ee[:, :2], axis=1)
-    assert np.all((r > 0.75) & (r <= push_mod.REACH_R_MAX + 0.01)), ee
+    assert np.all((r > 0.75) & (r <= REACH_R_MAX + 0.01)), ee
     for _ in range(10):
         s = slide.vstep(s, jnp.tile(jnp.array([[0.0, 0.0, 1.0]]), (N_SLOTS, 1)))
-    assert np.all(np.asarray(s.obs["observation"][:, 2]) <= push_mod.REACH_Z_MAX + 0.01)
+    assert np.all(np.asarray(s.obs["observation"][:, 2]) <= REACH_Z_MAX + 0.01)
     assert np.all(np.isfinite(np.asarray(s.data.qpos)))
 
 
@@ -277,7 +281,7 @@ def test_pick_and_place_fingers_follow_action(pnp):
     np.testing.assert_allclose(np.asarray(s.data.ctrl), 0.5 * 0.05, atol=1e-6)  # from width 0: 0.2 * 0.25
     for _ in range(3):
         s = pnp.vstep(s, act.at[:, 3].set(1.0))
-    np.testing.assert_allclose(np.asarray(s.data.ctrl), push_mod.FINGER_MAX, atol=1e-6)  # clipped at 0.08
+    np.testing.assert_allclose(np.asarray(s.data.ctrl), pnp_mod.FINGER_MAX, atol=1e-6)  # clipped at 0.08
     w = np.asarray(s.obs["observation"][:, 6])
     np.testing.assert_allclose(w, np.asarray(jnp.sum(s.data.qpos[:, pnp.env._finger_qadr], -1)), atol=1e-6)
     assert np.all(w > 0.07), w  # open in 3 steps

@@ -15,7 +15,8 @@ import mjx_push
 from agents.replay import buffer as rb
 from agents.replay import her
 from mjx_push.goals import compute_reward
-from mjx_push.push import OBJECT_Z, TARGET_Z_MIN, XY_HIGH, XY_LOW
+from mjx_push.franka import TARGET_Z_MIN, XY_HIGH, XY_LOW
+from mjx_push.push import OBJECT_Z
 
 SETTINGS = dict(deadline=None, database=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 

@@ -1,0 +1,262 @@
+"""The mocap-driven Franka Panda that the push, slide and pick-and-place tasks share.
+
+``FrankaEnv`` holds what every task has: the scene (``assets/push.xml`` edited through its
+``MjSpec``), the physics of a control step (MJX or MuJoCo C), the goal-conditioned observation,
+reset, step and the non-finite guard. A task is a ``TaskSpec`` (object, boxes, frictions) plus a
+subclass that overrides only what differs (``edit_spec``, ``sample_goal``, ``robot_obs``,
+``set_controls``). The physics choices and their measurements against the report env are in
+docs/ENV.md.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from mjx_push.quiet_mjx import import_mjx_quietly
+
+import_mjx_quietly()
+from mujoco import mjx  # noqa: E402
+
+from mjx_push.config import EnvConfig  # noqa: E402
+from mjx_push.goals import compute_reward, goal_distance, is_success  # noqa: E402
+from mjx_push.scene import TaskSpec, build_model, resolve_dynamics  # noqa: E402
+from mjx_push.types import EnvState  # noqa: E402
+
+NEUTRAL_QPOS = np.array([0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79])  # arm joints, rad
+DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # hand z axis down, hand x along world x
+XY_LOW = np.array([0.45, -0.15])  # object sampling box (push: also the goal box), m
+XY_HIGH = np.array([0.75, 0.15])
+TARGET_Z_MIN = 0.0  # m, as the report env: mocap target z >= 0
+SETTLE_TIME = 2.0  # s of MuJoCo C that settles the fast-dynamics arm onto its weld
+
+
+def quat_to_mat(q: jax.Array) -> jax.Array:
+    """(4,) wxyz unit quaternion -> (3, 3) rotation matrix."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return jnp.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def mat_to_euler(mat: jax.Array) -> jax.Array:
+    """(3, 3) rotation matrix -> xyz Euler angles (Gymnasium-Robotics' ``mat2euler`` convention)."""
+    cy = jnp.sqrt(mat[2, 2] ** 2 + mat[1, 2] ** 2)
+    ok = cy > 1e-6
+    ez = jnp.where(ok, -jnp.arctan2(mat[0, 1], mat[0, 0]), -jnp.arctan2(-mat[1, 0], mat[1, 1]))
+    ey = -jnp.arctan2(-mat[0, 2], cy)
+    ex = jnp.where(ok, -jnp.arctan2(mat[1, 2], mat[2, 2]), 0.0)
+    return jnp.stack([ex, ey, ez])
+
+
+class FrankaEnv:
+    """Single-instance, pure Franka goal task (batch it with ``mjx_push.wrappers.VecEnv``).
+
+    observation: ee pos (3), ee linvel * dt (3), [task extras, ``robot_obs``], object pos (3), object
+    xyz Euler (3), object linvel * dt (3), object angvel (world frame) * dt (3); dt = control period.
+    achieved_goal = object pos (3); desired_goal = goal (3). action: ee displacement (3) in [-1, 1],
+    then the task's extra entries.
+    """
+
+    task: TaskSpec
+    observation_size = 18
+    action_size = 3
+    goal_size = 3
+
+    def __init__(self, cfg: EnvConfig):
+        self.cfg = cfg
+        self.dynamics, self.timestep, self.n_substeps = resolve_dynamics(cfg, self.task)
+        self.episode_length = cfg.episode_length
+        self.dt = self.timestep * self.n_substeps  # control period, s
+        m = self.load_model()
+        self.mj_model = m
+        self._ee_site = int(m.site("ee").id)
+        self._ee_body = int(m.body("ee").id)
+        self._hand_body = int(m.body("hand").id)
+        self._hand_root = int(m.body_rootid[self._hand_body])
+        self._obj_body = int(m.body("object").id)
+        self._obj_geom = int(m.geom("object").id)
+        self._goal_body = int(m.body("goal").id)
+        self._goal_site = int(m.site("goal").id)
+        self._target_mocap = int(m.body_mocapid[m.body("target").id])
+        self._goal_mocap = int(m.body_mocapid[self._goal_body])
+        self._obj_qadr = int(m.jnt_qposadr[m.joint("object").id])
+        self._obj_vadr = int(m.jnt_dofadr[m.joint("object").id])
+        d = self._settled_data(m)
+        self.mj_data0 = d
+        self.ee0 = np.array(d.site_xpos[self._ee_site])  # neutral ee centre, m
+        self.model = mjx.put_model(m, impl="jax")
+        self._data0 = mjx.put_data(m, d, impl="jax")
+        if cfg.backend == "mujoco":
+            from mjx_push.c_physics import CPhysics
+
+            self._physics = jax.jit(CPhysics(m, self.n_substeps))
+        else:
+            self._physics = jax.jit(self._mjx_physics)
+
+    # ------------------------------------------------------------------ scene
+    def load_model(self) -> mujoco.MjModel:
+        """The task's physics model with the config's dynamics, timestep and solver iterations."""
+        return build_model(self.cfg, self.task, self.edit_spec)
+
+    def edit_spec(self, spec: mujoco.MjSpec) -> None:
+        """A task's own scene edits (none here)."""
+
+    def _settled_data(self, m: mujoco.MjModel) -> mujoco.MjData:
+        """The reset template. report: the neutral pose, servos aimed at it, the mocap at the ee frame's
+        neutral pose (as the report env resets). fast: the neutral pose settled onto the straight-down
+        weld with MuJoCo C, velocities zeroed."""
+        obj0 = [0.6, 0.0, self.task.object_z, 1, 0, 0, 0]
+        a = self._obj_qadr
+        d = mujoco.MjData(m)
+        d.qpos[:7] = NEUTRAL_QPOS
+        d.qpos[a : a + 7] = obj0
+        mujoco.mj_forward(m, d)
+        d.mocap_pos[self._target_mocap] = d.site_xpos[self._ee_site]
+        if self.dynamics.name == "report":
+            d.ctrl[:7] = NEUTRAL_QPOS
+            d.mocap_quat[self._target_mocap] = d.xquat[self._ee_body]
+        else:
+            d.mocap_quat[self._target_mocap] = DOWN_QUAT
+            mujoco.mj_step(m, d, nstep=int(round(SETTLE_TIME / m.opt.timestep)))
+            d.qvel[:] = 0.0
+            d.qpos[a : a + 7] = obj0
+            d.time = 0.0
+            mujoco.mj_forward(m, d)
+            d.mocap_pos[self._target_mocap] = d.site_xpos[self._ee_site]
+        mujoco.mj_forward(m, d)
+        return d
+
+    # ------------------------------------------------------------------ physics
+    def physics(self, data):
+        """One control period: ``n_substeps`` physics steps with the data's mocap target and ctrl.
+
+        A ``jax.jit`` made once per env, so every program that steps the env (prefill, training,
+        evaluation) reuses one trace of MJX's step; XLA inlines it."""
+        return self._physics(data)
+
+    def _mjx_physics(self, data):
+        return jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(self.model, d), data)
+
+    # ------------------------------------------------------------------ observation
+    def _ee_linvel(self, data) -> jax.Array:
+        """World linear velocity of the ee centre, from the last forward pass (cvel)."""
+        cvel = data.cvel[self._hand_body]  # (6,) [angular, linear] at the root subtree com
+        offset = data.site_xpos[self._ee_site] - data.subtree_com[self._hand_root]
+        return cvel[3:] + jnp.cross(cvel[:3], offset)
+
+    def robot_obs(self, data) -> list:
+        """The robot's part of the observation: ee position (3) and ee linear velocity * dt (3)."""
+        return [data.site_xpos[self._ee_site], self._ee_linvel(data) * self.dt]
+
+    def _obs(self, data, goal: jax.Array) -> dict:
+        a, v = self._obj_qadr, self._obj_vadr
+        obj_pos = data.qpos[a : a + 3]
+        obj_mat = quat_to_mat(data.qpos[a + 3 : a + 7])
+        obj_linvel = data.qvel[v : v + 3]  # world frame (free joint)
+        obj_angvel = obj_mat @ data.qvel[v + 3 : v + 6]  # local -> world frame
+        observation = jnp.concatenate(
+            self.robot_obs(data) + [obj_pos, mat_to_euler(obj_mat), obj_linvel * self.dt, obj_angvel * self.dt]
+        ).astype(jnp.float32)
+        return {
+            "observation": observation,
+            "achieved_goal": obj_pos.astype(jnp.float32),
+            "desired_goal": goal.astype(jnp.float32),
+        }
+
+    # ------------------------------------------------------------------ API
+    def sample_goal(self, key: jax.Array) -> jax.Array:
+        """(3,) goal: uniform in the task's goal box, on the surface."""
+        t = self.task
+        xy = jax.random.uniform(key, (2,), minval=jnp.asarray(t.goal_xy_low), maxval=jnp.asarray(t.goal_xy_high))
+        return jnp.concatenate([xy, jnp.array([t.object_z])])
+
+    def reset(self, key: jax.Array) -> EnvState:
+        """New episode: object and goal sampled, arm at the neutral pose. Only the object's qpos, the goal
+        mocap and the poses of those two bodies are written into the neutral data (no physics step)."""
+        key, k_obj, k_goal = jax.random.split(key, 3)
+        obj = jnp.concatenate([jax.random.uniform(k_obj, (2,), minval=XY_LOW, maxval=XY_HIGH), jnp.array([self.task.object_z])])
+        goal = self.sample_goal(k_goal)
+        d0, a = self._data0, self._obj_qadr
+        unit_quat, eye = jnp.array([1.0, 0.0, 0.0, 0.0]), jnp.eye(3)
+        data = d0.replace(
+            qpos=d0.qpos.at[a : a + 3].set(obj).at[a + 3 : a + 7].set(unit_quat),
+            mocap_pos=d0.mocap_pos.at[self._goal_mocap].set(goal),
+            xpos=d0.xpos.at[self._obj_body].set(obj).at[self._goal_body].set(goal),
+            xipos=d0.xipos.at[self._obj_body].set(obj),
+            xquat=d0.xquat.at[self._obj_body].set(unit_quat),
+            xmat=d0.xmat.at[self._obj_body].set(eye),
+            geom_xpos=d0.geom_xpos.at[self._obj_geom].set(obj),
+            geom_xmat=d0.geom_xmat.at[self._obj_geom].set(eye),
+            site_xpos=d0.site_xpos.at[self._goal_site].set(goal),
+        )
+        obs = self._obs(data, goal)
+        return EnvState(
+            data=data,
+            obs=obs,
+            reward=jnp.float32(0.0),
+            terminated=jnp.bool_(False),
+            truncated=jnp.bool_(False),
+            step=jnp.int32(0),
+            key=key,
+            info={"is_success": is_success(obs["achieved_goal"], goal, self.cfg), "nonfinite": jnp.bool_(False)},
+            metrics={
+                "distance": goal_distance(obs["achieved_goal"], goal).astype(jnp.float32),
+                "nonfinite": jnp.float32(0.0),
+                "nonfinite_action": jnp.float32(0.0),
+            },
+        )
+
+    def _target(self, ee: jax.Array, action: jax.Array) -> jax.Array:
+        """Mocap target = ee + action_scale * action, z >= 0, within the task's reach if it has one."""
+        target = ee + self.cfg.action_scale * action[:3]
+        target = target.at[2].set(jnp.maximum(target[2], TARGET_Z_MIN))
+        if self.task.reach_r_max is not None:
+            r = jnp.linalg.norm(target[:2])
+            target = target.at[:2].multiply(jnp.minimum(1.0, self.task.reach_r_max / jnp.maximum(r, 1e-9)))
+            target = target.at[2].set(jnp.minimum(target[2], self.task.reach_z_max))
+        return target
+
+    def set_controls(self, data, prev_data, action: jax.Array):
+        """A task's actuator commands from its extra action entries (none here)."""
+        return data
+
+    def step(self, state: EnvState, action: jax.Array) -> EnvState:
+        """One control step: mocap target = ee + action_scale * clip(action), then the physics."""
+        if action.shape != (self.action_size,):
+            raise ValueError(f"action has shape {tuple(action.shape)}; expected (action_size,) = ({self.action_size},)")
+        # jnp.clip(NaN) is NaN: non-finite entries become 0 (hold still), so NaN never reaches the simulator
+        bad_action = ~jnp.all(jnp.isfinite(action))
+        action = jnp.clip(jnp.where(jnp.isfinite(action), action, 0.0), -1.0, 1.0)
+        goal = state.obs["desired_goal"]
+        target = self._target(state.obs["observation"][:3], action)
+        data = state.data.replace(mocap_pos=state.data.mocap_pos.at[self._target_mocap].set(target))
+        data = self.physics(self.set_controls(data, state.data, action))
+        # a physics fault keeps the previous (finite) data and ends the episode
+        finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+        data = jax.tree.map(lambda new, old: jnp.where(finite, new, old), data, state.data)
+        obs = self._obs(data, goal)
+        success = is_success(obs["achieved_goal"], goal, self.cfg)
+        reward = jnp.where(finite, compute_reward(obs["achieved_goal"], goal, self.cfg), 0.0)
+        terminated = ~finite | (success & self.cfg.terminate_on_success)
+        step = state.step + 1
+        return state.replace(
+            data=data,
+            obs=obs,
+            reward=reward.astype(jnp.float32),
+            terminated=terminated,
+            truncated=(step >= self.episode_length) & ~terminated,
+            step=step,
+            info={"is_success": success, "nonfinite": ~finite},
+            metrics={
+                "distance": goal_distance(obs["achieved_goal"], goal).astype(jnp.float32),
+                "nonfinite": (~finite).astype(jnp.float32),
+                "nonfinite_action": bad_action.astype(jnp.float32),
+            },
+        )

@@ -1,0 +1,104 @@
+"""FrankaPickAndPlace: grasp the cube and carry it to a goal, on the floor or up to 0.2 m above it.
+
+Observation 19 (finger width after the ee velocity), action 4 (the 4th changes the finger width);
+two actuated slide fingers replace the locked finger hull; the fast dynamics only (docs/ENV.md).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from mjx_push.franka import XY_HIGH, XY_LOW, FrankaEnv
+from mjx_push.push import OBJECT_HALF_SIZE, OBJECT_Z
+from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair
+
+PICK_AND_PLACE = TaskSpec(
+    "pick_and_place", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
+    reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
+    weld_damping=0.8,  # less weld overshoot: 0.6's jerks shake a held cube loose (docs/ENV.md)
+    dynamics="fast",
+)
+GOAL_Z_MAX = 0.2  # air goals: centre height OBJECT_Z + U(0, GOAL_Z_MAX), m
+GOAL_SURFACE_PROB = 0.3  # share of goals on the surface
+FINGER_MAX = 0.04  # per finger, m: the finger width (gap between the pads) is 0 .. 2 * FINGER_MAX
+FINGER_WIDTH_STEP = 0.2  # m of target-width change per unit action (panda-gym's rule)
+# The fingers must not yield to the contact solver: when the hand jerks a grasped cube, the solver
+# raises the pads' normal forces to get the friction it needs, and a light, weakly driven finger was
+# flung open within one substep (docs/ENV.md). A 5 kg finger inertia (armature) with a stiff
+# actuator holds: omega dt = sqrt(kp / 5) * 0.01 = 0.45 and damping ratio ~0.9, stable with
+# explicit Euler; it closes in 2-3 control steps.
+FINGER_KP = 10000.0  # N/m position gain of each finger
+FINGER_KV = 400.0  # N s/m velocity gain
+FINGER_FORCE = 300.0  # N, actuator force limit per finger
+FINGER_MASS = 0.02  # kg
+FINGER_ARMATURE = 5.0  # kg, the slide joints' armature (reflected inertia of the finger drive)
+PAD_HALF = (0.01, 0.005, 0.015)  # box pad half-sizes (along x, across the grip, z), m
+PAD_FRICTION = 1.0
+
+
+def add_gripper(spec: mujoco.MjSpec) -> None:
+    """Replace the locked finger hull by two slide fingers with box pads whose lowest points are at the
+    ee centre (0.105 m past the flange), each with a position actuator and a pad-object contact."""
+    spec.delete(pair(spec, "fingers_object"))
+    spec.delete(spec.geom("fingers_col"))
+    hand = spec.body("hand")
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        f = hand.add_body(name=f"finger_{side}", pos=[0.0, 0.0, 0.105 - PAD_HALF[2]], gravcomp=1.0)
+        f.add_joint(
+            name=f"finger_{side}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, sign, 0.0],
+            range=[0.0, FINGER_MAX], armature=FINGER_ARMATURE,
+        )
+        f.add_geom(
+            name=f"pad_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PAD_HALF), pos=[0.0, sign * PAD_HALF[1], 0.0],
+            mass=FINGER_MASS, contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1.0],
+        )
+        a = spec.add_actuator(name=f"finger_{side}", target=f"finger_{side}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        a.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
+        a.ctrlrange = [0.0, FINGER_MAX]
+        a.forcerange = [-FINGER_FORCE, FINGER_FORCE]
+        spec.add_pair(
+            name=f"pad_{side}_object", geomname1=f"pad_{side}", geomname2="object", condim=3,
+            friction=[PAD_FRICTION, PAD_FRICTION, 0.005, 0.0001, 0.0001],
+        )
+
+
+class PickAndPlaceEnv(FrankaEnv):
+    """FrankaPickAndPlace (observation 19, action 4). Same 1 kg cube as push; stiff, heavy fingers and a
+    weld damping ratio of 0.8 keep the grasp through the arm's motion."""
+
+    task = PICK_AND_PLACE
+    observation_size = 19
+    action_size = 4
+
+    def __init__(self, cfg):
+        if (cfg.dynamics or self.task.dynamics) != "fast":
+            raise ValueError("env.dynamics='report' is not allowed for pick_and_place; use 'fast' or null")
+        super().__init__(cfg)
+        m = self.mj_model
+        self._finger_qadr = np.array([int(m.jnt_qposadr[m.joint(f"finger_{s}").id]) for s in ("left", "right")])
+        self._finger_act = np.array([int(m.actuator(f"finger_{s}").id) for s in ("left", "right")])
+
+    def edit_spec(self, spec: mujoco.MjSpec) -> None:
+        add_gripper(spec)
+
+    def finger_width(self, data) -> jax.Array:
+        """Gap between the two finger pads, m."""
+        return jnp.sum(data.qpos[self._finger_qadr])
+
+    def robot_obs(self, data) -> list:
+        return super().robot_obs(data) + [self.finger_width(data)[None]]
+
+    def sample_goal(self, key: jax.Array) -> jax.Array:
+        """(3,) goal: uniform in the box; a share 1 - GOAL_SURFACE_PROB lifted by U(0, GOAL_Z_MAX)."""
+        k_xy, k_air, k_z = jax.random.split(key, 3)
+        goal = super().sample_goal(k_xy)
+        air = jax.random.uniform(k_air) >= GOAL_SURFACE_PROB
+        return goal.at[2].add(jnp.where(air, jax.random.uniform(k_z, minval=0.0, maxval=GOAL_Z_MAX), 0.0))
+
+    def set_controls(self, data, prev_data, action: jax.Array):
+        """panda-gym's rule: target width = measured width + 0.2 m * action[3], within the finger range."""
+        width = jnp.clip(self.finger_width(prev_data) + FINGER_WIDTH_STEP * action[3], 0.0, 2 * FINGER_MAX)
+        return data.replace(ctrl=data.ctrl.at[self._finger_act].set(0.5 * width))

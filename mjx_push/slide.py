@@ -1,0 +1,22 @@
+"""FrankaSlide: strike a 6 cm puck across a low-friction floor to a goal beyond the arm's reach.
+
+Observation 18, action 3 (``mjx_push.franka.FrankaEnv``); elliptic friction cone so a sliding puck's
+friction opposes its velocity; the fast dynamics by default (docs/ENV.md).
+"""
+
+from __future__ import annotations
+
+from mjx_push.franka import FrankaEnv
+from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec
+
+SLIDE = TaskSpec(
+    "slide", "cylinder", (0.03, 0.03), 0.03, floor_friction=0.04, finger_friction=1.0,
+    goal_xy_low=(0.85, -0.15), goal_xy_high=(1.15, 0.15), elliptic_cone=True,
+    reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX, dynamics="fast",
+)
+
+
+class SlideEnv(FrankaEnv):
+    """FrankaSlide (observation 18, action 3)."""
+
+    task = SLIDE
