@@ -33,6 +33,8 @@ def _parse(argv=None):
     p.add_argument("--n-substeps", type=int, default=None, help="override EnvConfig.n_substeps")
     p.add_argument("--solver-iterations", type=int, default=None, help="override EnvConfig.solver_iterations")
     p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
+    p.add_argument("--timestep", type=float, default=None, help="override EnvConfig.timestep")
+    p.add_argument("--backend", choices=("mjx", "mujoco"), default=None, help="override EnvConfig.backend")
     return p.parse_args(argv)
 
 
@@ -62,6 +64,8 @@ def main(argv=None) -> None:
             n_substeps=args.n_substeps,
             solver_iterations=args.solver_iterations,
             ls_iterations=args.ls_iterations,
+            timestep=args.timestep,
+            backend=args.backend,
         ).items()
         if v is not None
     }
@@ -73,7 +77,7 @@ def main(argv=None) -> None:
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  XLA_FLAGS={mjx_push.xla_flags.configure()!r}")
     print(
-        f"dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
+        f"backend={cfg.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
         f"iterations={cfg.solver_iterations}  ls_iterations={cfg.ls_iterations}  steps={args.steps}"
     )
     print()

@@ -8,6 +8,7 @@ from typing import Optional
 TASKS = ("push", "slide", "pick_and_place", "point")
 REWARD_TYPES = ("sparse", "dense")
 DYNAMICS = ("report", "fast")
+BACKENDS = ("mjx", "mujoco")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,6 +28,8 @@ class EnvConfig:
     #                                   null = the dynamics' own (report 40, fast 4)
     solver_iterations: int = 4  # Newton solver iterations per physics step
     ls_iterations: int = 6  # line-search iterations per Newton iteration
+    backend: str = "mjx"  # physics engine of the Franka tasks: mjx (MJX, any device) | mujoco (MuJoCo C on host
+    #                      threads through a callback; CPU only; docs/ENV.md)
 
     def __post_init__(self):
         validate_env_config(self)
@@ -64,3 +67,5 @@ def validate_env_config(cfg: EnvConfig) -> None:
         _fail("solver_iterations", cfg.solver_iterations, "it must be an integer >= 1")
     if not (isinstance(cfg.ls_iterations, int) and cfg.ls_iterations >= 1):
         _fail("ls_iterations", cfg.ls_iterations, "it must be an integer >= 1")
+    if cfg.backend not in BACKENDS:
+        _fail("backend", cfg.backend, f"choose one of {BACKENDS}")

@@ -209,7 +209,8 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
     env = make_env(cfg)
     t0 = time.time()
     ref = load_transitions(every)
-    result = {"env": {"task": cfg.task, "dynamics": env.dynamics.name, "timestep": env.timestep, "n_substeps": env.n_substeps}}
+    result = {"env": {"task": cfg.task, "dynamics": env.dynamics.name, "backend": cfg.backend, "timestep": env.timestep,
+                      "n_substeps": env.n_substeps, "solver_iterations": cfg.solver_iterations, "ls_iterations": cfg.ls_iterations}}
     result["transitions"] = transition_metrics(ref, replay(env, ref))
     keys = jax.random.split(jax.random.PRNGKey(seed), 3)
     result["episodes"] = {
@@ -260,6 +261,9 @@ def main(argv=None) -> None:
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env.dynamics", dest="dynamics", choices=("report", "fast"), default=None)
+    p.add_argument("--env.backend", dest="backend", choices=("mjx", "mujoco"), default="mjx")
+    for name, typ in (("timestep", float), ("n_substeps", int), ("solver_iterations", int), ("ls_iterations", int)):
+        p.add_argument(f"--env.{name}", dest=name, type=typ, default=None, help=f"override EnvConfig.{name}")
     p.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     if args.every < 1 or args.episodes < 1:
@@ -269,7 +273,9 @@ def main(argv=None) -> None:
     xla_flags.configure()
     from mjx_push import EnvConfig
 
-    result = measure(EnvConfig(dynamics=args.dynamics), args.every, args.episodes, args.seed)
+    names = ("dynamics", "backend", "timestep", "n_substeps", "solver_iterations", "ls_iterations")
+    env = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+    result = measure(EnvConfig(**env), args.every, args.episodes, args.seed)
     print(report(result))
     print(f"({result['seconds']:.0f} s)")
     if args.json:

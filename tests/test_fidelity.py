@@ -60,3 +60,21 @@ def test_metrics_on_hand_made_arrays():
     assert np.isclose(m["missed_push_share"], 0.5)  # 0.004 / 0.02 < 0.25
     assert np.isclose(m["free_ee_err_mm_p50"], 3.0)
     assert np.isclose(m["cube_speed_end_contact_mean"], 0.2)
+
+
+def test_mujoco_c_backend_agrees_with_mjx(replayed):
+    """env.backend=mujoco replays the same transitions as MJX (the default) to within the simulators'
+    own spread: the same free moves to 0.5 mm, pushes that move the cube alike, and both meet the
+    report-env bounds above."""
+    ref, ours = replayed
+    c = fidelity.replay(make_env(EnvConfig(backend="mujoco")), ref)
+    m = fidelity.transition_metrics(ref, c)
+    assert m["cube_disp_err_mm_p50"] < 8.0 and 0.85 <= m["disp_ratio_p50"] <= 1.2 and m["missed_push_share"] <= 0.1, m
+    assert m["free_ee_err_mm_p50"] < 2.0 and m["cube_speed_end_contact_mean"] < 0.02, m
+    rd = np.linalg.norm(ref["next_cube_pos"] - ref["cube_pos"], axis=1)
+    free = (rd < fidelity.FREE_MAX) & (ref["target"][:, 2] >= 0.01)
+    contact = rd > fidelity.CONTACT_MIN
+    ee_gap = np.linalg.norm(c["ee"] - ours["ee"], axis=1)[free] * 1e3
+    assert np.median(ee_gap) < 0.5, np.median(ee_gap)
+    cube_gap = np.linalg.norm(c["cube_pos"] - ours["cube_pos"], axis=1)[contact] * 1e3
+    assert np.median(cube_gap) < 5.0, np.median(cube_gap)
