@@ -80,6 +80,8 @@ class CheckJobs(Callback):
         from hydra.core.global_hydra import GlobalHydra
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
+        if not config.hydra.sweeper._target_.endswith(".BasicSweeper"):
+            return  # another sweeper's jobs are each checked as they start
         loader = GlobalHydra.instance().hydra.config_loader
         overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.task))
         for job in BasicSweeper.split_arguments(overrides, None)[0]:
