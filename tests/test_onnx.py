@@ -14,9 +14,8 @@ from agents.algos import normalizer as norm  # noqa: E402
 from agents.config import AgentConfig  # noqa: E402
 from agents.config import build as build_config  # noqa: E402
 from agents.errors import UsageError  # noqa: E402
-from agents.host.onnx_policy import export_onnx  # noqa: E402
-from agents.host.policy import (check_policy_env, checkpoint_policy, deterministic_policy, export_policy,  # noqa: E402
-                                load_policy, read_policy)
+from agents.host.policy import (check_policy_env, checkpoint_policy, deterministic_policy,  # noqa: E402
+                                export_onnx_policy, export_policy, load_policy, read_policy)
 try:  # agents.host.run_config holds it since config.json's helpers left agents.host.settings
     from agents.host.run_config import write_run_config  # noqa: E402
 except ImportError:
@@ -69,18 +68,18 @@ def files(tmp_path_factory):
     for algo in ("sac", "ddpg"):
         cfg, state = _agent_state(algo, Spec(21, 3))
         export_policy(state, cfg, str(d / f"{algo}.msgpack"), env_cfg=PUSH)
-        export_onnx(state, cfg, str(d / f"{algo}.onnx"), env_cfg=PUSH)
+        export_onnx_policy(state, cfg, str(d / f"{algo}.onnx"), env_cfg=PUSH)
         out[algo] = (cfg, state)
     cfg, a = _agent_state("tqc", Spec(21, 3), seed=0, hidden=(32, 32))
     _, b = _agent_state("tqc", Spec(21, 3), seed=5, hidden=(32, 32))
     stack = lambda x, y: jax.tree.map(lambda u, v: np.stack([u, v]), x, y)  # noqa: E731
     two = a.replace(actor_params=stack(a.actor_params, b.actor_params), normalizer=stack(a.normalizer, b.normalizer))
-    export_onnx(two, cfg, str(d / "tqc_s1.onnx"), seed_index=1, env_cfg=PUSH)
+    export_onnx_policy(two, cfg, str(d / "tqc_s1.onnx"), seed_index=1, env_cfg=PUSH)
     export_policy(two, cfg, str(d / "tqc_s1.msgpack"), seed_index=1, env_cfg=PUSH)
     out["tqc"] = (cfg, a, b)
     cfg, state = _agent_state("sac", Spec(4, 2), hidden=(16,))
     point = EnvConfig(**POINT_RUN["env"])
-    export_onnx(state, cfg, str(d / "point.onnx"), env_cfg=point)
+    export_onnx_policy(state, cfg, str(d / "point.onnx"), env_cfg=point)
     export_policy(state, cfg, str(d / "point.msgpack"), env_cfg=point)
     export_policy(state, cfg, str(d / "old.msgpack"))  # as files were written before they held the env config
     for name in ("point.onnx", "point.msgpack"):

@@ -4,7 +4,8 @@ policy file format (actor parameters, normalizer statistics, network config).
     cfg, agent_state, env_steps = load_agent(run_dir)    # (S, ...) leaves, on this machine's first device
     export_policy(agent_state, cfg.agent, path, seed_index=0, env_cfg=cfg.env)
     policy, spec = load_policy(path)                     # jitted deterministic policy(obs) -> action
-    loaded = read_policy(path)                           # a msgpack or ONNX file (agents.host.onnx_policy)
+    export_onnx_policy(agent_state, cfg.agent, path, seed_index=0, env_cfg=cfg.env)   # agents.host.onnx_policy
+    loaded = read_policy(path)                           # a msgpack or ONNX file
 """
 
 from __future__ import annotations
@@ -105,6 +106,17 @@ def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: in
     write_atomically(path, serialization.msgpack_serialize(payload))
 
 
+def export_onnx_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
+    """``export_policy``'s policy as an ONNX file (agents.host.onnx_policy; ``pip install -e '.[onnx]'``)."""
+    from agents.host.onnx_policy import write_onnx
+
+    state = pick_seed(agent_state, seed_index)
+    meta = {"spec": json.dumps(list(state.spec)), "agent": json.dumps(dataclasses.asdict(agent_cfg))}
+    if env_cfg is not None:
+        meta["env"] = json.dumps(dataclasses.asdict(env_cfg))
+    write_onnx(deterministic_policy(agent_cfg, state), state.spec.obs_size, path, meta)
+
+
 def write_atomically(path: str, data: bytes) -> None:
     """``data`` to ``path`` through a temporary file beside it: a reader never sees half a file."""
     tmp = f"{path}.tmp{os.getpid()}"
@@ -168,9 +180,11 @@ def read_policy(path: str) -> LoadedPolicy:
     if not os.path.isfile(path):
         raise UsageError(f"--policy={path} is not allowed; it must be a policy file (agents.export)")
     if path.lower().endswith(".onnx"):
-        from agents.host.onnx_policy import load_onnx_policy
+        from agents.host.onnx_policy import read_onnx
 
-        return load_onnx_policy(path)
+        policy, meta = read_onnx(path)
+        env_cfg = env_config_from_json(meta["env"]) if "env" in meta else None
+        return LoadedPolicy(policy, Spec(*json.loads(meta["spec"])), env_cfg, "onnx")
     payload = _read_msgpack(path)
     policy, spec = _policy_from_payload(payload)
     env_cfg = env_config_from_json(payload["env"]) if "env" in payload else None

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 from agents.errors import UsageError
-from agents.host.policy import export_policy, load_agent
+from agents.host.policy import export_onnx_policy, export_policy, load_agent
 
 FORMATS = ("msgpack", "onnx")
 
@@ -40,9 +40,7 @@ def main(argv=None):
     cfg, agent_state, _ = load_agent(a.run_dir, a.seed_index)
     out = a.out or f"{a.run_dir}/policy_s{a.seed_index}.{a.format}"
     if a.format == "onnx":
-        from agents.host.onnx_policy import export_onnx
-
-        export_onnx(agent_state, cfg.agent, out, a.seed_index, env_cfg=cfg.env)
+        export_onnx_policy(agent_state, cfg.agent, out, a.seed_index, env_cfg=cfg.env)
     else:
         export_policy(agent_state, cfg.agent, out, a.seed_index, env_cfg=cfg.env)
     print(f"wrote {out}")
