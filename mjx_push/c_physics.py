@@ -4,7 +4,9 @@
 in, the Data after ``n_substeps`` physics steps out. Inside, a ``jax.pure_callback`` hands the
 batch's state (the ``STATE_IN`` fields) to host threads, each stepping its share of the envs with
 ``mujoco.mj_step`` on its own ``MjData`` (MuJoCo releases the GIL while it steps), and writes back
-the state and the forward-pass fields the env reads (``STATE_OUT``, ``POSE_OUT``). Every other Data
+the state and the forward-pass fields the env reads (``STATE_OUT``, ``POSE_OUT``). Where MuJoCo
+finds a non-finite or huge state and resets the data (its BADQPOS / BADQVEL / BADQACC warnings),
+qpos and qvel come back NaN, so the env's non-finite guard handles the fault as it does MJX's. Every other Data
 field keeps its input value: the contacts, constraint and mass-matrix fields of the result are not
 the step's. CPU backends only (on an accelerator the callback would copy the batch to the host).
 
@@ -27,6 +29,7 @@ import numpy as np
 STATE_IN = ("qpos", "qvel", "act", "ctrl", "mocap_pos", "mocap_quat", "qacc_warmstart", "time")
 STATE_OUT = ("qpos", "qvel", "act", "qacc_warmstart", "time")
 # forward-pass fields of the last substep, as mjx.step leaves them (positions before its integration)
+BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 POSE_OUT = ("xpos", "xquat", "xmat", "xipos", "site_xpos", "site_xmat", "geom_xpos", "geom_xmat", "cvel", "subtree_com")
 
 
@@ -59,9 +62,13 @@ class CPhysics:
                     d.time = ins[k][i, 0]
                 else:
                     getattr(d, k)[:] = ins[k][i].reshape(getattr(d, k).shape)
+            for w in BAD_STATE:
+                d.warning[w].number = 0
             mujoco.mj_step(m, d, nstep=n)
             for k in STATE_OUT + POSE_OUT:
                 outs[k][i] = d.time if k == "time" else getattr(d, k).reshape(outs[k].shape[1:])
+            if any(d.warning[w].number for w in BAD_STATE):  # MuJoCo reset a diverged state: report it as one
+                outs["qpos"][i], outs["qvel"][i] = np.nan, np.nan
 
     def _host_step(self, specs: dict, *arrays):
         lead = arrays[0].shape[:-1]  # the batch dims vmap added (none for one env)

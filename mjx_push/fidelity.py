@@ -209,7 +209,7 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
     env = make_env(cfg)
     t0 = time.time()
     ref = load_transitions(every)
-    result = {"env": {"task": cfg.task, "dynamics": env.dynamics.name, "backend": cfg.backend, "timestep": env.timestep,
+    result = {"env": {"task": cfg.task, "dynamics": env.dynamics.name, "backend": env.backend, "timestep": env.timestep,
                       "n_substeps": env.n_substeps, "solver_iterations": cfg.solver_iterations, "ls_iterations": cfg.ls_iterations}}
     result["transitions"] = transition_metrics(ref, replay(env, ref))
     keys = jax.random.split(jax.random.PRNGKey(seed), 3)
@@ -261,7 +261,7 @@ def main(argv=None) -> None:
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env.dynamics", dest="dynamics", choices=("report", "fast"), default=None)
-    p.add_argument("--env.backend", dest="backend", choices=("mjx", "mujoco"), default="mjx")
+    p.add_argument("--env.backend", dest="backend", choices=("auto", "mjx", "mujoco"), default=None)
     for name, typ in (("timestep", float), ("n_substeps", int), ("solver_iterations", int), ("ls_iterations", int)):
         p.add_argument(f"--env.{name}", dest=name, type=typ, default=None, help=f"override EnvConfig.{name}")
     p.add_argument("--json", default=None, help="also write the figures to this JSON file")

@@ -33,6 +33,14 @@ TARGET_Z_MIN = 0.0  # m, as the report env: mocap target z >= 0
 SETTLE_TIME = 2.0  # s of MuJoCo C that settles the fast-dynamics arm onto its weld
 
 
+def physics_backend(cfg: EnvConfig) -> str:
+    """The engine ``cfg.backend`` stands for: ``auto`` is mujoco where JAX's default device is the CPU
+    (MuJoCo C is the faster there; docs/BENCHMARKS.md), mjx elsewhere."""
+    if cfg.backend != "auto":
+        return cfg.backend
+    return "mujoco" if jax.default_backend() == "cpu" else "mjx"
+
+
 def quat_to_mat(q: jax.Array) -> jax.Array:
     """(4,) wxyz unit quaternion -> (3, 3) rotation matrix."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -93,7 +101,8 @@ class FrankaEnv:
         self.ee0 = np.array(d.site_xpos[self._ee_site])  # neutral ee centre, m
         self.model = mjx.put_model(m, impl="jax")
         self._data0 = mjx.put_data(m, d, impl="jax")
-        if cfg.backend == "mujoco":
+        self.backend = physics_backend(cfg)
+        if self.backend == "mujoco":
             from mjx_push.c_physics import CPhysics
 
             self._physics = jax.jit(CPhysics(m, self.n_substeps))

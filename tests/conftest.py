@@ -64,8 +64,8 @@ class Compiled:
 
 @pytest.fixture(scope="session")
 def push_env():
-    """FrankaPush with the default EnvConfig (single instance)."""
-    return mjx_push.make_env(mjx_push.EnvConfig(task="push"))
+    """FrankaPush on MJX (the GPU's engine; on the CPU the default is MuJoCo C), single instance."""
+    return mjx_push.make_env(mjx_push.EnvConfig(task="push", backend="mjx"))
 
 
 @pytest.fixture(scope="session")

@@ -75,7 +75,7 @@ def test_scripted_pushes_succeed(c_env):
 
 
 def test_bad_backend_is_named():
-    with pytest.raises(ValueError, match=r"env.backend='bullet' is not allowed; choose one of \('mjx', 'mujoco'\)"):
+    with pytest.raises(ValueError, match=r"env.backend='bullet' is not allowed; choose one of \('auto', 'mjx', 'mujoco'\)"):
         mjx_push.EnvConfig(backend="bullet")
 
 
@@ -83,3 +83,13 @@ def test_refused_off_the_cpu(monkeypatch, c_env):
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
     with pytest.raises(ValueError, match="needs JAX on the CPU"):
         CPhysics(c_env.mj_model, 1)
+
+
+def test_a_diverged_state_is_reported_nonfinite(c_env):
+    """MuJoCo C resets a diverged state silently; the backend returns NaN instead, so the env's guard
+    keeps the previous state and ends the episode, as with MJX."""
+    s = jax.jit(c_env.reset)(jax.random.PRNGKey(4))
+    bad = s.replace(data=s.data.replace(qvel=s.data.qvel.at[3].set(1e12)))
+    out = jax.jit(c_env.step)(bad, jnp.zeros(3))
+    assert bool(out.info["nonfinite"]) and bool(out.terminated) and float(out.reward) == 0.0
+    np.testing.assert_array_equal(np.asarray(out.data.qpos), np.asarray(bad.data.qpos))

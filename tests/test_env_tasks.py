@@ -35,20 +35,20 @@ class _Compiled:
 
 @pytest.fixture(scope="module")
 def slide():
-    return _Compiled(mjx_push.make_env(EnvConfig(task="slide")))
+    return _Compiled(mjx_push.make_env(EnvConfig(task="slide", backend="mjx")))
 
 
 @pytest.fixture(scope="module")
 def pnp_env():
     """Pick-and-place with the default EnvConfig (reset and eager checks only)."""
-    return PickAndPlaceEnv(EnvConfig())
+    return PickAndPlaceEnv(EnvConfig(backend="mjx"))
 
 
 @pytest.fixture(scope="module")
 def pnp():
     """Pick-and-place compiled once, without termination on success: every episode runs its 50
     steps, so a scripted episode only counts if the cube is still held at the goal at the end."""
-    return _Compiled(PickAndPlaceEnv(EnvConfig(terminate_on_success=False)))
+    return _Compiled(PickAndPlaceEnv(EnvConfig(terminate_on_success=False, backend="mjx")))
 
 
 def _play(c, policy, episodes_per_slot, seed):

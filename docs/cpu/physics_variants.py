@@ -4,7 +4,8 @@
     python docs/cpu/physics_variants.py --fidelity none --speed 16384 65536     # GPU: MJX speed only
     python docs/cpu/physics_variants.py --only default iter2_ls3 --fidelity mjx
 
-A variant edits the push model's MjSpec (or EnvConfig) before the env is built. Fidelity: the
+A variant edits the push model's MjSpec (or EnvConfig) before the env is built; ``default`` is the
+shipped scene (condim 6 cube-floor, condim 3 at the fingers and hand). Fidelity: the
 figures of ``python -m mjx_push.fidelity --every 4 --episodes 100`` on the chosen backend (MuJoCo C
 replays the same model as MJX to within 0.5 mm of free-move ee position; tests/test_fidelity.py).
 Speed: ``python -m mjx_push.benchmark``'s rollout of MJX, control steps/s, 10 control steps timed.
@@ -74,19 +75,17 @@ VARIANTS = {  # name: (spec edit or None, EnvConfig overrides)
     "iter1_ls3": (None, dict(solver_iterations=1, ls_iterations=3)),
     "substeps32_dt0.01": (None, dict(n_substeps=32, timestep=0.01)),
     "substeps20_dt0.016": (None, dict(n_substeps=20, timestep=0.016)),
-    "fingers_condim3": (_pairs({"fingers_object": 3, "hand_object": 3}), {}),
+    "fingers_condim6": (_pairs({"fingers_object": 6, "hand_object": 6}), {}),
     "fingers_condim4": (_pairs({"fingers_object": 4, "hand_object": 4}), {}),
     "floor_condim4": (_pairs({"object_floor": 4}), {}),
+    "floor_condim3": (_pairs({"object_floor": 3}), {}),
     "all_condim4": (_pairs({"object_floor": 4, "fingers_object": 4, "hand_object": 4}), {}),
-    "all_condim3": (_pairs({"object_floor": 3, "fingers_object": 3, "hand_object": 3}), {}),
     "hull_12_vertices": (_hull(12), {}),
     "hull_8_vertices": (_hull(8), {}),
     "no_hand_pair": (_drop_pair("hand_object"), {}),
     "no_joint_limits": (_disable(mujoco.mjtDisableBit.mjDSBL_LIMIT), {}),
     "elliptic_cone": (_cone_elliptic, {}),
-    "all_condim3_ls3": (_pairs({"object_floor": 3, "fingers_object": 3, "hand_object": 3}), dict(ls_iterations=3)),
-    "all_condim4_ls3": (_pairs({"object_floor": 4, "fingers_object": 4, "hand_object": 4}), dict(ls_iterations=3)),
-    "fingers_condim3_ls3": (_pairs({"fingers_object": 3, "hand_object": 3}), dict(ls_iterations=3)),
+    "floor_condim3_ls3": (_pairs({"object_floor": 3}), dict(ls_iterations=3)),
 }
 
 

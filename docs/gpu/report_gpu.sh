@@ -21,7 +21,7 @@ for part in $PARTS; do
     timeout $(( $(left) < 240 ? $(left) : 240 )) python3 -m mjx_push.benchmark --batch-sizes 1024 4096 16384 65536 --steps 10 --repeats 2 2>&1 | tee "$OUT/env_bench.txt"
     timeout 60 python3 -m mjx_push.benchmark --dynamics fast --batch-sizes ${FAST_BATCHES:-65536} --steps 10 --repeats 2 2>&1 | tee -a "$OUT/env_bench.txt" ;;
   variants)
-    timeout $(( $(left) < 200 ? $(left) : 200 )) python3 docs/cpu/physics_variants.py --fidelity none --speed 65536 --only ${VARIANTS:-default fingers_condim3 all_condim3} 2>&1 | tee "$OUT/variants.txt" ;;
+    timeout $(( $(left) < 200 ? $(left) : 200 )) python3 docs/cpu/physics_variants.py --fidelity none --speed 65536 --only ${VARIANTS:-default fingers_condim6 floor_condim3} 2>&1 | tee "$OUT/variants.txt" ;;
   profile)
     timeout $(( $(left) < 150 ? $(left) : 150 )) python3 -m mjx_push.step_profile --batch 16384 --repeats 5 2>&1 | tee "$OUT/step_profile.txt" ;;
   gpu_fast)

@@ -20,7 +20,7 @@
   pose against a mocap weld on the ee frame (0.105 m beyond the flange), joint damping 1,
   armature 0.1, implicitfast integration. Fingers are locked (no joints): the closed
   fingers are one convex hull, from the finger bases down to the fingertips 7.4 mm below
-  the ee centre. The cube has torsional and rolling friction (condim 6) and damping.
+  the ee centre. The cube has torsional and rolling friction on the floor (condim 6) and damping.
   mjx_push/push.py derives the "fast" dynamics (gravity-compensated arm, capsule finger,
   explicit Euler) and the slide / pick-and-place scenes from this file.
 
@@ -117,8 +117,10 @@
 
   <contact>
     <pair name="object_floor" geom1="object" geom2="floor" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
-    <pair name="fingers_object" geom1="fingers_col" geom2="object" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
-    <pair name="hand_object" geom1="hand_col" geom2="object" condim="6" friction="1 1 0.005 0.0001 0.0001"/>
+    <!-- condim 3 at the fingers and the hand: sliding friction only (condim 6 there tipped more pushed
+         cubes than the report env does; docs/ENV.md) -->
+    <pair name="fingers_object" geom1="fingers_col" geom2="object" condim="3" friction="1 1 0.005 0.0001 0.0001"/>
+    <pair name="hand_object" geom1="hand_col" geom2="object" condim="3" friction="1 1 0.005 0.0001 0.0001"/>
     <pair name="fingers_floor" geom1="fingers_col" geom2="floor" condim="3" friction="1 1 0.005 0.0001 0.0001"/>
   </contact>
 
