@@ -198,11 +198,19 @@ def make_vec(num_envs: int = 1, max_episode_steps: int | None = None, render_mod
         env_cfg["episode_length"] = max_episode_steps
     cfg = env_config(**env_cfg)
     if compiled is not None:
-        if compiled.env.num_envs != num_envs or compiled.env.cfg != cfg:
-            raise ValueError(f"compiled is a VecEnv of {compiled.env.num_envs} slots of {compiled.env.cfg}; "
-                             f"asked for {num_envs} of {cfg}")
+        _check_compiled(compiled.env.cfg, env_cfg)
+        if compiled.env.num_envs != num_envs:
+            raise ValueError(f"compiled is a VecEnv of {compiled.env.num_envs} slots; asked for {num_envs}")
         return MJXVectorEnv(render_mode=render_mode, compiled=compiled)
     return MJXVectorEnv(int(num_envs), cfg, render_mode=render_mode)
+
+
+def _check_compiled(built: EnvConfig, given: dict) -> None:
+    """ValueError unless the settings ``given`` are those of the env ``compiled`` was built with (the
+    built env's config holds resolved values, e.g. a backend for ``auto``, so only given keys are compared)."""
+    differ = {k: v for k, v in given.items() if getattr(built, k) != v}
+    if differ:
+        raise ValueError(f"compiled is an env of {built}; asked for {differ}")
 
 
 @functools.lru_cache(maxsize=None)
@@ -239,9 +247,10 @@ class MJXGoalEnv(gym.Env):
         if "episode_length" in env_cfg:
             raise ValueError("episode_length is not a setting of the single env: its time limit is gymnasium's "
                              "max_episode_steps (gymnasium.make(id, max_episode_steps=N))")
-        cfg = env_config(**env_cfg) if compiled is None else compiled.env.cfg
-        if compiled is not None and env_cfg and env_config(**{**dataclasses.asdict(cfg), **env_cfg}) != cfg:
-            raise ValueError(f"compiled is an env of {cfg}; asked for {env_cfg}")
+        cfg = env_config(**env_cfg)
+        if compiled is not None:
+            _check_compiled(compiled.env.cfg, env_cfg)
+            cfg = compiled.env.cfg
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
         if render_mode is not None and cfg.task != "push":

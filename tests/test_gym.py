@@ -201,3 +201,13 @@ def test_single_env_renders_its_state(push_env, push_reset, push_step):
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 10
     with pytest.raises(ValueError, match="needs task='push'"):
         gym.make("mjx_push/FrankaSlideSparse-v0", render_mode="rgb_array")
+
+
+def test_compiled_programs_of_other_settings_are_refused(push_vec, push_env, push_reset, push_step):
+    with pytest.raises(ValueError, match="asked for {'reward_type': 'dense'}"):
+        gym.make_vec("mjx_push/FrankaPushDense-v0", num_envs=push_vec.env.num_envs,
+                     vectorization_mode="vector_entry_point", compiled=push_vec)
+    with pytest.raises(ValueError, match="slots; asked for 2"):
+        gym.make_vec(PUSH_ID, num_envs=2, vectorization_mode="vector_entry_point", compiled=push_vec)
+    with pytest.raises(ValueError, match="asked for {'task': 'slide'}"):
+        gym.make("mjx_push/FrankaSlideSparse-v0", compiled=Compiled(push_env, push_reset, push_step))
