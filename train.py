@@ -1,91 +1,15 @@
-"""Train DDPG / SAC / TQC with in-graph HER on FrankaPush.
+"""Train DDPG / SAC / TQC with in-graph HER from a checkout: ``python train.py <args>`` is
+``mjx-push train <args>`` (agents/train.py), for a working tree used without installing it.
 
     python train.py algo=sac
     python train.py algo=tqc preset=cpu_smoke
     python train.py -m algo=ddpg,sac,tqc seed=0,1,2
     python train.py resume=runs/<run dir>      # continue from its last checkpoint
-    python train.py -m hydra/launcher=submitit_slurm resume=auto ...   # a cluster sweep that survives requeues
 """
 
-from __future__ import annotations
-
-import logging
-import os
-import sys
-
-from mjx_push import xla_flags
-
-xla_flags.configure()  # before JAX starts its backends (mjx_push/xla_flags.py)
-
-import hydra  # noqa: E402
-from hydra.core.hydra_config import HydraConfig  # noqa: E402
-
-from agents.host import settings  # noqa: E402
-
-settings.register()
-
-
-@hydra.main(config_path="configs", config_name="config", version_base="1.3")
-def main(cfg) -> None:
-    logging.getLogger("jax").setLevel(logging.WARNING)  # Hydra's INFO level would print JAX's backend probing
-    from agents.host.run_config import choose_run, remove_if_empty
-
-    job_dir = HydraConfig.get().runtime.output_dir
-    try:
-        named = settings.named_keys(HydraConfig.get().overrides.task)
-        run_cfg, run_dir, resuming = choose_run(settings.from_hydra(cfg), job_dir, named)
-        from agents.host.program import resolve_devices
-
-        resolve_devices(run_cfg)
-    except ValueError as e:
-        remove_if_empty(job_dir)
-        settings.exit_config_error(str(e))
-    if os.path.abspath(run_dir) != os.path.abspath(job_dir):
-        remove_if_empty(job_dir)
-    from agents.errors import UsageError
-    from agents.host import run_lock
-    from agents.host.metrics import tee, is_complete
-
-    if resuming and is_complete(run_dir):
-        with tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
-            print(f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)",
-                  file=stream, flush=True)
-        return
-    try:
-        with run_lock.held(run_dir), tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
-            _train(run_cfg, run_dir, resuming, stream)
-    except UsageError as e:  # the run is in use, does not fit in memory, or has no checkpoint that reads
-        print(f"error: {e}", file=sys.stderr, flush=True)
-        sys.exit(2)
-
-
-def _train(run_cfg, run_dir: str, resuming: bool, stream) -> None:
-    """Train (or continue) the run, and exit as a signal would where one stopped it."""
-    from agents.host import compile_cache
-    from agents.host.runner import run
-
-    print(f"run directory: {run_dir}", file=stream, flush=True)
-    compile_cache.enable(run_cfg.compile_cache, stream=stream)
-    try:
-        summary = run(run_cfg, run_dir, resume=resuming, stream=stream)
-    except KeyboardInterrupt:  # Ctrl-C before the first chunk (compile, prefill): nothing to save yet
-        print(f"interrupted before the first chunk; nothing was trained. Start again with the same command"
-              f"{f' (resume={run_dir} continues from its last checkpoint)' if resuming else ''}.",
-              file=sys.stderr, flush=True)
-        stream.flush()
-        os._exit(130)  # without the interpreter's teardown, which XLA's compile threads can crash
-    if summary["stopped_by"] in ("SIGTERM", "SIGINT"):
-        import signal
-
-        sys.exit(128 + signal.Signals[summary["stopped_by"]])
-
-
 if __name__ == "__main__":
-    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra's own composition errors reach the except below
-    try:
-        main()
-    except Exception as e:  # noqa: BLE001 - only Hydra's and OmegaConf's errors are told as config errors
-        message = settings.hydra_error(e)
-        if message is None:
-            raise
-        settings.exit_config_error(message)
+    import sys
+
+    from agents.__main__ import main
+
+    sys.exit(main(["train", *sys.argv[1:]]))

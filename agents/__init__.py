@@ -6,5 +6,6 @@
     agents.host         the program builder, the runner, the run directory, the config's sources
     agents.tools        evaluate, export, video, plot, benchmark, profile_update, table2
 
-``python -m agents.<tool>`` runs a tool (the modules beside this file are its entry points).
+``mjx-push <command>`` (``python -m agents <command>`` uninstalled: __main__.py) runs the train command
+(agents.train) or a tool.
 """

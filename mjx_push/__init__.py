@@ -1,5 +1,7 @@
 """mjx_push: goal-conditioned manipulation tasks on MJX, batched and jitted."""
 
+__version__ = "0.1.0"  # the project's one version (pyproject.toml reads it from here)
+
 from mjx_push import xla_flags as _xla_flags
 
 _xla_flags.configure_on_import()  # before anything below imports JAX (the CPU flag, see xla_flags)

@@ -92,7 +92,7 @@ def test_video_refuses_before_compiling_without_a_backend(tmp_path):
     import sys
 
     env = {**os.environ, **_NO_EGL, "MUJOCO_GL": "egl"}
-    p = subprocess.run([sys.executable, "-m", "agents.video", str(tmp_path), "--out", str(tmp_path / "v.mp4")],
+    p = subprocess.run([sys.executable, "-m", "agents", "video", str(tmp_path), "--out", str(tmp_path / "v.mp4")],
                        env=env, capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()

@@ -22,7 +22,7 @@ def test_run_args_set_table1_and_let_the_user_replace_a_default():
 
 
 def test_table2_refuses_a_bad_override_once_before_starting_anything(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "agents.table2", "--out", str(tmp_path / "t2"), "train.num_env=4"],
+    p = subprocess.run([sys.executable, "-m", "agents", "table2", "--out", str(tmp_path / "t2"), "train.num_env=4"],
                        cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stderr.startswith("error: train.num_env is not a setting"), p.stderr
     assert not (tmp_path / "t2").exists()
@@ -74,7 +74,7 @@ def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command
     smoke sweep's programs (point_smoke_sweep puts them in the session's compilation cache), so both start
     training within seconds of each other and a short run is still in training in both when the signal comes."""
     out = tmp_path / "t2"
-    cmd = [sys.executable, "-m", "agents.table2", "--out", str(out), "--algos", "ddpg", "sac", "--seeds", "1",
+    cmd = [sys.executable, "-m", "agents", "table2", "--out", str(out), "--algos", "ddpg", "sac", "--seeds", "1",
            "--poll", "1", "env=point", "preset=cpu_smoke", "train.num_envs=4", "train.update_unroll=1",
            f"train.total_env_steps={TABLE2_STEPS}", "tensorboard=false"]
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}

@@ -1,10 +1,14 @@
 """Checkpoints with orbax, atomic, the last K kept: every seed's TrainState (without buffer and env
-states where ``save_buffer=false``: a resume then prefills anew) and the host loop's state as JSON."""
+states where ``save_buffer=false``: a resume then prefills anew) and the host loop's state as JSON.
+A write the system refuses (a full disk, a read-only directory) raises RunWriteError naming the step;
+the step stays an unfinished ``<step>.orbax-checkpoint-tmp*``, never a step, and the ones before it stay."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import sys
 from typing import Any, Dict, Optional, Tuple
 
 import jax
@@ -13,6 +17,30 @@ import orbax.checkpoint as ocp
 
 from agents.config import CheckpointConfig
 from agents.errors import UsageError
+from agents.host.metrics import RunWriteError, os_reason
+
+
+class _QuietSaveErrors(logging.Filter):
+    """Drops orbax's ERROR records of a failed write (tracebacks from its save threads): the Checkpointer
+    raises that failure as one RunWriteError."""
+
+    def filter(self, record):
+        return not (record.levelno == logging.ERROR and f"{os.sep}orbax{os.sep}" in record.pathname)
+
+
+_QUIET = _QuietSaveErrors()
+
+
+def _drop_late_callbacks(hook):
+    """``sys.unraisablehook`` without the RuntimeError('Event loop is closed') of each TensorStore write that
+    ends after orbax's save of it failed and closed its event loop (a hundred tracebacks after one line)."""
+
+    def unraisable(u):
+        if not (u.exc_type is RuntimeError and str(u.exc_value) == "Event loop is closed"):
+            hook(u)
+
+    unraisable.drops_late_callbacks = True
+    return unraisable
 
 
 def _first_line(e: Exception) -> str:
@@ -44,11 +72,23 @@ def _as_dict_path(key: str) -> str:
     return key
 
 
+def last_complete(ckpt_dir: str) -> Optional[int]:
+    """The step of the newest complete checkpoint in ``ckpt_dir`` (a failed write leaves none), or None."""
+    steps = [int(n) for n in os.listdir(ckpt_dir) if n.isdigit()] if os.path.isdir(ckpt_dir) else []
+    return max(steps, default=None)
+
+
 class Checkpointer:
     def __init__(self, run_dir: str, cfg: CheckpointConfig):
         logging.getLogger("absl").setLevel(logging.WARNING)  # orbax logs every save step at INFO
+        if _QUIET not in logging.getLogger("absl").filters:
+            logging.getLogger("absl").addFilter(_QUIET)
+        if not getattr(sys.unraisablehook, "drops_late_callbacks", False):
+            sys.unraisablehook = _drop_late_callbacks(sys.unraisablehook)
         self.cfg = cfg
         self.dir = os.path.join(os.path.abspath(run_dir), "checkpoints")
+        self._writing = None  # the step whose asynchronous write may not have ended
+        self.failed = False
         self.mgr = ocp.CheckpointManager(
             self.dir, options=ocp.CheckpointManagerOptions(
                 max_to_keep=cfg.keep,
@@ -65,8 +105,27 @@ class Checkpointer:
         return last or (self.cfg.every_chunks > 0 and chunk % self.cfg.every_chunks == 0)
 
     def save(self, chunk: int, ts, meta: Dict[str, Any]) -> None:
+        """Start writing checkpoint ``chunk`` (asynchronously; the previous write ends first). RunWriteError
+        where the system refuses a write of it or of the previous one."""
+        self.wait()
         part = _flat(_saved_part(ts, self.cfg.save_buffer))
-        self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta)))
+        with self._writes(chunk):
+            self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part),
+                                                         meta=ocp.args.JsonSave(meta)))
+        self._writing = chunk
+
+    @contextlib.contextmanager
+    def _writes(self, step: Optional[int]):
+        """An error of the system's in writing ``step`` as RunWriteError naming it; any other error as is."""
+        try:
+            yield
+        except Exception as e:  # noqa: BLE001 - orbax and TensorStore raise OSError, ValueError, ... for a refused write
+            reason = os_reason(e)
+            if reason is None:
+                raise
+            self.failed = True
+            raise RunWriteError(self.dir if step is None else os.path.join(self.dir, str(step)), reason) from None
+
 
     def restore(self, ts_template, warn=None) -> Tuple[Any, Dict[str, Any]]:
         """Restore the newest intact checkpoint (``latest()`` or older) into the structure of ``ts_template``
@@ -132,9 +191,22 @@ class Checkpointer:
             f"orbax says: {lines[0]} {' '.join(lines[1:4])}".rstrip())
 
     def wait(self) -> None:
-        """Until the asynchronous write of the last save is complete."""
-        self.mgr.wait_until_finished()
+        """Until the asynchronous write of the last save is complete; RunWriteError where it failed."""
+        with self._writes(self._writing):
+            self.mgr.wait_until_finished()
+        self._writing = None
 
-    def close(self) -> None:
-        self.mgr.wait_until_finished()
-        self.mgr.close()
+    def close(self, quiet: bool = False) -> None:
+        """Wait for the last write and close; ``quiet``: while another error ends the run, a failed write is
+        not told too."""
+        try:
+            self.wait()
+        except RunWriteError:
+            if not quiet:
+                raise
+        finally:
+            try:
+                self.mgr.close()
+            except Exception:  # noqa: BLE001 - a write that failed, already told or not to be told
+                if not (quiet or self.failed):
+                    raise

@@ -1,5 +1,6 @@
 """A run's metrics, written and read: JSONL and CSV records, TensorBoard events and W&B, console
-progress; ``read_metrics`` for every reader (the runner on resume, plot, the tests)."""
+progress; ``read_metrics`` for every reader (the runner on resume, plot, the tests). A file of the run
+that cannot be written (a full disk, a read-only directory) raises ``RunWriteError`` naming it."""
 
 from __future__ import annotations
 
@@ -14,6 +15,43 @@ import sys
 import time
 import uuid
 from typing import Any, Dict, List
+
+
+class RunWriteError(Exception):
+    """A file of a run could not be written: ``path``, the system's ``reason`` and, once the runner has
+    stopped the run, what is kept (``after``)."""
+
+    def __init__(self, path: str, reason: str, after: str = ""):
+        super().__init__(path, reason, after)
+        self.path, self.reason, self.after = path, reason, after
+
+    def __str__(self) -> str:
+        return f"cannot write {self.path}: {self.reason}" + (f"; {self.after}" if self.after else "")
+
+
+def os_reason(e: BaseException):
+    """The system's reason for a failed write (``No space left on device``): an OSError's, or the OS error
+    code that TensorStore (orbax's writer) puts in its message, in ``e`` or what caused it; None if none."""
+    import re
+
+    while e is not None:
+        if isinstance(e, OSError):
+            return e.strerror or (os.strerror(e.errno) if e.errno else str(e))
+        code = re.search(r"os_error_code='?(\d+)", str(e))
+        if code:
+            return os.strerror(int(code.group(1)))
+        e = e.__cause__ or e.__context__
+    return None
+
+
+def write_file(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (a temporary file, then a rename); RunWriteError if it cannot."""
+    try:
+        with open(path + ".tmp", "w", newline="") as f:
+            f.write(text)
+        os.replace(path + ".tmp", path)
+    except OSError as e:
+        raise RunWriteError(e.filename or path, os_reason(e)) from None
 
 
 def _plain(v):
@@ -44,22 +82,53 @@ def is_complete(run_dir: str) -> bool:
 
 @contextlib.contextmanager
 def tee(stream, path: str):
-    """A stream that writes to ``stream`` and appends to the file ``path`` (a run's train.log)."""
-    with open(path, "a") as f:
-        yield _Tee(stream, f)
+    """A stream that writes to ``stream`` and appends to the file ``path`` (a run's train.log); a write to the
+    file that fails raises RunWriteError once, and the stream alone is written from then on."""
+    try:
+        t = _Tee(stream, open(path, "a"))
+    except OSError as e:
+        raise RunWriteError(path, os_reason(e)) from None
+    try:
+        yield t
+    except BaseException:
+        t.close(quiet=True)
+        raise
+    t.close()
 
 
 class _Tee:
     def __init__(self, stream, file):
-        self.stream, self.file = stream, file
+        self.stream, self.file, self.failed = stream, file, False
+
+    def _to_file(self, op, *args):
+        if self.failed:
+            return
+        try:
+            op(*args)
+        except OSError as e:
+            self.failed = True
+            raise RunWriteError(self.file.name, os_reason(e)) from None
 
     def write(self, s):
         self.stream.write(s)
-        self.file.write(s)
+        self._to_file(self.file.write, s)
 
     def flush(self):
         self.stream.flush()
-        self.file.flush()
+        self._to_file(self.file.flush)
+
+    def close(self, quiet: bool = False):
+        """Close the file; ``quiet``: while another error ends the run, a failed flush is not told too."""
+        try:
+            self._to_file(self.file.flush)
+        except RunWriteError:
+            if not quiet:
+                raise
+        finally:
+            try:
+                self.file.close()
+            except OSError:
+                pass  # the flush above told it, or is not to be told
 
 
 def read_metrics(run_dir: str) -> List[Dict[str, Any]]:
@@ -84,14 +153,18 @@ def reached(mean, thr):
 
 
 def _append(path: str, text: str) -> None:
-    """Append ``text`` in one write call, so that a killed process leaves whole lines."""
+    """Append ``text`` in one write call, so that a killed process leaves whole lines (a failed write may leave
+    a part of one, which ``complete_lines`` drops); RunWriteError if it cannot."""
     data = memoryview(text.encode())
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
-        while data:
-            data = data[os.write(fd, data):]
-    finally:
-        os.close(fd)
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            while data:
+                data = data[os.write(fd, data):]
+        finally:
+            os.close(fd)
+    except OSError as e:
+        raise RunWriteError(path, os_reason(e)) from None
 
 
 def _csv_text(fields: List[str], rows, header: bool = False) -> str:
@@ -129,9 +202,7 @@ class RunLogger:
         if os.path.exists(self.jsonl_path):
             with open(self.jsonl_path) as f:
                 keep = [l for l in complete_lines(f) if json.loads(l).get("chunk", 0) <= chunk]
-            with open(self.jsonl_path + ".tmp", "w") as f:
-                f.writelines(keep)
-            os.replace(self.jsonl_path + ".tmp", self.jsonl_path)
+            write_file(self.jsonl_path, "".join(keep))
         if self._tensorboard:
             self._purge_step = max((int(json.loads(l).get("env_steps", 0)) for l in keep), default=0) + 1
         if os.path.exists(self.csv_path):
@@ -139,9 +210,8 @@ class RunLogger:
                 rows = list(csv.DictReader(complete_lines(f)))
             if rows:
                 self._csv_fields = list(rows[0].keys())
-                with open(self.csv_path + ".tmp", "w", newline="") as f:
-                    f.write(_csv_text(self._csv_fields, (r for r in rows if int(r.get("chunk", 0)) <= chunk), True))
-                os.replace(self.csv_path + ".tmp", self.csv_path)
+                write_file(self.csv_path, _csv_text(self._csv_fields, (r for r in rows if int(r.get("chunk", 0)) <= chunk),
+                                                    True))
 
     def write(self, record: Dict[str, Any]) -> None:
         rec = {k: _plain(v) for k, v in record.items()}
@@ -154,10 +224,13 @@ class RunLogger:
         _append(self.csv_path, _csv_text(self._csv_fields, [flat], header))
         if self._tensorboard:
             step = int(rec.get("env_steps", 0))
-            for k, v in flat.items():
-                if isinstance(v, (int, float)) and v is not None and k != "env_steps":
-                    self._writer().add_scalar(k, v, step)
-            self._writer().flush()
+            try:
+                for k, v in flat.items():
+                    if isinstance(v, (int, float)) and v is not None and k != "env_steps":
+                        self._writer().add_scalar(k, v, step)
+                self._writer().flush()
+            except OSError as e:
+                raise RunWriteError(e.filename or os.path.join(self.run_dir, "tb"), os_reason(e)) from None
         if self._wandb is not None:
             scalars = {k: v for k, v in flat.items() if isinstance(v, (int, float)) and v is not None}
             self._wandb.log(scalars, step=int(rec.get("env_steps", 0)))
@@ -188,15 +261,28 @@ class RunLogger:
         if self._tb is None:
             from tensorboardX import SummaryWriter
 
+            # Flushed here after every record, where a failed write is told, rather than by its writer thread on
+            # a timer; a queue that holds a record, so that a writer thread that died cannot block a record.
             self._tb = SummaryWriter(os.path.join(self.run_dir, "tb"), purge_step=self._purge_step,
-                                     filename_suffix=f".{os.getpid()}.{time.time_ns()}")
+                                     filename_suffix=f".{os.getpid()}.{time.time_ns()}", flush_secs=86400,
+                                     max_queue=1000)
+        worker = getattr(getattr(self._tb.file_writer, "event_writer", None), "_worker", None)
+        if worker is not None and not worker.is_alive():  # its write failed: the events would wait forever
+            raise OSError("TensorBoard's event writer stopped at a failed write")
         return self._tb
 
-    def close(self):
-        if self._tb is not None:
-            self._tb.close()
-        if self._wandb is not None:
-            self._wandb.finish()
+    def close(self, quiet: bool = False):
+        """Close TensorBoard's and W&B's writers; ``quiet``: while another error ends the run, a failed
+        write of theirs is not told too."""
+        try:
+            if self._tb is not None:
+                self._tb.close()
+        except OSError as e:
+            if not quiet:
+                raise RunWriteError(e.filename or os.path.join(self.run_dir, "tb"), os_reason(e)) from None
+        finally:
+            if self._wandb is not None:
+                self._wandb.finish()
 
 
 def _start_wandb(run_dir: str, opts: dict, config: dict | None):
@@ -211,8 +297,7 @@ def _start_wandb(run_dir: str, opts: dict, config: dict | None):
         run_id = open(id_path).read().strip()
     else:
         run_id = uuid.uuid4().hex[:8]
-        with open(id_path, "w") as f:
-            f.write(run_id)
+        write_file(id_path, run_id)
     return wandb.init(project=opts.get("project", "mjx-push"), dir=run_dir, mode=mode, id=run_id,
                       resume="allow", name=os.path.basename(os.path.normpath(run_dir)), config=config or {})
 

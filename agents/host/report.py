@@ -113,10 +113,10 @@ def closing_lines(s: Dict[str, Any], cfg: Config, run_dir: str, ckpt_dir: str, n
     if stopped == "stop_at_success":
         lines.append(f"learned: eval success >= {tc.stop_at_success:g} in {tc.stop_patience} evaluations in a row; "
                      f"stopped after chunk {s['chunks']} of {n_chunks} ({s['env_steps']} env steps per seed). Its "
-                     f"checkpoint is in {ckpt_dir}; python train.py resume={run_dir} trains on.")
+                     f"checkpoint is in {ckpt_dir}; mjx-push train resume={run_dir} trains on.")
     elif stopped:
         lines.append(f"{stopped}: stopped after chunk {s['chunks']} of {n_chunks}; its checkpoint is in {ckpt_dir}. "
-                     f"Continue with: python train.py resume={run_dir}")
+                     f"Continue with: mjx-push train resume={run_dir}")
     if s["final_eval_success_mean"] is None:
         return lines + [f"done: nothing to train; summary in {run_dir}/summary.json"]
     lines.append(f"{'stopped' if stopped in ('SIGTERM', 'SIGINT') else 'done'}: final eval success "

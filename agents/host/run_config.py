@@ -1,5 +1,5 @@
 """A run directory's config.json: whether a directory holds a run, the settings a run was started
-with, how other settings differ from them, and which run a train.py command trains where."""
+with, how other settings differ from them, and which run a train command trains where."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from typing import Any, Mapping
 
 from agents.config import HOST_KEYS, Config, build, run_dict
 from agents.errors import UsageError
+from agents.host.metrics import write_file
 
 
 def holds_run(run_dir: str) -> bool:
@@ -35,11 +36,9 @@ def load_run_config(run_dir: str, key: str = "run_dir") -> Config:
 
 
 def write_run_config(cfg: Config, run_dir: str) -> None:
-    """config.json, written atomically: the run's settings, the host settings left out."""
-    path = os.path.join(run_dir, "config.json")
-    with open(path + ".tmp", "w") as f:
-        json.dump(run_dict(cfg), f, indent=2)
-    os.replace(path + ".tmp", path)
+    """config.json, written atomically: the run's settings, the host settings left out (RunWriteError if it
+    cannot be written)."""
+    write_file(os.path.join(run_dir, "config.json"), json.dumps(run_dict(cfg), indent=2))
 
 
 def flat(d: Mapping[str, Any], prefix: str = "") -> dict:
@@ -61,7 +60,7 @@ def config_differences(given: Config, stored: Config, only=None) -> list:
 
 
 def choose_run(given: Config, job_dir: str, named: set):
-    """(settings, run dir, resuming) of a train.py command, or ValueError. resume=null: a new run in
+    """(settings, run dir, resuming) of a train command, or ValueError. resume=null: a new run in
     ``job_dir``; resume=<dir>: that run, if the keys the command names (``named``) are as stored;
     resume=auto: the run in ``job_dir`` if all settings are as stored, else a new one there."""
     resume = given.resume

@@ -13,10 +13,10 @@ from typing import Any, Callable, Dict, Optional
 import jax
 
 from agents.config import Config, run_dict
-from agents.host.checkpoint import Checkpointer
+from agents.host.checkpoint import Checkpointer, last_complete
 from agents.host.compiles import Compiled, Compiles, matmul_precision
 from agents.host.memory import check_fits
-from agents.host.metrics import RunLogger, read_metrics
+from agents.host.metrics import RunLogger, RunWriteError, read_metrics, write_file
 from agents.host.program import Program, build_program, local_train, with_device_count
 from agents.host.report import chunk_record, closing_lines, mark_reached, nonfinite, opening_line, summary
 from agents.host.report import mark_first  # noqa: F401 - tests/test_tools.py reads it here
@@ -40,7 +40,21 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
         stop_after_chunks: Optional[int] = None) -> Dict[str, Any]:
     """Train the run (``resume``: continue it from its newest intact checkpoint) and return its summary.
     ``stop_after_chunks``: stop, with a checkpoint, once that many are done. SIGTERM / SIGINT stop after
-    the chunk in progress, with a checkpoint (``stopped_by``: the signal's name)."""
+    the chunk in progress, with a checkpoint (``stopped_by``: the signal's name). A file of the run that
+    cannot be written (a full disk, a read-only directory) stops it: RunWriteError naming the file and the
+    last complete checkpoint, which a resume continues from."""
+    try:
+        return _run(cfg, run_dir, resume, stream, stop_after_chunks)
+    except RunWriteError as e:
+        step = last_complete(os.path.join(run_dir, "checkpoints"))
+        kept = (f"no checkpoint was written, and resume={run_dir} starts the run again" if step is None else
+                f"its last complete checkpoint, after chunk {step} ({os.path.join(run_dir, 'checkpoints', str(step))}), "
+                f"is kept, and resume={run_dir} continues from it")
+        raise RunWriteError(e.path, e.reason, f"the run stops here; {kept} once the directory can be written "
+                                              f"again") from None
+
+
+def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Optional[int]) -> Dict[str, Any]:
     cfg = with_device_count(cfg)
     with matmul_precision(cfg.train.matmul_precision):
         program = build_program(cfg)
@@ -66,17 +80,19 @@ def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
             try:
                 log.say(opening_line(cfg, program.n_chunks(), program.chunk_env_steps(), compile_s))
                 last, rec, learned, train_s = _train(loop, ts, start, stop_after_chunks, stop)
-            finally:
-                ckpt.close()
-                log.close()
+            except BaseException:
+                ckpt.close(quiet=True)  # the error that ends the run is the one told
+                log.close(quiet=True)
+                raise
+            ckpt.close()  # the last checkpoint's write ends here: a failed one is told
+            log.close()
     n = program.n_chunks()
     if start >= n:  # a finished run, resumed
         rec = (read_metrics(run_dir) or [{}])[-1]
     stopped_by = (stop.name or ("stop_at_success" if learned else None)) if last < n else None
     out = summary(cfg, rec, last, last >= n, stopped_by, loop.first,
                   {"compile_s": compile_s, "train_s": train_s, "wall_s": loop.wall_s()})
-    with open(os.path.join(run_dir, "summary.json"), "w") as f:
-        json.dump(out, f, indent=2)
+    write_file(os.path.join(run_dir, "summary.json"), json.dumps(out, indent=2))
     for line in closing_lines(out, cfg, run_dir, ckpt.dir, n):
         log.say(line)
     return out

@@ -1,5 +1,6 @@
-"""A run's Config from the command line: Hydra composes configs/ over the schema's defaults (train.py,
-the tools); a bad command line is told in one line, before Hydra makes a directory for any job."""
+"""A run's Config from the command line: Hydra composes the package's configs (agents/configs/) over the
+schema's defaults (agents.train, the tools); a bad command line is told in one line, before Hydra makes a
+directory for any job."""
 
 from __future__ import annotations
 
@@ -15,12 +16,12 @@ from agents.errors import UsageError
 from agents.host.run_config import flat
 from agents.host.run_config import load_run_config  # noqa: F401 - read here by agents.host.policy, tools.video
 
-CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "configs")
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")  # package data
 PACKAGES = {"algo": "agent.", "env": "env.", "preset": ""}  # where each config group's files put their keys
 
 
 def register() -> None:
-    """The dataclasses' defaults as Hydra's config ``schema``, which configs/config.yaml composes onto."""
+    """The dataclasses' defaults as Hydra's config ``schema``, which agents/configs/config.yaml composes onto."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="schema", node=dataclasses.asdict(Config()))
@@ -69,7 +70,7 @@ def _refuse_if_bad(compose, job: str = "") -> None:
 
 class CheckJobs(Callback):
     """Every job's config built, and a bad one refused (one line, exit code 2), before Hydra makes a
-    directory for any job (configs/config.yaml names this callback). An exit, since Hydra turns a
+    directory for any job (agents/configs/config.yaml names this callback). An exit, since Hydra turns a
     callback's exceptions into warnings."""
 
     def on_run_start(self, config, **kwargs) -> None:
@@ -89,7 +90,7 @@ class CheckJobs(Callback):
 
 
 def compose(overrides, config_dir: str = CONFIG_DIR):
-    """The Hydra config ``train.py <overrides>`` composes (for the tools); UsageError where it cannot."""
+    """The Hydra config ``mjx-push train <overrides>`` composes (for the tools); UsageError where it cannot."""
     from hydra import compose as hydra_compose, initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
@@ -103,7 +104,7 @@ def compose(overrides, config_dir: str = CONFIG_DIR):
 
 
 def compose_config(overrides, config_dir: str = CONFIG_DIR) -> Config:
-    """The validated config ``train.py <overrides>`` would run; UsageError for a bad one."""
+    """The validated config ``mjx-push train <overrides>`` would run; UsageError for a bad one."""
     composed = compose(overrides, config_dir)
     try:
         return from_hydra(composed)

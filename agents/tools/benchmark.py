@@ -1,13 +1,13 @@
 """Training-throughput benchmark (not a test).
 
-    python -m agents.benchmark algo=sac env=push train.num_envs=64 --chunks 3
+    mjx-push benchmark train algo=sac env=push train.num_envs=64 --chunks 3
 
 Reports, for one config: compile time, env steps/s of pure rollouts (policy + env, no buffer),
 gradient steps/s of pure updates (HER sampling + update), env steps/s of the full training chunk,
 the time of one evaluation (``train.eval_episodes`` episodes per seed, run after every chunk) and
 and what share of a run's time that is. ``--trace`` adds, per piece, the GPU kernels of one call, their
 time and the fraction of the call the GPU was busy (the rest is host round trips and launch gaps).
-Overrides use the same keys as train.py (dotted, YAML values).
+Overrides use the same keys as mjx-push train (dotted, YAML values).
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("overrides", nargs="*", help="Hydra-style overrides, as for train.py")
+    p.add_argument("overrides", nargs="*", help="Hydra-style overrides, as for mjx-push train")
     p.add_argument("--chunks", type=int, default=3, help="timed repetitions")
     p.add_argument("--json", default=None, help="append the result as one JSON line to this file")
     p.add_argument("--trace", action="store_true",

@@ -1,6 +1,6 @@
-"""The command-line entry of the tools (agents.evaluate, export, video, plot, benchmark, ...):
-a mistake in what the user gave (a path that is not a run, a seed index the run does not have, a
-config value) is one line on stderr and exit code 2, not a traceback."""
+"""How a tool's ``main(argv)`` runs as a command of ``mjx-push`` (agents/__main__.py): a mistake in what
+the user gave (a path that is not a run, a seed index the run does not have, a config value) is one
+line on stderr and exit code 2, not a traceback."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Learning curves and a success table from run directories.
 
-    python -m agents.plot runs/a runs/b --out docs/curves.png [--labels SAC TQC]
+    mjx-push plot runs/a runs/b --out docs/curves.png [--labels SAC TQC]
 
 Each run's ``metrics.jsonl`` (or ``metrics.jsonl.gz``) holds per-seed evaluation success; runs
 with the same label (default: the algorithm, plus the swept values of a per-seed sweep, so a

@@ -1,6 +1,6 @@
 """Gradient-step microbenchmark and kernel profile of the update loop (not a test).
 
-    python -m agents.profile_update --algos sac tqc --seeds 5 10 --unroll 1 4 --steps 512 [--trace]
+    mjx-push benchmark update --algos sac tqc --seeds 5 10 --unroll 1 4 --steps 512 [--trace]
 
 For every (algo, num_seeds, update_unroll) it compiles the loop's own update (``agents.replay.loop.
 make_update``: HER sampling + agent update, ``--steps`` sequential steps in one ``lax.scan``,
@@ -164,7 +164,7 @@ def main(argv=None):
                    help="jax.default_matmul_precision while tracing (train.matmul_precision)")
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
-    p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for train.py")
+    p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
     a = p.parse_args(argv)
     if a.search_method:
         rb.SEARCH_METHOD = a.search_method

@@ -1,9 +1,9 @@
-"""The report's Table 2 in one command: DDPG, SAC and TQC at Table 1 settings, as three train.py
-processes started together on one machine, then the table and the figure.
+"""The report's Table 2 in one command: DDPG, SAC and TQC at Table 1 settings, as three ``mjx-push train``
+processes started together on one machine, then the table and the figure (``mjx-push plot``).
 
-    python -m agents.table2                        # runs/table2/{ddpg,sac,tqc}, then runs/table2/table2.png
-    python -m agents.table2 --out runs/t2 train.total_env_steps=200000   # overrides go to all three runs
-    python -m agents.table2 --sequential           # one after the other (e.g. on a CPU)
+    mjx-push table2                        # runs/table2/{ddpg,sac,tqc}, then runs/table2/table2.png
+    mjx-push table2 --out runs/t2 train.total_env_steps=200000   # overrides go to all three runs
+    mjx-push table2 --sequential           # one after the other (e.g. on a CPU)
 
 On an NVIDIA GPU the three processes share the card through the CUDA Multi-Process Service when
 ``nvidia-cuda-mps-control`` is installed (their small kernels then run side by side: 1.7x one process
@@ -25,7 +25,8 @@ import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+# the directory this code was imported from: the processes it starts run the same code, installed or not
+CODE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ALGOS = ("ddpg", "sac", "tqc")
 MEM_FRACTION = "0.28"  # of the GPU memory per process (JAX would preallocate 75% each)
 
@@ -36,8 +37,13 @@ def table1_overrides(num_seeds: int) -> list:
     return ["train.num_envs=64", f"train.num_seeds={num_seeds}", "train.update_unroll=4"]
 
 
+def command(name: str, *args) -> list:
+    """The process that runs ``mjx-push <name> <args>`` with this interpreter (installed or not)."""
+    return [sys.executable, "-m", "agents", name, *args]
+
+
 def run_args(algo: str, out: str, num_seeds: int, overrides: list) -> list:
-    """train.py's arguments for one algorithm's run; an override of the user's replaces the default
+    """The train command's arguments for one algorithm's run; an override of the user's replaces the default
     of the same key."""
     given = {o.split("=", 1)[0] for o in overrides}
     base = [o for o in table1_overrides(num_seeds) if o.split("=", 1)[0] not in given]
@@ -45,7 +51,7 @@ def run_args(algo: str, out: str, num_seeds: int, overrides: list) -> list:
 
 
 def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
-    """Everything train.py would refuse, found before any run starts (UsageError): a misspelled key or
+    """Everything the train command would refuse, found before any run starts (UsageError): a misspelled key or
     a bad value for any of the algorithms, or a run already in ``<out>/<algo>`` that was started with
     other settings (resume=auto would refuse to continue it)."""
     from agents.errors import UsageError
@@ -121,11 +127,11 @@ def _say(stream, msg: str) -> None:
 
 def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, mps: bool,
            poll_s: float = 30.0, stream=sys.stdout) -> int:
-    """Run train.py for each algorithm (together, or one after the other), print their progress
+    """Run the train command for each algorithm (together, or one after the other), print their progress
     every ``poll_s`` seconds, and return the exit code: 0 when all finished, 128 + signal when the
     user stopped them (the same call continues them), 1 when one failed."""
     os.makedirs(out, exist_ok=True)
-    env = dict(os.environ)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (CODE_DIR, os.environ.get("PYTHONPATH")) if p))
     if not sequential:
         env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", MEM_FRACTION)
     mps_on = mps and not sequential and _start_mps(out, env, stream)
@@ -133,7 +139,7 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
                  f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log")
     procs, logs, stop = {}, [], []
 
-    def on_signal(signum, _frame):  # forwarded once per signal; train.py checkpoints on the first
+    def on_signal(signum, _frame):  # forwarded once per signal; a run checkpoints on the first
         stop.append(signum)
         for p in procs.values():
             if p.poll() is None:
@@ -147,11 +153,10 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
         while (queue and not stop) or any(p.poll() is None for p in procs.values()):
             while queue and not stop and (not sequential or all(p.poll() is not None for p in procs.values())):
                 algo = queue.pop(0)
-                log = open(os.path.join(out, f"{algo}.out"), "a")  # train.py's own stdout/stderr
+                log = open(os.path.join(out, f"{algo}.out"), "a")  # the run's own stdout/stderr
                 logs.append(log)
-                procs[algo] = subprocess.Popen([sys.executable, os.path.join(ROOT, "train.py"),
-                                                *run_args(algo, out, num_seeds, overrides)],
-                                               cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                procs[algo] = subprocess.Popen(command("train", *run_args(algo, out, num_seeds, overrides)),
+                                               env=env, stdout=log, stderr=subprocess.STDOUT,
                                                start_new_session=True)  # the terminal's Ctrl-C reaches us only
             t = time.time()
             while time.time() - t < poll_s and any(p.poll() is None for p in procs.values()):
@@ -178,15 +183,15 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             log = os.path.join(out, a + ".out")
             _say(stream, f"table2: the {a} run failed (exit {c}){_error_line(log)}; its output: {log}")
         return 1
-    # the table and the figure: agents.plot, as its own process like the runs
-    p = subprocess.run([sys.executable, "-m", "agents.plot", *(os.path.join(out, a) for a in algos),
-                        "--out", os.path.join(out, "table2.png")], cwd=ROOT, env=env)
+    # the table and the figure: the plot command, as its own process like the runs
+    p = subprocess.run(command("plot", *(os.path.join(out, a) for a in algos), "--out", os.path.join(out, "table2.png")),
+                       env=env)
     return p.returncode
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("overrides", nargs="*", help="Hydra-style overrides for all three runs, as for train.py")
+    p.add_argument("overrides", nargs="*", help="Hydra-style overrides for all three runs, as for mjx-push train")
     p.add_argument("--out", default="runs/table2", help="parent directory of the three run directories")
     p.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
     p.add_argument("--seeds", type=int, default=5, help="vmapped seeds per algorithm (Table 2: 5)")
@@ -203,7 +208,7 @@ def main(argv=None) -> int:
     if bad:
         p.error(f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume, hydra.run.dir "
                 f"(this tool sets those per run) and train.num_seeds (use --seeds)")
-    algos = list(dict.fromkeys(a.algos))
-    check_runs(algos, a.out, a.seeds, a.overrides)
-    return launch(algos, a.out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
+    algos, out = list(dict.fromkeys(a.algos)), os.path.abspath(a.out)  # the runs' directories, wherever they start
+    check_runs(algos, out, a.seeds, a.overrides)
+    return launch(algos, out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
 

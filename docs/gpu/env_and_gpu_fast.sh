@@ -7,8 +7,8 @@ set -u
 OUT=${OUT:-/tmp/out}; BUDGET=${BUDGET:-560}; RUNS=${RUNS:-/tmp/runs}
 start=$(date +%s)
 mkdir -p "$OUT" "$RUNS"
-timeout 150 python3 -m mjx_push.benchmark --batch-sizes 4096 65536 --steps 20 --repeats 2 2>&1 | tee "$OUT/env_bench.txt"
-timeout 60 python3 -m mjx_push.benchmark --dynamics fast --batch-sizes 65536 --steps 20 --repeats 2 2>&1 | tee -a "$OUT/env_bench.txt"
+timeout 150 python3 -m agents benchmark env --batch-sizes 4096 65536 --steps 20 --repeats 2 2>&1 | tee "$OUT/env_bench.txt"
+timeout 60 python3 -m agents benchmark env --dynamics fast --batch-sizes 65536 --steps 20 --repeats 2 2>&1 | tee -a "$OUT/env_bench.txt"
 left=$(( BUDGET - ($(date +%s) - start) ))
 echo "gpu_fast: ${left} s left in this call"
 timeout -s TERM -k 40 "$left" python3 train.py algo=sac preset=gpu_fast train.stop_at_success=0.95 \

@@ -9,7 +9,7 @@
 # "plain": the three processes time-slice the GPU; "mps": through the CUDA Multi-Process Service,
 # whose clients' kernels can run at the same time on different SMs. Prints each process's median env
 # steps/s per chunk (from the fourth chunk on) and the sum; each process gets
-# XLA_PYTHON_CLIENT_MEM_FRACTION=0.28 of the GPU memory. (python -m agents.table2 runs the whole table.)
+# XLA_PYTHON_CLIENT_MEM_FRACTION=0.28 of the GPU memory. (python3 -m agents table2 runs the whole table.)
 set -u
 secs=${1:?seconds per mode}; shift
 OUT=${OUT:-/tmp/out}; mkdir -p $OUT
