@@ -45,8 +45,12 @@ BRAX_NAMES = {"mjx_push_franka_push": "push", "mjx_push_franka_slide": "slide",
 
 
 def _device_put_replicated(x, devices):
-    """``x`` stacked once per device along a new leading axis, one slice on each device (pmap's input)."""
-    sharding = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devices), ("d",)), jax.sharding.PartitionSpec("d"))
+    """``x`` stacked once per device along a new leading axis, one slice on each device (pmap's input). On
+    one device the stack is put there as it is: a mesh of our own would clash with the one pmap makes
+    (Brax names its axis ``i``) wherever the two meet in one program."""
+    if len(devices) == 1:
+        return jax.tree.map(lambda a: jax.device_put(jnp.asarray(a)[None], devices[0]), x)
+    sharding = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devices), ("i",)), jax.sharding.PartitionSpec("i"))
     return jax.tree.map(lambda a: jax.device_put(jnp.stack([jnp.asarray(a)] * len(devices)), sharding), x)
 
 

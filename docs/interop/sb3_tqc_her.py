@@ -1,8 +1,8 @@
 """SB3 TQC + HER at the report's Table 1 settings on a Gymnasium goal env, for a side-by-side of
 mjx_push's env and the report env (panda_mujoco_gym). Runs in either's environment:
 
-    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 --steps 10000
-    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 --num-envs 4 --steps 10000
+    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 --env-kwarg backend=mjx --steps 10000
+    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 --env-kwarg backend=mjx --num-envs 4 --steps 10000
     python docs/interop/sb3_tqc_her.py --module panda_mujoco_gym --env-id FrankaPushSparse-v0 --steps 10000
 
 Table 1: batch 512, buffer 1e6, Adam lr 1e-3, tau 0.05, gamma 0.95, MLP [256, 256, 256], HER future
@@ -51,15 +51,18 @@ def main(argv=None):
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
+                   help="an env setting for gymnasium.make (mjx_push: an EnvConfig field, e.g. backend=mjx)")
     a = p.parse_args(argv)
     mod = importlib.import_module(a.module)
+    env_kw = dict(kv.split("=", 1) for kv in a.env_kwarg)
     torch.set_num_threads(a.threads)
     if a.num_envs > 1:
         from mjx_push.sb3 import make_sb3_vec_env
 
-        env = make_sb3_vec_env(a.env_id, num_envs=a.num_envs)
+        env = make_sb3_vec_env(a.env_id, num_envs=a.num_envs, **env_kw)
     else:
-        env = gym.make(a.env_id)
+        env = gym.make(a.env_id, **env_kw)
     model = TQC(
         "MultiInputPolicy", env, seed=a.seed, device="cpu",
         replay_buffer_class=HerReplayBuffer,
@@ -71,7 +74,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     model.learn(total_timesteps=a.steps)
     wall = time.perf_counter() - t0
-    eval_env = gym.make(a.env_id)
+    eval_env = gym.make(a.env_id, **env_kw)
     t1 = time.perf_counter()
     success = evaluate(model, eval_env, a.eval_episodes, seed=10_000 + a.seed)
     versions = {"python": platform.python_version(), "torch": torch.__version__}
@@ -81,7 +84,7 @@ def main(argv=None):
         except ImportError:
             pass
     print(json.dumps({
-        "env_id": a.env_id, "module": a.module, "num_envs": a.num_envs, "steps": model.num_timesteps,
+        "env_id": a.env_id, "env_kwargs": env_kw, "module": a.module, "num_envs": a.num_envs, "steps": model.num_timesteps,
         "seed": a.seed, "train_wall_s": round(wall, 1), "env_steps_per_s": round(model.num_timesteps / wall, 1),
         "eval_episodes": a.eval_episodes, "eval_success": success, "eval_wall_s": round(time.perf_counter() - t1, 1),
         "cpu": platform.processor() or platform.machine(), "torch_threads": a.threads, "versions": versions,
