@@ -74,7 +74,11 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
 
 def main(argv=None) -> int:
     """``mjx-push <command> <args>``: run the command, return its exit code."""
-    return _dispatch(_prog(), COMMANDS, list(sys.argv[1:] if argv is None else argv))
+    try:
+        return _dispatch(_prog(), COMMANDS, list(sys.argv[1:] if argv is None else argv))
+    except BrokenPipeError:  # the reader of the output went (``mjx-push --help | head``)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 1
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ read-only); 128 + the signal number when SIGTERM / SIGINT stopped the run with a
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import sys
@@ -97,6 +98,11 @@ def main(argv=None) -> None:
     os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra's own composition errors reach the except below
     try:
         _main()
+    except OSError as e:  # Hydra's job directory (or the run's lock) on a full disk or a read-only directory
+        if e.filename is None or e.errno not in (errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM):
+            raise
+        print(f"error: {e.filename}: {e.strerror}", file=sys.stderr, flush=True)
+        sys.exit(2)
     except Exception as e:  # noqa: BLE001 - only Hydra's and OmegaConf's errors are told as config errors
         message = settings.hydra_error(e)
         if message is None:

@@ -9,6 +9,7 @@ import contextlib
 import logging
 import os
 import sys
+import warnings
 from typing import Any, Dict, Optional, Tuple
 
 import jax
@@ -85,6 +86,8 @@ class Checkpointer:
             logging.getLogger("absl").addFilter(_QUIET)
         if not getattr(sys.unraisablehook, "drops_late_callbacks", False):
             sys.unraisablehook = _drop_late_callbacks(sys.unraisablehook)
+        # a save that fails before it starts writing drops orbax's coroutines unawaited
+        warnings.filterwarnings("ignore", r"coroutine '.*' was never awaited", RuntimeWarning, r"orbax\.")
         self.cfg = cfg
         self.dir = os.path.join(os.path.abspath(run_dir), "checkpoints")
         self._writing = None  # the step whose asynchronous write may not have ended
