@@ -1,2 +1,2 @@
-"""The command-line tools (``python -m agents.<tool>``): evaluate, export, video, plot, benchmark,
-profile_update, table2."""
+"""The command-line tools, commands of ``mjx-push`` (agents/__main__.py): evaluate, export, video, plot,
+benchmark (``benchmark train``), profile_update (``benchmark update``), table2."""
