@@ -12,16 +12,15 @@ import mujoco
 import numpy as np
 
 from mjx_push.franka import XY_HIGH, XY_LOW, FrankaEnv
-from mjx_push.push import OBJECT_HALF_SIZE, OBJECT_Z
-from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair
+from mjx_push.scene import CUBE_HALF_SIZE, REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair
 
 PICK_AND_PLACE = TaskSpec(
-    "pick_and_place", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
+    "pick_and_place", "box", (CUBE_HALF_SIZE,) * 3, CUBE_HALF_SIZE, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
     reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
     weld_damping=0.8,  # less weld overshoot: 0.6's jerks shake a held cube loose (docs/ENV.md)
     dynamics="fast",
 )
-GOAL_Z_MAX = 0.2  # air goals: centre height OBJECT_Z + U(0, GOAL_Z_MAX), m
+GOAL_Z_MAX = 0.2  # air goals: centre height CUBE_HALF_SIZE + U(0, GOAL_Z_MAX), m
 GOAL_SURFACE_PROB = 0.3  # share of goals on the surface
 FINGER_MAX = 0.04  # per finger, m: the finger width (gap between the pads) is 0 .. 2 * FINGER_MAX
 FINGER_WIDTH_STEP = 0.2  # m of target-width change per unit action (panda-gym's rule)

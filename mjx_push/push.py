@@ -7,11 +7,10 @@ the report dynamics by default (docs/ENV.md).
 from __future__ import annotations
 
 from mjx_push.franka import XY_HIGH, XY_LOW, FrankaEnv
-from mjx_push.scene import TaskSpec
+from mjx_push.scene import CUBE_HALF_SIZE, TaskSpec
 
-OBJECT_HALF_SIZE = 0.02  # m
-OBJECT_Z = OBJECT_HALF_SIZE  # resting cube-centre height, m
-PUSH = TaskSpec("push", "box", (OBJECT_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH))
+OBJECT_Z = CUBE_HALF_SIZE  # resting cube-centre height, m
+PUSH = TaskSpec("push", "box", (CUBE_HALF_SIZE,) * 3, OBJECT_Z, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH))
 
 
 class PushEnv(FrankaEnv):

@@ -8,16 +8,18 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Callable, Optional
 
 import mujoco
 
-from mjx_push.config import EnvConfig
+if TYPE_CHECKING:
+    from mjx_push.config import EnvConfig
 
 XML_PATH = os.path.join(os.path.dirname(__file__), "assets", "push.xml")
 # The arm reaches about 0.80-0.82 m horizontally (ee at z = 0-0.3 m, MuJoCo C); a mocap target beyond
 # that makes the weld fight a stretched arm until the simulation blows up (docs/ENV.md).
 REACH_R_MAX = 0.78  # m
+CUBE_HALF_SIZE = 0.02  # m, the push and pick-and-place cube
 REACH_Z_MAX = 0.35  # m
 
 
