@@ -79,6 +79,8 @@ def main(argv=None):
                    "instead of the checkpoint; with run_dir, evaluated on the run's env")
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the evaluation episodes")
+    p.add_argument("--backend", choices=("auto", "mjx", "mujoco"), default=None,
+                   help="physics engine to evaluate a --policy on (default: the one its env config names)")
     a = p.parse_args(argv)
     if a.run_dir is None and a.policy is None:
         p.error("give a run directory or --policy FILE")
@@ -88,8 +90,13 @@ def main(argv=None):
         from agents.host.policy import resolve_policy
 
         env_cfg, env, loaded = resolve_policy(a.policy, a.run_dir)
+        if a.backend is not None and a.backend != env_cfg.backend:
+            from mjx_push import make_env
+
+            env_cfg = dataclasses.replace(env_cfg, backend=a.backend)
+            env = make_env(env_cfg)
         out = evaluate_policy(env, loaded.policy, a.episodes, a.seed)
-        print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}): success {out['success']:.3f}, mean final "
+        print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}, {getattr(env, 'backend', 'jax')} engine): success {out['success']:.3f}, mean final "
               f"distance {out['final_distance']:.4f} m over {a.episodes} episodes")
         return
     out = evaluate_run(a.run_dir, a.episodes, a.seed)
