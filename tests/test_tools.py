@@ -145,7 +145,7 @@ def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args,
     (not_a_config / "config.json").write_text("[1, 2]")
     fill = lambda s: s.format(missing=str(tmp_path / "nothing"), run=run_dir, damaged=str(damaged),
                               not_a_config=str(not_a_config))
-    main = importlib.import_module(f"agents.{tool}").main
+    main = importlib.import_module(f"agents.tools.{tool}").main
     assert cli.run(main, [fill(a) for a in args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and fill(message) in err and "Traceback" not in err
