@@ -129,7 +129,6 @@ class Checkpointer:
             self.failed = True
             raise RunWriteError(self.dir if step is None else os.path.join(self.dir, str(step)), reason) from None
 
-
     def restore(self, ts_template, warn=None) -> Tuple[Any, Dict[str, Any]]:
         """Restore the newest intact checkpoint (``latest()`` or older) into the structure of ``ts_template``
         (arrays or ShapeDtypeStructs). A newer one that cannot be read (a truncated or damaged file) is skipped and

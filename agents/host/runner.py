@@ -84,8 +84,10 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
                 ckpt.close(quiet=True)  # the error that ends the run is the one told
                 log.close(quiet=True)
                 raise
-            ckpt.close()  # the last checkpoint's write ends here: a failed one is told
-            log.close()
+            try:
+                ckpt.close()  # the last checkpoint's write ends here: a failed one is told
+            finally:
+                log.close(quiet=ckpt.failed)
     n = program.n_chunks()
     if start >= n:  # a finished run, resumed
         rec = (read_metrics(run_dir) or [{}])[-1]
