@@ -128,12 +128,14 @@ def test_train_py_sweep_of_each_algo_writes_run_directories(point_smoke_sweep):
 
 
 def test_train_py_push_cpu_smoke(tmp_path):
-    """The main job on FrankaPush itself, with the CPU smoke preset; its compiled programs go to the
-    persistent compilation cache given (the training chunk among them)."""
+    """The main job on FrankaPush itself, with the CPU smoke preset, on the CPU's engine (MuJoCo C). JAX
+    does not cache programs with host callbacks, so of its programs only those without the env's
+    physics reach the persistent compilation cache given."""
     cache = tmp_path / "xla_cache"
     p = train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path / 'runs'}", f"compile_cache={cache}")
     assert p.returncode == 0, p.stdout + p.stderr
-    assert any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), os.listdir(cache)
+    assert "[sac] push (MuJoCo C physics): 1 seed(s) x 4 envs" in p.stdout, p.stdout
+    assert os.listdir(cache) and not any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), os.listdir(cache)
     assert "Unable to initialize backend" not in p.stdout + p.stderr  # JAX's INFO lines stay out
     (run_dir,) = [os.path.join(tmp_path, "runs", d) for d in os.listdir(tmp_path / "runs")]
     summary = json.load(open(os.path.join(run_dir, "summary.json")))

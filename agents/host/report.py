@@ -103,7 +103,12 @@ def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -
     tc = cfg.train
     rounded = "" if per_chunk == tc.eval_every else \
         f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"
-    return (f"[{cfg.agent.algo}] {cfg.env.task}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
+    engine = ""
+    if cfg.env.task != "point":
+        from mjx_push.franka import physics_backend
+
+        engine = {"mujoco": " (MuJoCo C physics)", "mjx": " (MJX physics)"}[physics_backend(cfg.env)]
+    return (f"[{cfg.agent.algo}] {cfg.env.task}{engine}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
             f"{per_chunk} env steps{rounded}; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}")
 
 
