@@ -1,11 +1,4 @@
-"""Train DDPG / SAC / TQC with in-graph HER from a checkout: ``python train.py <args>`` is
-``mjx-push train <args>`` (agents/train.py), for a working tree used without installing it.
-
-    python train.py algo=sac
-    python train.py algo=tqc preset=cpu_smoke
-    python train.py -m algo=ddpg,sac,tqc seed=0,1,2
-    python train.py resume=runs/<run dir>      # continue from its last checkpoint
-"""
+"""``python train.py <args>`` is ``mjx-push train <args>`` (agents/train.py), for a checkout used uninstalled."""
 
 if __name__ == "__main__":
     import sys

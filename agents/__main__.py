@@ -1,6 +1,5 @@
-"""The ``mjx-push`` command (``python -m agents`` in a checkout that is not installed): one subcommand per
-tool. A command's module is imported only when it runs, so ``mjx-push --help`` and a bad command line
-cost no JAX import."""
+"""The ``mjx-push`` command (``python -m agents`` uninstalled), one subcommand per tool; a command's module is
+imported only when it runs, so ``--help`` and a bad command line cost no JAX import."""
 
 from __future__ import annotations
 

@@ -1,8 +1,5 @@
-"""Every setting of a run. Each field of these frozen dataclasses declares its type, default, allowed
-values and help once (``setting``); making a dataclass checks its fields in one loop (``checked``),
-then its relations. ``build`` makes a Config of a plain dict (Hydra's composition, a run's
-config.json, a test's few keys). Derived values are the functions at the end, never stored back.
-"""
+"""Every setting of a run: frozen dataclasses whose fields declare type, default, allowed values and help once,
+checked in one loop, then their relations; derived values are the functions at the end, never stored back."""
 
 from __future__ import annotations
 
@@ -23,8 +20,7 @@ MAX_SEED = 2**32 - 1 - 1_000_003  # evaluation keys use seed + 1000003, and PRNG
 
 
 def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, algos=None, host=False):
-    """A field (``mjx_push.fields.setting``) and the algorithms that read it (None: all); ``host``: how
-    this process runs, not what the run is (not in config.json)."""
+    """A field and the algorithms that read it (None: all); ``host``: how this process runs (not in config.json)."""
     return fields.setting(default, help, choices=choices, ge=ge, gt=gt, le=le, algos=algos, host=host)
 
 
@@ -49,7 +45,7 @@ _Section = fields.Section
 
 @dataclasses.dataclass(frozen=True)
 class AgentConfig(_Section):
-    algo: str = setting("ddpg", "the algorithm (configs/algo/ picks it)", choices=ALGOS)
+    algo: str = setting("ddpg", "the algorithm (agents/configs/algo/ picks it)", choices=ALGOS)
     hidden_sizes: Tuple[int, ...] = setting((256, 256, 256), "units per hidden layer, actor and critic (ReLU)", ge=1)
     actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0)
     critic_lr: float = setting(1e-3, "Adam learning rate of the critic(s)", gt=0)
@@ -126,8 +122,7 @@ _PER_SEED = "one value per seed (train.num_seeds of them); null = not swept"
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig(_Section):
-    """Per-seed values of the hyperparameters the loop and the agents read from their state, so that the
-    vmapped seeds of one program train with different values (shapes cannot be swept so: use -m)."""
+    """Per-seed values of the hyperparameters read from the state: one program's vmapped seeds differ in them."""
     n_sampled_goal: Values = setting(None, f"HER relabels per real transition, 0 = no HER; {_PER_SEED}")
     actor_lr: Values = setting(None, f"Adam learning rate of the actor; {_PER_SEED}")
     critic_lr: Values = setting(None, f"Adam learning rate of the critic(s); {_PER_SEED}")
@@ -155,7 +150,7 @@ class Config(_Section):
     wandb: WandbConfig = setting(WandbConfig, "Weights & Biases logging", host=True)
     seed: int = setting(0, "base PRNG seed; vmapped seed i uses fold_in(PRNGKey(seed), i)", ge=0, le=MAX_SEED)
     run_name: str = setting("", "a free-form label stored with the run")
-    out_dir: str = setting("runs", "where run directories go (hydra.run.dir, configs/config.yaml)", host=True)
+    out_dir: str = setting("runs", "where run directories go (hydra.run.dir, agents/configs/config.yaml)", host=True)
     tensorboard: bool = setting(True, "write TensorBoard events under <run dir>/tb", host=True)
     compile_cache: Optional[str] = setting("${oc.env:MJX_PUSH_COMPILE_CACHE,'~/.cache/mjx-push/jax'}",
                                            "JAX's persistent compilation cache; null = off", host=True)
@@ -202,8 +197,6 @@ def run_dict(cfg: Config) -> dict:
     return {k: v for k, v in dataclasses.asdict(cfg).items() if k not in HOST_KEYS}
 
 
-# ----------------------------------------------------------------------------- derived values
-
 HPARAMS = {a: tuple(f.name for f in dataclasses.fields(SweepConfig)  # read from the agent state: traced per seed
                     if f.name != "n_sampled_goal" and a in (f.metadata["algos"] or ALGOS)) for a in ALGOS}
 
@@ -234,8 +227,7 @@ def updates_per_step(c: TrainConfig) -> int:
 
 
 def prefill_steps(c: TrainConfig, episode_length: int) -> int:
-    """Vector env steps of random actions before learning: ``learning_starts`` transitions, and one
-    episode in every slot at least (only finished episodes are sampled)."""
+    """Vector env steps of random actions: ``learning_starts`` transitions, and at least one whole episode a slot."""
     return max(-(-c.learning_starts // c.num_envs), episode_length)
 
 
@@ -245,8 +237,8 @@ def relabel_prob(n_sampled_goal) -> float:
 
 
 def per_device(c: TrainConfig, n: int) -> TrainConfig:
-    """The train settings one of ``n`` data-parallel devices runs with, with the same gradient steps
-    (of the global batch) per vector step; ValueError naming a setting that does not split evenly."""
+    """The train settings of one of ``n`` data-parallel devices (the same global gradient steps per vector step);
+    ValueError naming a setting that does not split evenly."""
     for key in ("num_envs", "batch_size", "eval_episodes"):
         if getattr(c, key) % n:
             fail(f"train.{key}", getattr(c, key), f"with {n} devices it must be divisible by {n}")

@@ -1,5 +1,4 @@
-"""A mistake in what the user gave (``agents.tools.cli.run`` and train.py answer it with one ``error:``
-line); any other ValueError is a bug and keeps its traceback."""
+"""A mistake in what the user gave, told in one ``error:`` line; any other ValueError keeps its traceback."""
 
 from __future__ import annotations
 

@@ -1,16 +1,8 @@
-"""The train command: Hydra's main over the package's configs (agents/configs/). ``mjx-push train`` and a
-checkout's ``python train.py`` run it with the same command line.
-
-    mjx-push train algo=sac
-    mjx-push train algo=tqc preset=cpu_smoke
-    mjx-push train -m algo=ddpg,sac,tqc seed=0,1,2
-    mjx-push train resume=runs/<run dir>      # continue from its last checkpoint
-    mjx-push train -m hydra/launcher=submitit_slurm resume=auto ...   # a cluster sweep that survives requeues
-
-Exit codes: 0 done; 2 a bad command line or config, a run directory in use or without a readable
-checkpoint, a config that does not fit in memory, or a file of the run that cannot be written (disk full,
-read-only); 128 + the signal number when SIGTERM / SIGINT stopped the run with a checkpoint.
-"""
+"""The train command, Hydra's main over the package's configs (agents/configs/): ``mjx-push train <args>``, or
+``python train.py <args>`` in a checkout (``mjx-push train -m ... resume=auto`` for a sweep that survives requeues).
+Exit codes: 0 done; 2 a bad command line or config, a run directory in use or without a readable checkpoint, a
+config that does not fit in memory, or a run's file that cannot be written; 128 + the signal number when SIGTERM
+or SIGINT stopped the run with a checkpoint."""
 
 from __future__ import annotations
 
@@ -21,7 +13,7 @@ import sys
 
 from mjx_push import xla_flags
 
-xla_flags.configure()  # before JAX starts its backends (mjx_push/xla_flags.py)
+xla_flags.configure()  # before JAX starts its backends
 
 import hydra  # noqa: E402
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
@@ -60,10 +52,10 @@ def _main(cfg) -> None:
             return
         with run_lock.held(run_dir), tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
             _train(run_cfg, run_dir, resuming, stream)
-    except UsageError as e:  # the run is in use, does not fit in memory, or has no checkpoint that reads
+    except UsageError as e:
         print(f"error: {e}", file=sys.stderr, flush=True)
         sys.exit(2)
-    except RunWriteError as e:  # a file of the run cannot be written (disk full, read-only)
+    except RunWriteError as e:
         print(f"error: {e}", file=sys.stderr, flush=True)
         sys.stdout.flush()
         os._exit(2)  # without the teardown: TensorBoard's and orbax's writers would retry what they could not write
@@ -91,10 +83,9 @@ def _train(run_cfg, run_dir: str, resuming: bool, stream) -> None:
 
 
 def main(argv=None) -> None:
-    """Run the train command on ``argv`` (default: sys.argv[1:]): Hydra's command line, its ``-m``,
-    ``--cfg job`` and ``--help`` included. A bad one is one ``config error:`` line and exit code 2."""
+    """The train command on ``argv`` (default: sys.argv[1:]); a bad one is one ``config error:`` line, exit code 2."""
     if argv is not None:
-        sys.argv = [sys.argv[0], *argv]  # Hydra reads its command line from sys.argv
+        sys.argv = [sys.argv[0], *argv]
     os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra's own composition errors reach the except below
     try:
         _main()

@@ -11,8 +11,7 @@ from mjx_push import registration as _registration  # noqa: E402  (Gymnasium ids
 
 _registration.register_envs()
 
-# Imported on first use (PEP 562), so that `import mjx_push` and its config cost no JAX or MJX import:
-# train.py and the tools check their arguments in about a second.
+# imported on first use (PEP 562): `import mjx_push` and its config cost no JAX import
 _LAZY = {"compute_reward": "goals", "goal_distance": "goals", "is_success": "goals", "EnvState": "types"}
 
 

@@ -1,9 +1,7 @@
-"""Env throughput: physics steps/s and control steps/s per batch size, compile time apart.
+"""Env throughput: ``jit(vmap(env.step))`` in a ``lax.scan`` of ``--steps`` control steps (random actions, no
+auto-reset) on JAX's default device, per batch size, compile time apart.
 
-    python -m mjx_push.benchmark --batch-sizes 1 16 64 --steps 50 [--dynamics fast] [--n-substeps 20]
-
-Times ``jit(vmap(env.step))`` inside a ``lax.scan`` of ``--steps`` control steps (random
-actions, no auto-reset), on JAX's default device.
+    mjx-push benchmark env --batch-sizes 1 16 64 --steps 50 [--dynamics fast] [--n-substeps 20]
 """
 
 from __future__ import annotations
@@ -87,7 +85,7 @@ def main(argv=None) -> None:
         fn = make_rollout(env, batch, args.steps)
         key = jax.random.PRNGKey(0)
         t0 = time.perf_counter()
-        jax.block_until_ready(fn(key))  # compile + first run
+        jax.block_until_ready(fn(key))
         compile_s = time.perf_counter() - t0
         best = float("inf")
         for r in range(args.repeats):

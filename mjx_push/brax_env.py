@@ -1,28 +1,5 @@
-"""Adapter: any mjx_push env as a ``brax.envs.base.Env`` for Brax's own trainers, and its names in
-Brax's registry (importing this module registers them; ``import mjx_push`` alone does not import Brax):
-
-    import mjx_push.brax_env
-    env = brax.envs.get_environment("mjx_push_franka_push")            # kwargs: EnvConfig fields
-    brax.training.agents.sac.train.train(environment=env, episode_length=50, ...)
-
-The observation is ``concat(observation, desired_goal)``; the task's ``EnvState`` travels as
-``pipeline_state`` (so Brax's AutoResetWrapper can select it), ``done`` is the task's own
-termination (success, physics fault) and time limits come from Brax's EpisodeWrapper:
-
-    env = brax.envs.wrappers.training.wrap(BraxPushEnv(push_env), episode_length=push_env.episode_length)
-
-``state.info["achieved_goal"]`` and ``["desired_goal"]`` (3,) are the goals of the state the step
-reached, so a user can relabel (``desired_goal`` is the observation's last 3 entries); after a step that
-ended an episode they still describe that episode's last state, while Brax's AutoResetWrapper has put
-the first state's observation in ``obs``.
-
-Note that Brax's AutoResetWrapper restarts a finished slot at that slot's *first* cube and goal;
-``mjx_push.wrappers.VecEnv`` samples a fresh one instead.
-
-Brax 0.14.2's trainers (``sac.train``, ``ppo.train``) call ``jax.device_put_replicated``, which JAX 0.10
-removed; importing this module puts the replacement of JAX's migration guide in its place where
-``jax`` lacks it (``restore_device_put_replicated``), and changes nothing where it exists.
-"""
+"""Any mjx_push env as a ``brax.envs.base.Env``, and its names in Brax's registry. Importing this module
+registers them and gives ``jax`` back ``device_put_replicated`` for Brax's trainers (docs/INTEROP.md, "Brax")."""
 
 from __future__ import annotations
 
@@ -45,9 +22,8 @@ BRAX_NAMES = {"mjx_push_franka_push": "push", "mjx_push_franka_slide": "slide",
 
 
 def _device_put_replicated(x, devices):
-    """``x`` stacked once per device along a new leading axis, one slice on each device (pmap's input). On
-    one device the stack is put there as it is: a mesh of our own would clash with the one pmap makes
-    (Brax names its axis ``i``) wherever the two meet in one program."""
+    """``x`` stacked once per device on a new leading axis (pmap's input). On one device no mesh of our own:
+    it would clash with the one pmap makes (axis ``i``) where the two meet in one program."""
     if len(devices) == 1:
         return jax.tree.map(lambda a: jax.device_put(jnp.asarray(a)[None], devices[0]), x)
     sharding = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devices), ("i",)), jax.sharding.PartitionSpec("i"))
@@ -63,7 +39,8 @@ def restore_device_put_replicated() -> None:
 
 
 class BraxPushEnv(Env):
-    """Wrap a single-instance mjx_push env (``reset(key)``, ``step(state, action)``)."""
+    """A single-instance mjx_push env; obs = concat(observation, desired_goal), the task's EnvState as
+    ``pipeline_state``, ``done`` = terminated; ``info`` holds the reached state's achieved and desired goals."""
 
     def __init__(self, env):
         self.task_env = env
@@ -107,8 +84,7 @@ class BraxPushEnv(Env):
 
 
 def make_brax_env(task: str = "push", **env_cfg) -> BraxPushEnv:
-    """``BraxPushEnv(make_env(EnvConfig(task=task, **env_cfg)))``; an unknown setting is a ValueError naming
-    the nearest one."""
+    """``BraxPushEnv(make_env(EnvConfig(task=task, **env_cfg)))``; an unknown setting: ValueError, the nearest."""
     return BraxPushEnv(mjx_push.make_env(env_config(task=task, **env_cfg)))
 
 

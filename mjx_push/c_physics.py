@@ -1,19 +1,8 @@
-"""MuJoCo C as the physics of a control step, called from jitted code (``env.backend=mujoco``).
-
-``CPhysics(model, n_substeps)(data)`` has the contract of ``FrankaEnv.physics``: an MJX ``Data``
-in, the Data after ``n_substeps`` physics steps out. Inside, a ``jax.pure_callback`` hands the
-batch's state (the ``STATE_IN`` fields) to host threads, each stepping its share of the envs with
-``mujoco.mj_step`` on its own ``MjData`` (MuJoCo releases the GIL while it steps), and writes back
-the state and the forward-pass fields the env reads (``STATE_OUT``, ``POSE_OUT``). Where MuJoCo
-finds a non-finite or huge state and resets the data (its BADQPOS / BADQVEL / BADQACC warnings),
-qpos and qvel come back NaN, so the env's non-finite guard handles the fault as it does MJX's. Every other Data
-field keeps its input value: the contacts, constraint and mass-matrix fields of the result are not
-the step's. CPU backends only (on an accelerator the callback would copy the batch to the host).
-
-Each env is stepped as one sequential MuJoCo C simulation would step it, in float64, with the
-solver's warm start carried in ``qacc_warmstart``; the Data holds float32, so the state is rounded
-to float32 between control steps, as MJX's own state is.
-"""
+"""MuJoCo C as the physics of a control step, called from jitted code (``env.backend=mujoco``; docs/ENV.md,
+"Engines"). ``CPhysics(model, n_substeps)(data)`` has ``FrankaEnv.physics``'s contract: a ``jax.pure_callback``
+hands the batch's ``STATE_IN`` to host threads, each stepping its share with ``mj_step`` in float64 on its own
+``MjData``, and writes back ``STATE_OUT`` and ``POSE_OUT``; every other Data field keeps its input value. A
+state MuJoCo resets (BADQPOS / BADQVEL / BADQACC) comes back as NaN qpos and qvel, for the env's guard."""
 
 from __future__ import annotations
 
@@ -28,8 +17,8 @@ import numpy as np
 
 STATE_IN = ("qpos", "qvel", "act", "ctrl", "mocap_pos", "mocap_quat", "qacc_warmstart", "time")
 STATE_OUT = ("qpos", "qvel", "act", "qacc_warmstart", "time")
-# forward-pass fields of the last substep, as mjx.step leaves them (positions before its integration)
 BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+# forward-pass fields of the last substep, as mjx.step leaves them (positions before its integration)
 POSE_OUT = ("xpos", "xquat", "xmat", "xipos", "site_xpos", "site_xmat", "geom_xpos", "geom_xmat", "cvel", "subtree_com")
 
 
@@ -67,7 +56,7 @@ class CPhysics:
             mujoco.mj_step(m, d, nstep=n)
             for k in STATE_OUT + POSE_OUT:
                 outs[k][i] = d.time if k == "time" else getattr(d, k).reshape(outs[k].shape[1:])
-            if any(d.warning[w].number for w in BAD_STATE):  # MuJoCo reset a diverged state: report it as one
+            if any(d.warning[w].number for w in BAD_STATE):
                 outs["qpos"][i], outs["qvel"][i] = np.nan, np.nan
 
     def _host_step(self, specs: dict, *arrays):

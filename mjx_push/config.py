@@ -1,5 +1,4 @@
-"""Environment configuration: one frozen dataclass whose fields declare their defaults, units and
-allowed values (``mjx_push.fields``), checked when it is made."""
+"""The env's settings: one frozen dataclass of declared fields (``mjx_push.fields``), checked when made."""
 
 from __future__ import annotations
 

@@ -1,20 +1,8 @@
 """How close FrankaPush's physics is to the report env's: replay its recorded transitions, and run
 its episode-level figures (scripted pusher, random actions) in our env.
 
-    python -m mjx_push.fidelity                      # all 5,645 transitions + 100 episodes per policy
-    python -m mjx_push.fidelity --every 10 --episodes 20 --env.dynamics fast
-
-Reference data (``mjx_push/reference/``): one-step transitions recorded in ``FrankaPushSparse-v0``
-(panda_mujoco_gym, MuJoCo 2.3.3) with the full simulator state before each step, and that env's
-episode-level figures (``reference_figures.json``).
-
-Replay: our arm has the report env's kinematics (forward kinematics agree to 0.006 mm), so the arm
-joints, their velocities, the cube's pose and velocity and the mocap target are set from the
-recorded state, the step's physics runs (``FrankaEnv.physics``), and the result is compared with
-the recorded next state. Contact steps are those in which the reference cube moved > 2 mm; a push
-is missed where our cube moved less than a quarter as far. Free moves: the reference cube moved
-< 0.5 mm and the target is >= 0.01 m high; the ee error there is |our ee - the reference's ee|.
-"""
+``python -m mjx_push.fidelity [--every 10 --episodes 20 --env.dynamics fast]``; the reference data
+(``mjx_push/reference/``), the replay and its step classes: docs/ENV.md, "Fidelity"."""
 
 from __future__ import annotations
 
@@ -82,7 +70,7 @@ def replay(env, ref: dict, batch: int = 256) -> dict:
 
 
 def transition_metrics(ref: dict, ours: dict) -> dict:
-    """The replay's error figures (see the module docstring for the step classes)."""
+    """The replay's error figures over its contact steps and free moves (the target >= 0.01 m high)."""
     rd = np.linalg.norm(ref["next_cube_pos"] - ref["cube_pos"], axis=1)
     contact = rd > CONTACT_MIN
     free = (rd < FREE_MAX) & (ref["target"][:, 2] >= 0.01)

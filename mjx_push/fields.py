@@ -1,7 +1,5 @@
-"""Settings declared once: a dataclass field's default, help and allowed values (``setting``), and the
-one loop that checks a section's values against those declarations (``checked``, ``Section``).
-``mjx_push.EnvConfig`` and the training config (``agents.config``) are both built on it.
-"""
+"""Settings declared once: a dataclass field's default, help and allowed values (``setting``), checked in one
+loop (``checked``, ``Section``); ``mjx_push.EnvConfig`` and ``agents.config`` are built on it."""
 
 from __future__ import annotations
 
@@ -13,8 +11,7 @@ from typing import Any, Callable, Mapping
 
 
 def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, **extra):
-    """A field: default, help, allowed values (``choices``; ``ge``/``gt`` <= v <= ``le``) and any
-    ``extra`` metadata the owner of the section reads."""
+    """A field: default, help, allowed values (``choices``; ``ge``/``gt`` <= v <= ``le``), ``extra`` metadata."""
     meta = dict(help=help, choices=choices, ge=ge, gt=gt, le=le, **extra)
     if isinstance(default, type):
         return dataclasses.field(default_factory=default, metadata=meta)
@@ -94,8 +91,7 @@ def _not_a_field(key: str) -> str:
 
 
 def checked(cls, prefix: str, values: Mapping[str, Any], unknown: Callable[[str], str] = _not_a_field) -> dict:
-    """A section's settings typed and checked by its fields' declarations; ``unknown(key)`` words the
-    error for a key that names no field."""
+    """A section's settings typed and checked by its fields; ``unknown(key)`` words the error for a non-field."""
     hints, fields = declared(cls)
     out = {}
     for k, v in values.items():

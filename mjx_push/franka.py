@@ -1,12 +1,5 @@
-"""The mocap-driven Franka Panda that the push, slide and pick-and-place tasks share.
-
-``FrankaEnv`` holds what every task has: the scene (``assets/push.xml`` edited through its
-``MjSpec``), the physics of a control step (MJX or MuJoCo C), the goal-conditioned observation,
-reset, step and the non-finite guard. A task is a ``TaskSpec`` (object, boxes, frictions) plus a
-subclass that overrides only what differs (``edit_spec``, ``sample_goal``, ``robot_obs``,
-``set_controls``). The physics choices and their measurements against the report env are in
-docs/ENV.md.
-"""
+"""``FrankaEnv``, the mocap-driven Panda every Franka task shares: scene, physics (MJX or MuJoCo C), observation,
+reset, step, non-finite guard; a task is a ``TaskSpec`` and a subclass of what differs (docs/ENV.md)."""
 
 from __future__ import annotations
 
@@ -34,8 +27,7 @@ SETTLE_TIME = 2.0  # s of MuJoCo C that settles the fast-dynamics arm onto its w
 
 
 def physics_backend(cfg: EnvConfig) -> str:
-    """The engine ``cfg.backend`` stands for: ``auto`` is mujoco where JAX's default device is the CPU
-    (MuJoCo C is the faster there; docs/BENCHMARKS.md), mjx elsewhere."""
+    """The engine ``cfg.backend`` names: ``auto`` is mujoco (the faster) where JAX runs on the CPU, else mjx."""
     if cfg.backend != "auto":
         return cfg.backend
     return "mujoco" if jax.default_backend() == "cpu" else "mjx"
@@ -64,13 +56,10 @@ def mat_to_euler(mat: jax.Array) -> jax.Array:
 
 
 class FrankaEnv:
-    """Single-instance, pure Franka goal task (batch it with ``mjx_push.wrappers.VecEnv``).
-
-    observation: ee pos (3), ee linvel * dt (3), [task extras, ``robot_obs``], object pos (3), object
-    xyz Euler (3), object linvel * dt (3), object angvel (world frame) * dt (3); dt = control period.
-    achieved_goal = object pos (3); desired_goal = goal (3). action: ee displacement (3) in [-1, 1],
-    then the task's extra entries.
-    """
+    """Single-instance, pure Franka goal task (batch it with ``mjx_push.wrappers.VecEnv``). observation: ee pos
+    (3), ee linvel * dt (3), [task extras, ``robot_obs``], object pos (3), object xyz Euler (3), object linvel *
+    dt (3), object angvel (world frame) * dt (3); dt = control period. achieved_goal = object pos (3);
+    desired_goal = goal (3). action: ee displacement (3) in [-1, 1], then the task's extra entries."""
 
     task: TaskSpec
     observation_size = 18
@@ -109,18 +98,15 @@ class FrankaEnv:
         else:
             self._physics = jax.jit(self._mjx_physics)
 
-    # ------------------------------------------------------------------ scene
     def load_model(self) -> mujoco.MjModel:
-        """The task's physics model with the config's dynamics, timestep and solver iterations."""
         return build_model(self.cfg, self.task, self.edit_spec)
 
     def edit_spec(self, spec: mujoco.MjSpec) -> None:
         """A task's own scene edits (none here)."""
 
     def _settled_data(self, m: mujoco.MjModel) -> mujoco.MjData:
-        """The reset template. report: the neutral pose, servos aimed at it, the mocap at the ee frame's
-        neutral pose (as the report env resets). fast: the neutral pose settled onto the straight-down
-        weld with MuJoCo C, velocities zeroed."""
+        """The reset template. report: the neutral pose, servos and mocap aimed at it (as the report env resets).
+        fast: the neutral pose settled onto the straight-down weld with MuJoCo C, velocities zeroed."""
         obj0 = [0.6, 0.0, self.task.object_z, 1, 0, 0, 0]
         a = self._obj_qadr
         d = mujoco.MjData(m)
@@ -142,18 +128,13 @@ class FrankaEnv:
         mujoco.mj_forward(m, d)
         return d
 
-    # ------------------------------------------------------------------ physics
     def physics(self, data):
-        """One control period: ``n_substeps`` physics steps with the data's mocap target and ctrl.
-
-        A ``jax.jit`` made once per env, so every program that steps the env (prefill, training,
-        evaluation) reuses one trace of MJX's step; XLA inlines it."""
+        """One control period, ``n_substeps`` physics steps; one ``jax.jit`` per env, so programs share one trace."""
         return self._physics(data)
 
     def _mjx_physics(self, data):
         return jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(self.model, d), data)
 
-    # ------------------------------------------------------------------ observation
     def _ee_linvel(self, data) -> jax.Array:
         """World linear velocity of the ee centre, from the last forward pass (cvel)."""
         cvel = data.cvel[self._hand_body]  # (6,) [angular, linear] at the root subtree com
@@ -179,7 +160,6 @@ class FrankaEnv:
             "desired_goal": goal.astype(jnp.float32),
         }
 
-    # ------------------------------------------------------------------ API
     def sample_goal(self, key: jax.Array) -> jax.Array:
         """(3,) goal: uniform in the task's goal box, on the surface."""
         t = self.task
@@ -187,8 +167,7 @@ class FrankaEnv:
         return jnp.concatenate([xy, jnp.array([t.object_z])])
 
     def reset(self, key: jax.Array) -> EnvState:
-        """New episode: object and goal sampled, arm at the neutral pose. Only the object's qpos, the goal
-        mocap and the poses of those two bodies are written into the neutral data (no physics step)."""
+        """New episode: object and goal sampled into the neutral data (no physics step)."""
         key, k_obj, k_goal = jax.random.split(key, 3)
         obj = jnp.concatenate([jax.random.uniform(k_obj, (2,), minval=XY_LOW, maxval=XY_HIGH), jnp.array([self.task.object_z])])
         goal = self.sample_goal(k_goal)

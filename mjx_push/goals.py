@@ -16,11 +16,8 @@ def is_success(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray, cfg) -> jn
 
 
 def compute_reward(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray, cfg) -> jnp.ndarray:
-    """Reward for reaching ``desired_goal`` when the object is at ``achieved_goal``.
-
-    sparse (report eq. 3): 0 if distance <= threshold else -1. dense (eq. 4): -distance.
-    Broadcasts over leading dims; returns float32 of shape (...,).
-    """
+    """Reward for ``desired_goal`` with the object at ``achieved_goal``, float32 (...,), broadcast over leading
+    dims: sparse (report eq. 3) 0 if distance <= threshold else -1; dense (eq. 4) -distance."""
     d = goal_distance(achieved_goal, desired_goal)
     if cfg.reward_type == "sparse":
         return -(d > cfg.distance_threshold).astype(jnp.float32)

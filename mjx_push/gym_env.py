@@ -1,35 +1,5 @@
-"""A Gymnasium (>= 1.0) ``VectorEnv`` view of the batched MJX env, numpy at the boundary.
-
-    from mjx_push import xla_flags; xla_flags.configure()   # before any JAX work (CPU)
-    from mjx_push.gym_env import MJXVectorEnv
-    envs = MJXVectorEnv(num_envs=8)                           # FrankaPush, default EnvConfig
-    obs, info = envs.reset(seed=0)                            # obs: dict of (8, ...) float32 arrays
-    obs, rew, term, trunc, info = envs.step(envs.action_space.sample())
-    envs.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)  # == rew (sparse/dense)
-
-Semantics are those of ``mjx_push.wrappers.VecEnv`` (one jitted ``reset`` and ``step`` for the
-whole batch):
-
-* **Autoreset: same step** (``metadata["autoreset_mode"] = AutoresetMode.SAME_STEP``). A slot
-  whose episode ended (terminated or truncated) is reset inside the same ``step``: the returned
-  ``obs`` is already the new episode's first observation, and the observation the step reached
-  is in ``info["final_obs"]``. ``rewards``, ``terminations``, ``truncations`` and
-  ``info["is_success"]`` describe the step taken.
-* ``info["final_obs"]`` is a dict of batched arrays like ``obs`` (every slot; the pre-reset
-  observation), valid where ``info["_final_obs"]`` (= terminated | truncated) is True. This is
-  the array form of what Gymnasium's ``SyncVectorEnv`` returns as an object array per slot.
-* ``info`` also holds ``is_success`` (bool), ``nonfinite`` (bool: a physics fault ended the
-  episode) and ``distance`` (m, object to goal), each ``(num_envs,)``, with ``_<key>`` masks.
-* Terminations: success (with ``terminate_on_success``) or a physics fault. Truncations: the
-  50-step time limit.
-* ``reset(seed=s)`` draws every slot's cube and goal from ``PRNGKey(s)``; a later ``reset()``
-  without a seed continues from the last key. Per-slot seed lists are not supported.
-
-``MJXGoalEnv`` is one env behind the Gymnasium ``Env`` API with gymnasium-robotics' goal-env methods
-(``compute_reward``, ``compute_terminated``, ``compute_truncated``), what ``gymnasium.make`` of an
-``mjx_push/Franka*-v0`` id returns inside its 50-step ``TimeLimit`` (mjx_push.registration);
-``make_vec`` is those ids' vector entry point.
-"""
+"""Gymnasium views of the MJX env, numpy at the boundary: ``MJXVectorEnv`` (batched, ``make_vec``) and
+``MJXGoalEnv`` (one env with gymnasium-robotics' goal-env methods); docs/INTEROP.md, "Gymnasium ids"."""
 
 from __future__ import annotations
 
@@ -56,7 +26,13 @@ _INFO_KEYS = ("is_success", "nonfinite")
 
 
 class MJXVectorEnv(VectorEnv):
-    """``num_envs`` MJX envs (FrankaPush by default) behind the Gymnasium vector API."""
+    """``num_envs`` MJX envs (FrankaPush by default) behind the Gymnasium vector API, one jitted step for all.
+    Same-step autoreset: a slot whose episode ended (terminated: success or physics fault; truncated: the time
+    limit) is reset inside that ``step``: ``obs`` is the new episode's first observation, ``info["final_obs"]``
+    (batched like ``obs``, valid where ``info["_final_obs"]``) the one the step reached; rewards, terminations,
+    truncations and ``info["is_success"]`` describe the step taken. ``info`` also holds ``nonfinite`` and
+    ``distance`` (m), (num_envs,) each, with ``_<key>`` masks. ``reset(seed=s)`` seeds all slots, ``reset()``
+    goes on from the last key."""
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"], "render_fps": 25}
 
@@ -68,9 +44,7 @@ class MJXVectorEnv(VectorEnv):
         render_mode: str | None = None,
         compiled=None,
     ):
-        """``env``: a built single-instance env (else ``make_env(env_cfg)``). ``compiled``: an
-        object with ``env`` (a ``VecEnv`` of ``num_envs`` slots), ``reset`` and ``step`` (jitted)
-        to reuse instead of compiling new ones."""
+        """``env``: a built env (else ``make_env(env_cfg)``); ``compiled``: a ``VecEnv``, its jitted reset, step."""
         if compiled is not None:
             env = compiled.env.env
             num_envs = compiled.env.num_envs
@@ -80,7 +54,7 @@ class MJXVectorEnv(VectorEnv):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
         self.env = env
         self.cfg = env.cfg
-        self.vec = VecEnv(env, num_envs)  # validates num_envs
+        self.vec = VecEnv(env, num_envs)
         self.num_envs = num_envs
         self.render_mode = render_mode
         self._reset = compiled.reset if compiled is not None else jax.jit(self.vec.reset)
@@ -101,7 +75,6 @@ class MJXVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
-    # ------------------------------------------------------------------ helpers
     @staticmethod
     def _np_obs(obs) -> dict:
         return {k: np.asarray(v, dtype=np.float32) for k, v in jax.device_get(obs).items()}
@@ -119,9 +92,8 @@ class MJXVectorEnv(VectorEnv):
             info["_final_obs"] = done
         return info
 
-    # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)  # seeds self.np_random (used by action_space.sample via its own seed)
+        super().reset(seed=seed)
         if seed is not None:
             if not isinstance(seed, (int, np.integer)):
                 raise ValueError(f"seed={seed!r} is not allowed; pass one integer (all slots draw from it)")
@@ -187,9 +159,7 @@ def _check_num_envs(num_envs) -> None:
 
 def make_vec(num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
              compiled=None, **env_cfg) -> MJXVectorEnv:
-    """``MJXVectorEnv(num_envs, EnvConfig(**env_cfg))``: the vector entry point of the registered ids
-    (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``), whose
-    ``max_episode_steps`` becomes the env's ``episode_length``. ``compiled``: as ``MJXVectorEnv``'s."""
+    """``MJXVectorEnv(num_envs, EnvConfig(**env_cfg))``, the ids' vector entry (max_episode_steps: episode_length)."""
     _check_num_envs(num_envs)  # before the env is built
     if max_episode_steps is not None:
         if env_cfg.get("episode_length", max_episode_steps) != max_episode_steps:
@@ -206,8 +176,7 @@ def make_vec(num_envs: int = 1, max_episode_steps: int | None = None, render_mod
 
 
 def _check_compiled(built: EnvConfig, given: dict) -> None:
-    """ValueError unless the settings ``given`` are those of the env ``compiled`` was built with (the
-    built env's config holds resolved values, e.g. a backend for ``auto``, so only given keys are compared)."""
+    """ValueError unless the ``given`` keys match the built env's config (which holds resolved values)."""
     differ = {k: v for k, v in given.items() if getattr(built, k) != v}
     if differ:
         raise ValueError(f"compiled is an env of {built}; asked for {differ}")
@@ -228,22 +197,15 @@ class _Single:
 
 
 class MJXGoalEnv(gym.Env):
-    """One MJX env (FrankaPush by default) behind the Gymnasium ``Env`` API, numpy at the boundary.
-
-    observation: a dict of float32 arrays ``observation`` (O,), ``achieved_goal`` (3,), ``desired_goal``
-    (3,); action: (A,) in [-1, 1]. ``terminated``: success (with ``terminate_on_success``, the
-    report env's rule) or a physics fault (``info["nonfinite"]``); the time limit is Gymnasium's
-    ``TimeLimit`` (``gymnasium.make`` adds it, ``max_episode_steps=50``), so ``truncated`` is
-    always False here. ``reset(seed=s)`` draws the cube and goal from ``s``; a ``reset()`` without
-    a seed continues the env's random stream. The jitted reset and step are compiled once per
-    ``EnvConfig`` and process, whatever the number of envs made.
-    """
+    """One MJX env (FrankaPush by default) behind the Gymnasium ``Env`` API. observation: float32 ``observation``
+    (O,), ``achieved_goal`` (3,), ``desired_goal`` (3,); action (A,) in [-1, 1]. ``terminated``: success (with
+    ``terminate_on_success``) or a physics fault (``info["nonfinite"]``); ``truncated`` is always False (the time
+    limit is ``gymnasium.make``'s ``TimeLimit``). Reset and step are compiled once per ``EnvConfig`` and process."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
     def __init__(self, render_mode: str | None = None, compiled=None, **env_cfg):
-        """``env_cfg``: ``EnvConfig`` fields (default FrankaPush, sparse). ``compiled``: an object with
-        ``env`` (a single-instance env), ``reset`` and ``step`` (jitted) to use instead."""
+        """``env_cfg``: ``EnvConfig`` fields; ``compiled``: a single-instance ``env``, its jitted reset and step."""
         if "episode_length" in env_cfg:
             raise ValueError("episode_length is not a setting of the single env: its time limit is gymnasium's "
                              "max_episode_steps (gymnasium.make(id, max_episode_steps=N))")
@@ -302,8 +264,7 @@ class MJXGoalEnv(gym.Env):
         return np.asarray(r)
 
     def compute_terminated(self, achieved_goal, desired_goal, info=None):
-        """Success ends the episode where ``terminate_on_success`` (a physics fault, ``info["nonfinite"]``,
-        ends it too, in ``step``); broadcasts."""
+        """Success, where ``terminate_on_success`` (a physics fault also ends it, in ``step``); broadcasts."""
         done = np.asarray(_is_success(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg))
         return done & self.cfg.terminate_on_success
 

@@ -1,8 +1,5 @@
-"""FrankaPickAndPlace: grasp the cube and carry it to a goal, on the floor or up to 0.2 m above it.
-
-Observation 19 (finger width after the ee velocity), action 4 (the 4th changes the finger width);
-two actuated slide fingers replace the locked finger hull; the fast dynamics only (docs/ENV.md).
-"""
+"""FrankaPickAndPlace: carry the cube to a goal on the floor or up to 0.2 m above it. Observation 19 (finger
+width after the ee velocity), action 4 (finger width); two actuated slide fingers; fast dynamics only."""
 
 from __future__ import annotations
 
@@ -24,11 +21,7 @@ GOAL_Z_MAX = 0.2  # air goals: centre height CUBE_HALF_SIZE + U(0, GOAL_Z_MAX), 
 GOAL_SURFACE_PROB = 0.3  # share of goals on the surface
 FINGER_MAX = 0.04  # per finger, m: the finger width (gap between the pads) is 0 .. 2 * FINGER_MAX
 FINGER_WIDTH_STEP = 0.2  # m of target-width change per unit action (panda-gym's rule)
-# The fingers must not yield to the contact solver: when the hand jerks a grasped cube, the solver
-# raises the pads' normal forces to get the friction it needs, and a light, weakly driven finger was
-# flung open within one substep (docs/ENV.md). A 5 kg finger inertia (armature) with a stiff
-# actuator holds: omega dt = sqrt(kp / 5) * 0.01 = 0.45 and damping ratio ~0.9, stable with
-# explicit Euler; it closes in 2-3 control steps.
+# stiff, heavy fingers that do not yield under a jerked cube (docs/ENV.md): omega dt 0.45, damping ratio ~0.9
 FINGER_KP = 10000.0  # N/m position gain of each finger
 FINGER_KV = 400.0  # N s/m velocity gain
 FINGER_FORCE = 300.0  # N, actuator force limit per finger
@@ -39,8 +32,7 @@ PAD_FRICTION = 1.0
 
 
 def add_gripper(spec: mujoco.MjSpec) -> None:
-    """Replace the locked finger hull by two slide fingers with box pads whose lowest points are at the
-    ee centre (0.105 m past the flange), each with a position actuator and a pad-object contact."""
+    """Two slide fingers for the locked hull, box pads ending at the ee centre, each with an actuator and contact."""
     spec.delete(pair(spec, "fingers_object"))
     spec.delete(spec.geom("fingers_col"))
     hand = spec.body("hand")
@@ -65,8 +57,7 @@ def add_gripper(spec: mujoco.MjSpec) -> None:
 
 
 class PickAndPlaceEnv(FrankaEnv):
-    """FrankaPickAndPlace (observation 19, action 4). Same 1 kg cube as push; stiff, heavy fingers and a
-    weld damping ratio of 0.8 keep the grasp through the arm's motion."""
+    """FrankaPickAndPlace (observation 19, action 4)."""
 
     task = PICK_AND_PLACE
     observation_size = 19

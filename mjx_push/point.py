@@ -1,12 +1,5 @@
-"""PointReach: a 2-D point that must reach a goal under a sparse reward.
-
-A tiny goal-conditioned task with the same contract as FrankaPush (see docs/ARCHITECTURE.md).
-It exists so that CI can check, in seconds, that the agents + HER + loop actually learn a
-sparse-reward goal task, and that they fail without HER.
-
-Dynamics: position p in [-1, 1]^2, p' = clip(p + action_scale * clip(a, -1, 1), -1, 1).
-Start and goal are uniform in the square.
-"""
+"""PointReach: a 2-D point reaching a goal under a sparse reward, FrankaPush's contract in a task CI learns
+in seconds. p in [-1, 1]^2, p' = clip(p + action_scale * clip(a, -1, 1), -1, 1); start and goal uniform."""
 
 from __future__ import annotations
 
@@ -51,12 +44,11 @@ class PointReach:
         if action.shape != (self.action_size,):
             raise ValueError(f"action has shape {action.shape}; expected ({self.action_size},)")
         goal = state.obs["desired_goal"]
-        # jnp.clip(NaN) is NaN: non-finite action entries become 0 (no move) before clipping.
+        # jnp.clip(NaN) is NaN: non-finite entries become 0 (no move)
         bad_action = ~jnp.all(jnp.isfinite(action))
         action = jnp.clip(jnp.where(jnp.isfinite(action), action, 0.0), -1.0, 1.0)
         pos = jnp.clip(state.data + self.cfg.action_scale * action, -1.0, 1.0)
-        # A non-finite state (never produced by these dynamics; a corrupted state) ends the episode
-        # with a finite observation, like FrankaPush's physics-fault guard.
+        # a non-finite (corrupted) state ends the episode with a finite observation, as FrankaEnv's guard
         finite = jnp.all(jnp.isfinite(pos))
         nonfinite = ~finite
         pos = jnp.where(finite, pos, jnp.where(jnp.isfinite(state.data), state.data, 0.0))

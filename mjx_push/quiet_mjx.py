@@ -5,9 +5,7 @@ import io
 
 
 def import_mjx_quietly() -> None:
-    """Import mujoco.mjx (the modules that use it call this first) without the two lines it prints on
-    every start when the optional MuJoCo Warp backend is not installed ("Failed to import warp: ...";
-    the env uses MJX's JAX implementation, which needs neither). Anything else it prints is passed on."""
+    """Import mujoco.mjx without its "Failed to import warp" lines; anything else it prints is passed on."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         import mujoco.mjx  # noqa: F401

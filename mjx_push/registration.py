@@ -1,14 +1,5 @@
-"""Gymnasium ids of the Franka tasks, registered by ``import mjx_push`` (no JAX work: the env is built
-and compiled by ``gymnasium.make`` / ``make_vec``). The names mirror panda_mujoco_gym's
-(``FrankaPushSparse-v0`` there is ``mjx_push/FrankaPushSparse-v0`` here):
-
-    env = gymnasium.make("mjx_push/FrankaPushSparse-v0")                 # one env, 50-step TimeLimit
-    envs = gymnasium.make_vec("mjx_push/FrankaPushSparse-v0", num_envs=64,
-                              vectorization_mode="vector_entry_point")   # the batched MJX env
-
-Keyword arguments of either are ``EnvConfig`` fields (``dynamics="fast"``, ``distance_threshold=0.03``),
-checked by ``env_config`` (mjx_push.brax_env's names take them too).
-"""
+"""The Gymnasium ids of the Franka tasks (panda_mujoco_gym's names in the ``mjx_push`` namespace), registered
+by ``import mjx_push`` without JAX work; their keyword arguments are ``EnvConfig`` fields (docs/INTEROP.md)."""
 
 from __future__ import annotations
 

@@ -1,25 +1,12 @@
-"""Offscreen rendering of FrankaPush states with MuJoCo's renderer (see docs/VIDEOS.md).
-
-The physics model (push.xml) is drawn through a separate visual model (push_render.xml) with
-the same bodies and joints, so a physics ``qpos`` and goal map 1:1 onto it:
-
-    frames = render_frames(qpos (T, 14), goals (T, 3), width=480, height=360, camera="front")
-    grid = render_tiled([(qpos_a, goals_a), (qpos_b, goals_b), ...], cols=2)
-
-OpenGL backend: MuJoCo makes its GL context from ``MUJOCO_GL`` when the first renderer is
-created. ``ensure_backend()`` (called by the first ``SceneRenderer`` and by ``agents.video`` before
-it compiles anything) tries each candidate in a short subprocess, which makes a real 8 x 8
-offscreen context and renders into it: the user's ``MUJOCO_GL`` alone if set, otherwise ``egl``
-(NVIDIA's driver, or Mesa's software EGL) then ``osmesa``. The first that works is used; if none
-does, ``RenderBackendError`` says in one line what each one reported and how to fix it.
-"""
+"""Offscreen rendering of FrankaPush states (docs/VIDEOS.md): a physics ``qpos`` and goal drawn through the
+visual model push_render.xml, which has push.xml's bodies and joints."""
 
 from __future__ import annotations
 
 import os
 import sys
 
-GL_CANDIDATES = ("egl", "osmesa")  # tried in this order when MUJOCO_GL is not set
+GL_CANDIDATES = ("egl", "osmesa")
 GL_FIX = ("install one: Debian/Ubuntu `apt-get install -y --no-install-recommends libegl1 libegl-mesa0` (EGL) "
           "or `apt-get install -y --no-install-recommends libosmesa6` (OSMesa); on an NVIDIA host the driver's "
           "EGL; or set MUJOCO_GL=glfw on a desktop with a display")
@@ -35,7 +22,6 @@ class RenderBackendError(RuntimeError):
 
 
 def _platform_env(backend: str) -> dict:
-    """The environment variables that select ``backend`` for MuJoCo and PyOpenGL."""
     env = {"MUJOCO_GL": backend}
     if backend in ("egl", "osmesa"):
         env["PYOPENGL_PLATFORM"] = backend
@@ -43,10 +29,8 @@ def _platform_env(backend: str) -> dict:
 
 
 def probe_backend(backend: str, timeout: float = 60.0, env: dict | None = None) -> str:
-    """'' if ``backend`` makes and renders an offscreen context here, else a one-line reason.
-
-    Runs in a fresh interpreter: PyOpenGL binds its platform once per process, so a failed try
-    would otherwise leave this process unable to try the next backend."""
+    """'' if ``backend`` makes and renders an offscreen context here, else a one-line reason. In a fresh
+    interpreter: PyOpenGL binds its platform once per process, so a failed try would block the next one."""
     import subprocess
 
     full = dict(os.environ if env is None else env)
@@ -77,9 +61,8 @@ _CHOSEN: str | None = None
 
 
 def ensure_backend(candidates: tuple | None = None, probe=probe_backend) -> str:
-    """Choose a working OpenGL backend once per process and return its name (see the module docstring).
-
-    Raises ``RenderBackendError`` naming each backend tried, its error, and the fix."""
+    """The OpenGL backend, chosen once per process: the user's ``MUJOCO_GL`` alone if set, else the first of
+    egl, osmesa that ``probe`` accepts. ``RenderBackendError`` names each one tried, its error, and the fix."""
     global _CHOSEN
     if _CHOSEN is not None and candidates is None:
         return _CHOSEN
@@ -115,7 +98,7 @@ def load_render_model(distance_threshold: float = 0.05) -> mujoco.MjModel:
 
 
 class SceneRenderer:
-    """One offscreen renderer of the visual model (reuse it across frames; ``close()`` at the end)."""
+    """One offscreen renderer of the visual model, reused across frames."""
 
     def __init__(self, width: int = 480, height: int = 360, distance_threshold: float = 0.05, model=None):
         if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
@@ -196,10 +179,8 @@ def render_tiled(
     distance_threshold: float = 0.05,
     pad: int = 2,
 ) -> np.ndarray:
-    """Frames of a grid of environments: ``trajectories`` is a list of ``(qpos (T_i, nq), goals (T_i, 3))``.
-
-    Returns (max T_i, H_grid, W_grid, 3) uint8; a shorter trajectory holds its last frame.
-    """
+    """(max T_i, H_grid, W_grid, 3) uint8 frames of ``trajectories``, a list of ``(qpos (T_i, nq), goals
+    (T_i, 3))``, one tile each; a shorter trajectory holds its last frame."""
     if not trajectories:
         raise ValueError("trajectories is empty; pass at least one (qpos, goals) pair")
     if not (isinstance(cols, int) and cols >= 1):
@@ -233,7 +214,7 @@ def write_video(frames: np.ndarray, path: str, fps: int = 25) -> str:
 
 
 def _write_mp4(imageio, frames: np.ndarray, path: str, fps: int) -> None:
-    # H.264 with yuv420p needs even sizes: pad by one pixel where needed.
+    # H.264 with yuv420p needs even sizes
     h, w = frames.shape[1:3]
     frames = np.pad(frames, ((0, 0), (0, h % 2), (0, w % 2), (0, 0)), mode="edge")
     with imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=1) as wr:

@@ -1,16 +1,4 @@
-"""Stable-Baselines3 (``pip install -e '.[sb3]'``): the batched MJX env as an SB3 ``VecEnv``.
-
-    from sb3_contrib import TQC
-    from stable_baselines3 import HerReplayBuffer
-    from mjx_push.sb3 import make_sb3_vec_env
-    venv = make_sb3_vec_env("mjx_push/FrankaPushSparse-v0", num_envs=4)
-    model = TQC("MultiInputPolicy", venv, replay_buffer_class=HerReplayBuffer, gradient_steps=4)
-
-SB3 can also take the single env as it takes any Gymnasium env (its own ``DummyVecEnv`` and
-``Monitor`` around ``gymnasium.make(id)``); this adapter instead steps all ``num_envs`` slots in one
-jitted MJX call. SB3 counts ``train_freq`` in vector steps, so ``gradient_steps=num_envs`` keeps one
-gradient step per env step. docs/INTEROP.md compares the two.
-"""
+"""The batched MJX env as a Stable-Baselines3 ``VecEnv``, all slots in one jitted call (docs/INTEROP.md)."""
 
 from __future__ import annotations
 
@@ -24,14 +12,9 @@ from mjx_push.gym_env import MJXVectorEnv
 
 
 class SB3VecEnv(VecEnv):
-    """An ``MJXVectorEnv`` behind SB3's ``VecEnv`` API (same-step autoreset, as SB3 expects).
-
-    ``step_wait`` returns SB3's ``dones`` (terminated or truncated) and one info dict per slot with
-    ``is_success``, ``TimeLimit.truncated`` (truncated and not terminated) and, where the episode
-    ended, ``terminal_observation`` (the observation the step reached). ``env_method`` and
-    ``get_attr`` reach the wrapped vector env (``compute_reward`` for ``HerReplayBuffer``), the same
-    for every index.
-    """
+    """An ``MJXVectorEnv`` behind SB3's ``VecEnv`` API. ``step_wait``: ``dones`` = terminated | truncated, and
+    per slot ``is_success``, ``TimeLimit.truncated`` and, where the episode ended, ``terminal_observation``.
+    ``env_method`` and ``get_attr`` reach the vector env (``compute_reward`` for HER), the same for any index."""
 
     def __init__(self, venv: MJXVectorEnv):
         self.venv = venv
@@ -87,8 +70,7 @@ class SB3VecEnv(VecEnv):
 
 def make_sb3_vec_env(env_id: str = "mjx_push/FrankaPushSparse-v0", num_envs: int = 1, monitor: bool = True,
                      **env_cfg) -> VecEnv:
-    """``SB3VecEnv`` over ``gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point")``,
-    in SB3's ``VecMonitor`` (episode return and length in ``info["episode"]``) unless ``monitor`` is off."""
+    """``SB3VecEnv`` of ``gymnasium.make_vec(env_id, num_envs, ...)``, in a VecMonitor unless ``monitor`` is off."""
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_cfg)
     out = SB3VecEnv(venv)
     return VecMonitor(out, info_keywords=("is_success",)) if monitor else out

@@ -1,8 +1,4 @@
-"""The Franka scene: ``assets/push.xml`` edited through its ``MjSpec`` for a task and a dynamics.
-
-A ``TaskSpec`` holds the numbers that tell the tasks apart; a ``Dynamics`` the physics step. The
-physics choices and their measurements against the report env are in docs/ENV.md.
-"""
+"""The Franka scene: ``assets/push.xml`` edited through its ``MjSpec`` for a ``TaskSpec`` and a ``Dynamics``."""
 
 from __future__ import annotations
 
@@ -16,9 +12,7 @@ if TYPE_CHECKING:
     from mjx_push.config import EnvConfig
 
 XML_PATH = os.path.join(os.path.dirname(__file__), "assets", "push.xml")
-# The arm reaches about 0.80-0.82 m horizontally (ee at z = 0-0.3 m, MuJoCo C); a mocap target beyond
-# that makes the weld fight a stretched arm until the simulation blows up (docs/ENV.md).
-REACH_R_MAX = 0.78  # m
+REACH_R_MAX = 0.78  # m, within the arm's reach: a target beyond makes the weld blow the simulation up (docs/ENV.md)
 CUBE_HALF_SIZE = 0.02  # m, the push and pick-and-place cube
 REACH_Z_MAX = 0.35  # m
 
@@ -65,15 +59,13 @@ def resolve_dynamics(cfg: EnvConfig, task: TaskSpec) -> tuple[Dynamics, float, i
 
 
 def pair(spec: mujoco.MjSpec, name: str):
-    """The contact pair ``name`` of ``spec``."""
     (p,) = [p for p in spec.pairs if p.name == name]
     return p
 
 
 def to_fast_dynamics(spec: mujoco.MjSpec, timestep: float, weld_damping: float) -> None:
-    """Edit the report scene into the fast one: gravity-compensated arm without servos or joint damping,
-    explicit Euler, a stiff site weld, one finger capsule whose lowest point is the ee centre,
-    condim-3 contacts, undamped object."""
+    """The report scene made the fast one: gravity-compensated arm without servos or joint damping, explicit
+    Euler, a stiff site weld, one finger capsule ending at the ee centre, condim-3 contacts, undamped object."""
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
     for i in range(1, 8):
@@ -100,8 +92,7 @@ def to_fast_dynamics(spec: mujoco.MjSpec, timestep: float, weld_damping: float) 
 
 
 def build_model(cfg: EnvConfig, task: TaskSpec, edit: Optional[Callable[[mujoco.MjSpec], None]] = None) -> mujoco.MjModel:
-    """``task``'s physics model with ``cfg``'s dynamics, timestep and solver iterations; ``edit`` (a
-    task's own scene edits) runs on the spec last."""
+    """``task``'s model with ``cfg``'s dynamics, timestep and solver iterations; ``edit`` (a task's own) runs last."""
     dyn, timestep, _ = resolve_dynamics(cfg, task)
     spec = mujoco.MjSpec.from_file(XML_PATH)
     spec.option.timestep = timestep

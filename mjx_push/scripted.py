@@ -1,10 +1,6 @@
-"""A stateless scripted pusher for FrankaPush, the yardstick of the env's episode-level figures.
-
-Above-behind the cube on the cube-to-goal line at z 0.07 m, descend to z 0.015 m, push along the
-line at ``push_step`` metres per control step (a lateral correction keeps the finger on the line),
-lift and re-align when the ee drifts more than 1.2 cm off the line. Every move is capped at
-``push_step`` per step (with full-speed travel between pushes the cube tips more often: docs/ENV.md). Pure and batched over leading axes: ``action = scripted_push(obs, 0.03)``.
-"""
+"""A stateless scripted pusher, the yardstick of FrankaPush's episode-level figures (docs/ENV.md): from behind
+the cube on its line to the goal, push along it at ``push_step`` m per control step (every move capped so),
+lift and re-align when off the line. Pure, batched over leading axes: ``action = scripted_push(obs, 0.03)``."""
 
 from __future__ import annotations
 

@@ -1,8 +1,4 @@
-"""FrankaSlide: strike a 6 cm puck across a low-friction floor to a goal beyond the arm's reach.
-
-Observation 18, action 3 (``mjx_push.franka.FrankaEnv``); elliptic friction cone so a sliding puck's
-friction opposes its velocity; the fast dynamics by default (docs/ENV.md).
-"""
+"""FrankaSlide: strike a 6 cm puck over a low-friction floor to a goal beyond the arm's reach (fast dynamics)."""
 
 from __future__ import annotations
 

@@ -1,13 +1,9 @@
-"""Where one MJX physics step of the push env spends its time, stage by stage.
+"""Where one MJX physics step of the push env spends its time, stage by stage:
 
     python -m mjx_push.step_profile --batch 64 [--dynamics fast] [--repeats 20]
 
-Each stage of ``mjx.step`` (kinematics ... constraint solve, integration) and each collision
-function is jitted and vmapped on its own over ``--batch`` envs and timed on the data of a pushing
-state (the fingers on the cube, 12 random control steps in), so a row is that stage's cost with no
-fusion across stages; ``step`` is the whole ``mjx.step`` jitted as one. Uses MJX's internal modules
-(``mujoco.mjx._src``): a profiling aid, not an API.
-"""
+Each stage of ``mjx.step`` and each collision function jitted and vmapped alone over ``--batch`` envs mid-push,
+and the whole step jitted as one. Uses MJX's internal modules: a profiling aid, not an API."""
 
 from __future__ import annotations
 

@@ -11,7 +11,6 @@ from flax import struct
 @struct.dataclass
 class EnvState:
     """One environment instance (a leading batch axis is added by VecEnv).
-
     data:       physics state (mjx.Data, or a task's own pytree)
     obs:        {"observation": (O,), "achieved_goal": (G,), "desired_goal": (G,)} float32
     reward:     f32 reward of the step that produced this state

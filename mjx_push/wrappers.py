@@ -14,14 +14,9 @@ def select_slots(mask, a, b):
 
 
 class VecEnv:
-    """``num_envs`` copies of ``env`` stepped together.
-
-    ``step`` resets every slot whose episode ended (terminated or truncated) with a fresh
-    sample from that slot's own key, so no two slots restart at the same cube and goal.
-    The observation the step reached (before the reset) is kept in ``info["final_obs"]``
-    for the replay buffer; ``reward``/``terminated``/``truncated``/``is_success`` describe
-    the step that was taken.
-    """
+    """``num_envs`` copies of ``env`` stepped together. ``step`` resets each slot whose episode ended from the
+    slot's own key (no two restart at the same cube and goal); ``info["final_obs"]`` is the observation the
+    step reached, and reward, terminated, truncated and is_success describe the step taken."""
 
     def __init__(self, env, num_envs: int):
         if not (isinstance(num_envs, int) and num_envs >= 1):
@@ -51,7 +46,6 @@ class VecEnv:
 
     def _reset_finished(self, stepped: EnvState) -> EnvState:
         done = stepped.terminated | stepped.truncated
-        # Each slot's key is advanced by its own step/reset; split off a reset key per slot.
         keys = jax.vmap(jax.random.split)(stepped.key)  # (N, 2, ...)
         fresh = jax.vmap(self.env.reset)(keys[:, 1])
         fresh = fresh.replace(

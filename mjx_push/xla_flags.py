@@ -1,25 +1,13 @@
-"""XLA flags the product needs, set before JAX initialises its backends.
-
-MJX's kinematics hit a pathology in XLA's CPU fusion emitters: a depth-8 hinge
-chain goes from 0.55 ms to 10 ms per step at batch 1 and from 0.7 ms to 1.1 s at
-batch 16 (measured, see docs/BENCHMARKS.md). `--xla_cpu_use_fusion_emitters=false`
-removes the cliff. The flag only concerns the CPU backend. XLA aborts on flags it does not know,
-and jaxlib 0.11 no longer has this one, so it is added only for jaxlib < 0.11 (see ``supported``).
-
-Importing ``mjx_push`` does it (:func:`configure_on_import`): anyone who imports the package
-before JAX's first computation gets the flag without calling anything; where JAX already runs on
-the CPU without it, one warning says what to do. :func:`configure` does the same explicitly and
-raises instead of warning. Both append to whatever the user already put into ``XLA_FLAGS`` and
-never override a value the user set.
-"""
+"""The CPU XLA flag MJX needs (``--xla_cpu_use_fusion_emitters=false``: XLA's CPU fusion emitters slow MJX's
+kinematics down), set before JAX starts by ``import mjx_push`` (``configure_on_import``) or ``configure``,
+appended to ``XLA_FLAGS`` without overriding a flag the user set."""
 
 from __future__ import annotations
 
 import os
 
 CPU_FLAGS = ("--xla_cpu_use_fusion_emitters=false",)
-# XLA aborts the process on a flag it does not know. jaxlib 0.11 (the GPU image's) has dropped
-# this one, so it is only added for the jaxlib versions known to have it (and the pathology).
+# XLA aborts on a flag it does not know, and jaxlib 0.11 has dropped this one: only older jaxlibs get it.
 FLAG_JAXLIB_MAX = (0, 11)
 
 
@@ -35,12 +23,8 @@ def supported() -> bool:
 
 
 def configure() -> str:
-    """Append the product's XLA flags to ``XLA_FLAGS``; return the new value.
-
-    A flag whose name the user already set (with any value) is left alone.
-    Raises RuntimeError if a JAX backend is already initialised, because then
-    the flag would silently have no effect.
-    """
+    """Append the product's flags (those whose name the user has not set) to ``XLA_FLAGS``; return the value.
+    RuntimeError if a JAX backend is already initialised: the flag would silently do nothing."""
     current = os.environ.get("XLA_FLAGS", "")
     if not supported():
         return current
@@ -64,8 +48,8 @@ LATE_WARNING = (
 
 
 def configure_on_import() -> bool:
-    """What ``import mjx_push`` runs: add the flags if JAX has not started; if it has, on the CPU and
-    without them, warn once. Returns whether the flags are in effect (False where unsupported)."""
+    """What ``import mjx_push`` runs: ``configure``, or one warning where JAX already runs on the CPU without the
+    flags. Returns whether the flags are in effect."""
     if not supported():
         return False
     try:

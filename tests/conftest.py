@@ -5,7 +5,7 @@ import os
 import mjx_push.xla_flags
 
 mjx_push.xla_flags.configure()
-# One persistent compilation cache per test session (configs/config.yaml compile_cache), fresh and
+# One persistent compilation cache per test session (agents/configs/config.yaml compile_cache), fresh and
 # removed at exit: the train.py subprocesses and in-process runs that build the same program (the
 # smoke presets, resumes, repeated runs) compile it once. Nothing is read from an earlier session or
 # the user's cache; JAX keys each entry by program, flags and versions. A test that needs a cold
@@ -136,6 +136,6 @@ def train_py(*args, timeout=900):
 def point_smoke_sweep(tmp_path_factory):
     """``python train.py -m algo=ddpg,sac,tqc env=point preset=cpu_smoke``, run once per session: (the
     finished process, its out_dir). Its programs go to the session's compilation cache, so the other
-    train.py runs with these settings (agents.table2's) start from the cache."""
+    train.py runs with these settings (mjx-push table2's) start from the cache."""
     out = tmp_path_factory.mktemp("point_smoke_sweep")
     return train_py("-m", "algo=ddpg,sac,tqc", "env=point", "preset=cpu_smoke", f"out_dir={out}"), out

@@ -171,7 +171,7 @@ def test_export_refuses_an_onnx_name_for_a_msgpack_file(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_export_cli_onnx_of_a_trained_run(tmp_path, capsys):
-    """``agents.export --format onnx`` of a point run's checkpoint: onnxruntime gives its seed's actions."""
+    """``mjx-push export --format onnx`` of a point run's checkpoint: onnxruntime gives its seed's actions."""
     run_dir = str(tmp_path)
     run(build_config(POINT_RUN), run_dir)
     assert cli.run(export.main, [run_dir, "--format", "onnx", "--seed-index", "1"]) == 0

@@ -1,4 +1,4 @@
-"""Offscreen rendering (mjx_push.render: EGL, else OSMesa) and video writing (agents.video)."""
+"""Offscreen rendering (mjx_push.render: EGL, else OSMesa) and video writing (mjx-push video)."""
 
 import os
 
@@ -86,7 +86,7 @@ def test_probe_reports_a_broken_backend():
 
 
 def test_video_refuses_before_compiling_without_a_backend(tmp_path):
-    """agents.video on a host whose only backend is broken: one error line and exit 2, before it reads the
+    """mjx-push video on a host whose only backend is broken: one error line and exit 2, before it reads the
     run (here not a run at all, which would be a different error) or compiles anything."""
     import subprocess
     import sys
@@ -188,7 +188,7 @@ def test_write_mp4_and_gif(tmp_path):
 
 
 def test_rollout_records_episodes(push_env):
-    """agents.video.rollout: deterministic episodes with qpos per step (a fixed-action policy)."""
+    """agents.tools.video.rollout: deterministic episodes with qpos per step (a fixed-action policy)."""
     import jax.numpy as jnp
 
     from agents.tools.video import rollout

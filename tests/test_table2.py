@@ -1,4 +1,4 @@
-"""agents.table2: the report's Table 2 as three train.py processes, stopped and continued."""
+"""mjx-push table2: the report's Table 2 as three train processes, stopped and continued."""
 
 import json
 import os

@@ -191,7 +191,7 @@ def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
 
 
 def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_path):
-    """agents.benchmark (the GPU plans' tool) runs end to end on a CPU: each piece compiled and
+    """mjx-push benchmark train (the GPU plans' tool) runs end to end on a CPU: each piece compiled and
     timed, and every rate is its work over its time."""
     from agents.tools.benchmark import main as bench_main
 

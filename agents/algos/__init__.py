@@ -1,10 +1,5 @@
-"""Pure-functional off-policy agents (DDPG, SAC, TQC) behind one interface.
-
-    agent = make_agent(cfg)
-    state = agent.init(key, spec)
-    action = agent.act(state, obs, key, deterministic)
-    state, metrics = agent.update(state, batch, key)
-"""
+"""Pure-functional off-policy agents (DDPG, SAC, TQC) behind one interface: ``make_agent(cfg)`` -> ``Agent``
+(``init(key, spec)``, ``act(state, obs, key, deterministic)``, ``update(state, batch, key)``)."""
 
 from __future__ import annotations
 
@@ -26,8 +21,7 @@ class Agent(NamedTuple):
 
 
 def make_agent(cfg: AgentConfig, axis_name: Optional[str] = None) -> Agent:
-    """The three pure functions of cfg.algo, closed over cfg. axis_name: the data-parallel mesh
-    axis the update averages gradients over and gathers the normaliser's batch from (None: one device)."""
+    """The pure functions of cfg.algo; axis_name: the data-parallel mesh axis of the update (None: one device)."""
     if cfg.algo not in _MODULES:
         raise ValueError(f"agent.algo={cfg.algo!r} is not allowed; choose one of {ALGOS}")
     alg = _MODULES[cfg.algo].algorithm(cfg)

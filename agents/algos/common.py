@@ -1,9 +1,5 @@
-"""The actor-critic skeleton DDPG, SAC and TQC share: state construction, one update (normaliser
-merge, critic step, actor step, entropy-coefficient step, policy delay, Polyak averaging), the
-optimizers and the traced hyperparameters (learning rates in the optimizer states, the others in
-``AgentState.hparams``). Each algorithm module gives only its networks, its TD target and its
-losses, as an ``Algorithm``.
-"""
+"""The actor-critic skeleton DDPG, SAC and TQC share: state, one update, the optimizers and the traced
+hyperparameters; each algorithm module gives its networks, TD target and losses as an ``Algorithm``."""
 
 from __future__ import annotations
 
@@ -19,8 +15,7 @@ from agents.algos.networks import CriticEnsemble, GaussianActor, sample_tanh_gau
 from agents.algos.types import AgentState, Spec, Transition
 from agents.config import AgentConfig, hparam_values, target_entropy
 
-# Every agent's update returns exactly these f32 scalars (unused ones are 0), so the loop can
-# scan and log any algorithm the same way.
+# every update returns exactly these f32 scalars (unused ones 0): the loop scans and logs any algorithm alike
 METRIC_KEYS = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "target_mean",
                "log_prob", "critic_grad_norm", "actor_grad_norm")
 
@@ -46,19 +41,14 @@ def _adam(learning_rate, max_grad_norm: Optional[float] = None) -> optax.Gradien
 
 
 def make_optimizer(lr: float, max_grad_norm: Optional[float] = None) -> optax.GradientTransformation:
-    """Adam, preceded by a global-norm clip when max_grad_norm is set, its learning rate a traced
-    value of the optimizer state (``opt_state.hyperparams["learning_rate"]``) starting at ``lr``
-    (optax.inject_hyperparams), so that vmapped seeds can train with different rates."""
+    """Adam (after a global-norm clip where max_grad_norm is set) whose learning rate, starting at ``lr``, is traced
+    in ``opt_state.hyperparams["learning_rate"]`` (optax.inject_hyperparams): vmapped seeds can differ in it."""
     return optax.inject_hyperparams(_adam, static_args="max_grad_norm")(
         learning_rate=jnp.asarray(lr, jnp.float32), max_grad_norm=max_grad_norm)
 
 
 def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):
-    """One optimizer step: returns (params, opt_state).
-
-    axis_name: under data parallelism, gradients are averaged over that mesh axis first, so every
-    device applies the same step and parameters stay identical.
-    """
+    """One optimizer step -> (params, opt_state); gradients averaged over mesh axis ``axis_name`` first, if given."""
     if axis_name is not None:
         grads = jax.lax.pmean(grads, axis_name)
     updates, opt_state = optimizer.update(grads, opt_state, params)
@@ -84,8 +74,7 @@ def normalize_input(stats: normalizer.NormalizerState, obs: jax.Array, cfg: Agen
 
 def preprocess(state: AgentState, batch: Transition, cfg: AgentConfig, axis_name: Optional[str] = None
                ) -> Tuple[normalizer.NormalizerState, jax.Array, jax.Array]:
-    """Merge batch.obs (clipped to +-obs_clip) into the statistics first, then normalise
-    obs and next_obs with the updated statistics. Returns (stats, obs, next_obs)."""
+    """(stats, obs, next_obs): batch.obs (clipped) merged into the statistics, then both normalised with them."""
     if not cfg.normalize_obs:
         return state.normalizer, batch.obs, batch.next_obs
     seen = batch.obs
@@ -96,7 +85,6 @@ def preprocess(state: AgentState, batch: Transition, cfg: AgentConfig, axis_name
 
 
 def select_tree(pred: jax.Array, new, old):
-    """Elementwise where(pred, new, old) over two pytrees of the same structure."""
     return jax.tree.map(lambda n, o: jnp.where(pred, n, o), new, old)
 
 
@@ -108,14 +96,12 @@ def metrics_dict(**values) -> Dict[str, jax.Array]:
     return {k: jnp.asarray(values.get(k, 0.0), jnp.float32) for k in METRIC_KEYS}
 
 
-# Traced hyperparameters that are learning rates live in the optimizer states; the others in
-# AgentState.hparams.
 LR_STATES = {"actor_lr": "actor_opt_state", "critic_lr": "critic_opt_state", "alpha_lr": "alpha_opt_state"}
 
 
 def set_hparams(state: AgentState, values: Dict[str, jax.Array]) -> AgentState:
-    """The state with traced hyperparameters replaced (any leading seed/device axes broadcast):
-    learning rates in their optimizer states, the others in ``state.hparams``."""
+    """The state with traced hyperparameters replaced (broadcast over seed/device axes), learning rates in the
+    optimizer states, the others in ``state.hparams``."""
     hparams = dict(state.hparams)
     opts = {}
     for name, v in values.items():
@@ -137,9 +123,7 @@ def get_hparams(state: AgentState) -> Dict[str, jax.Array]:
 
 
 def init_state(alg: Algorithm, key: jax.Array, spec: Spec, cfg: AgentConfig) -> AgentState:
-    """Random actor and critics, target copies, optimizer states, log_alpha = log(init_alpha) when
-    the algorithm has an entropy coefficient, empty normalizer, traced hyperparameters at their
-    config values."""
+    """Random networks, target copies, optimizer states, log(init_alpha), empty normalizer, config hparams."""
     actor_key, critic_key = jax.random.split(key)
     actor, critic = alg.networks(cfg, spec)
     obs = jnp.zeros((1, spec.obs_size), jnp.float32)
@@ -171,9 +155,8 @@ def gaussian_networks(cfg: AgentConfig, spec, n_quantiles: Optional[int] = None)
 
 
 def gaussian_act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: AgentConfig) -> jax.Array:
-    """SAC's and TQC's policy: tanh(mean) when deterministic, else a sample tanh(mean + std * eps),
-    plus Gaussian action noise of std ``hparams["exploration_noise"]`` (0 by default) clipped to
-    [-1, 1]. (..., A)."""
+    """SAC's and TQC's policy (..., A): tanh(mean) when deterministic, else clip(tanh(mean + std * eps) +
+    N(0, exploration_noise^2), -1, 1)."""
     actor, _ = gaussian_networks(cfg, state.spec)
     mean, log_std = actor.apply(state.actor_params, normalize_input(state.normalizer, obs, cfg))
     sample, _ = sample_tanh_gaussian(key, mean, log_std)
@@ -182,8 +165,7 @@ def gaussian_act(state: AgentState, obs: jax.Array, key: jax.Array, deterministi
 
 
 def reparameterised_actor_loss(loss_fn):
-    """SAC's and TQC's actor step: a reparameterised sample a ~ pi(.|s) scored by the updated critic
-    through ``loss_fn(critic values, log_prob, alpha)``; returns (loss, log_prob)."""
+    """SAC's and TQC's actor step -> (loss, log_prob): ``loss_fn(critic values, log_prob, alpha)`` of a ~ pi(.|s)."""
 
     def actor_step_loss(actor, params, critic_of, obs, key, alpha):
         action, log_prob = sample_tanh_gaussian(key, *actor.apply(params, obs))
@@ -199,12 +181,11 @@ def alpha_loss(log_alpha: jax.Array, log_prob: jax.Array, target_entropy: float)
 
 def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig,
            axis_name: Optional[str] = None) -> Tuple[AgentState, Dict[str, jax.Array]]:
-    """Normaliser merge, critic step, actor step against the updated critic, alpha step (the actor
-    and alpha steps every policy_delay updates), Polyak averaging of the targets."""
+    """Normaliser merge, critic step, actor and alpha steps (every policy_delay updates) against the updated
+    critic, Polyak averaging of the targets."""
     target_key, actor_key = jax.random.split(key)
     actor, critic = alg.networks(cfg, state.spec)
     stats, obs, next_obs = preprocess(state, batch, cfg, axis_name)
-    # each optimizer steps with the learning rate held in its state (a seed's own, under a sweep)
     alpha = jnp.exp(state.log_alpha) if alg.entropy else None
     hp = state.hparams
 

@@ -1,7 +1,5 @@
-"""DDPG (report section 5.1): one critic, deterministic tanh actor, Gaussian exploration.
-
-Only the losses and the target; the update is agents.algos.common's skeleton (no entropy
-coefficient, a Polyak-averaged target actor)."""
+"""DDPG (report section 5.1): one critic, deterministic tanh actor, Gaussian exploration; only the losses
+and the target (agents.algos.common's update, no entropy coefficient, a Polyak-averaged target actor)."""
 
 from __future__ import annotations
 
@@ -12,9 +10,6 @@ from agents.algos import common
 from agents.algos.networks import CriticEnsemble, DeterministicActor
 from agents.algos.types import AgentState
 from agents.config import AgentConfig
-
-
-# ----------------------------------------------------------------------------- losses
 
 
 def critic_target(reward: jax.Array, discount: jax.Array, next_q: jax.Array, gamma: float) -> jax.Array:
@@ -32,9 +27,6 @@ def actor_loss(q: jax.Array) -> jax.Array:
     return -jnp.mean(q)
 
 
-# ----------------------------------------------------------------------------- agent
-
-
 def networks(cfg: AgentConfig, spec):
     """(actor, critic) modules; the critic is a 1-member ensemble with output (1, B)."""
     return DeterministicActor(cfg.hidden_sizes, spec.action_size), CriticEnsemble(cfg.hidden_sizes, 1)
@@ -50,8 +42,7 @@ def act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: A
 
 def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
               key: jax.Array, cfg: AgentConfig) -> jax.Array:
-    """Eq. (6) from the target networks; next_obs already normalised; ``key`` unused (DDPG's target
-    draws nothing). (B,)."""
+    """Eq. (6) from the target networks; next_obs already normalised; ``key`` unused. (B,)."""
     del key
     actor, critic = networks(cfg, state.spec)
     next_action = actor.apply(state.target_actor_params, next_obs)

@@ -90,10 +90,7 @@ def tanh_log_det_jacobian(pre_tanh: jax.Array) -> jax.Array:
 
 
 def tanh_gaussian_log_prob(pre_tanh: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
-    """log pi(tanh(u)) for u ~ N(mean, exp(log_std)^2): Gaussian log density minus the tanh Jacobian.
-
-    Inputs (..., A); output (...,), summed over the action axis.
-    """
+    """log pi(tanh(u)), u ~ N(mean, exp(log_std)^2): Gaussian log density - tanh Jacobian, (..., A) -> (...,)."""
     z = (pre_tanh - mean) * jnp.exp(-log_std)
     gauss = -0.5 * jnp.square(z) - log_std - _HALF_LOG_2PI
     return jnp.sum(gauss - tanh_log_det_jacobian(pre_tanh), axis=-1)

@@ -1,16 +1,7 @@
-"""Running mean/variance of agent inputs, merged batch by batch (Chan et al. parallel formula).
-
-The state stores the mean and the (population) variance rather than the sum of squares M2, and
-the merge is written with the batch weight w = b / (n + b), so every stored number stays of the
-order of the data: nothing grows with the sample count in float32.
-
-The count is float32 and capped at COUNT_CAP = 1e7 samples (float32 counts integers exactly up
-to 2**24 ~ 1.7e7). Up to the cap the statistics are the exact running mean/variance; past it
-each batch of b samples gets the fixed weight b / (1e7 + b), i.e. an exponential moving average
-with a horizon of ~1e7 samples. That keeps the increments representable in float32 over
-1e8-1e9 samples (an exact weight of 512 / 1e9 would round away against a mean of order 1) and
-needs no float64.
-"""
+"""Running mean/variance of agent inputs, merged batch by batch (Chan et al.) with the batch weight
+w = b / (n + b), so every stored number stays of the data's order in float32. Past COUNT_CAP samples each
+batch gets the fixed weight b / (COUNT_CAP + b), an exponential moving average: increments stay representable
+in float32 over 1e9 samples (an exact 512 / 1e9 would round away), and no float64 is needed."""
 
 from __future__ import annotations
 
@@ -18,7 +9,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-COUNT_CAP = 1e7  # samples; see the module docstring
+COUNT_CAP = 1e7  # samples (float32 counts integers exactly to 2**24)
 
 
 @struct.dataclass
@@ -44,7 +35,7 @@ def update(state: NormalizerState, x: jax.Array, count_cap: float = COUNT_CAP) -
     batch_mean = jnp.mean(x, axis=0)
     batch_var = jnp.mean(jnp.square(x - batch_mean), axis=0)
     n = state.count
-    w = b / jnp.maximum(n + b, 1.0)  # weight of the new batch
+    w = b / jnp.maximum(n + b, 1.0)
     delta = batch_mean - state.mean
     mean = state.mean + w * delta
     var = (1.0 - w) * state.var + w * batch_var + w * (1.0 - w) * jnp.square(delta)

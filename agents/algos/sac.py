@@ -1,9 +1,5 @@
-"""SAC (report section 5.2): twin critics, tanh-Gaussian actor, auto-tuned entropy coefficient.
-
-Only the losses and the target; the update, and the entropy-coefficient loss SAC and TQC share,
-are agents.algos.common's, and so is the tanh-Gaussian actor (its networks, ``act`` and actor step)
-SAC and TQC share.
-"""
+"""SAC (report section 5.2): twin critics, tanh-Gaussian actor, auto-tuned entropy coefficient. Only the
+losses and the target; the update, actor and entropy loss are agents.algos.common's, shared with TQC."""
 
 from __future__ import annotations
 
@@ -16,15 +12,10 @@ from agents.algos.types import AgentState
 from agents.config import AgentConfig
 
 
-# ----------------------------------------------------------------------------- losses
-
-
 def critic_target(reward: jax.Array, discount: jax.Array, next_q: jax.Array, next_log_prob: jax.Array,
                   alpha: jax.Array, gamma: float) -> jax.Array:
     """Eq. (10): y = r + gamma (1 - d) (min_j Q_targ_j(s', a') - alpha log pi(a'|s')).
-
-    next_q (N, B); reward, discount (= 1 - d), next_log_prob (B,); alpha scalar -> (B,).
-    """
+    next_q (N, B); reward, discount (= 1 - d), next_log_prob (B,); alpha scalar -> (B,)."""
     return reward + gamma * discount * (jnp.min(next_q, axis=0) - alpha * next_log_prob)
 
 
@@ -37,9 +28,6 @@ def critic_loss(q: jax.Array, target: jax.Array) -> jax.Array:
 def actor_loss(q: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> jax.Array:
     """Eq. (11): mean_B (alpha log pi(a|s) - min_i Q_i(s, a)). q (N, B), log_prob (B,); alpha not trained."""
     return jnp.mean(jax.lax.stop_gradient(alpha) * log_prob - jnp.min(q, axis=0))
-
-
-# ----------------------------------------------------------------------------- agent
 
 
 def networks(cfg: AgentConfig, spec):

@@ -1,16 +1,10 @@
-"""TQC (report section 5.3): N distributional critics x M quantiles, truncated pooled targets.
-
-Critic loss (Kuznetsov et al. 2020, reference implementation `quantile_huber_loss_f`), for
-predicted quantiles theta_n^m (B, N, M) and target atoms y_i (B, K), K = (M - drop) * N:
+"""TQC (report section 5.3): N distributional critics x M quantiles, truncated pooled targets. Critic loss
+(Kuznetsov et al. 2020, reference `quantile_huber_loss_f`, kappa = 1) for quantiles theta (B, N, M), atoms y (B, K):
 
     u_{b,n,m,i} = y_{b,i} - theta_{b,n,m}
     tau_m       = (2m + 1) / (2M),  m = 0..M-1
     L_kappa(u)  = u^2 / 2 if |u| <= kappa else kappa (|u| - kappa / 2)
-    loss        = mean over (b, n, m, i) of |tau_m - 1{u < 0}| * L_kappa(u) / kappa
-
-i.e. the mean (not the sum) over quantiles and critics, as in the reference code; with
-kappa = 1 it is exactly that code.
-"""
+    loss        = mean over (b, n, m, i) of |tau_m - 1{u < 0}| * L_kappa(u) / kappa,  K = (M - drop) * N"""
 
 from __future__ import annotations
 
@@ -23,14 +17,8 @@ from agents.algos.types import AgentState
 from agents.config import AgentConfig
 
 
-# ----------------------------------------------------------------------------- losses
-
-
 def truncated_target_atoms(next_quantiles: jax.Array, drop_per_critic: int) -> jax.Array:
-    """Pool the N*M atoms of (B, N, M), sort ascending, drop the largest drop_per_critic * N.
-
-    Returns (B, (M - drop_per_critic) * N), sorted ascending.
-    """
+    """(B, N, M) -> the pooled atoms sorted ascending without the largest drop_per_critic * N: (B, (M - drop) * N)."""
     b, n, m = next_quantiles.shape
     atoms = jnp.sort(jnp.reshape(next_quantiles, (b, n * m)), axis=-1)  # (B, N*M)
     return atoms[:, : n * m - drop_per_critic * n]
@@ -56,9 +44,6 @@ def quantile_huber_loss(pred: jax.Array, target: jax.Array, kappa: float) -> jax
 def actor_loss(quantiles: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> jax.Array:
     """Eq. (14): mean_B (alpha log pi(a|s) - mean over all N*M quantiles). (B, N, M), (B,)."""
     return jnp.mean(jax.lax.stop_gradient(alpha) * log_prob - jnp.mean(quantiles, axis=(1, 2)))
-
-
-# ----------------------------------------------------------------------------- agent
 
 
 def networks(cfg: AgentConfig, spec):

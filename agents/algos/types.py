@@ -29,22 +29,17 @@ class Transition:
 
 @struct.dataclass
 class AgentState:
-    """Everything an agent learns; one class for all three algorithms.
+    """Everything an agent learns, one class for all three algorithms; fields an algorithm does not use are None."""
 
-    Fields an algorithm does not use are None (DDPG: log_alpha, alpha_opt_state;
-    SAC/TQC: target_actor_params), so the pytree of each algorithm is fixed.
-    """
-
-    actor_params: Any  # flax variables of the actor
+    actor_params: Any
     critic_params: Any  # flax variables of the critic ensemble (leading critic axis inside)
     target_actor_params: Any  # DDPG target actor (Polyak); None for SAC/TQC
     target_critic_params: Any  # Polyak-averaged copy of critic_params
-    actor_opt_state: Any  # optax state of the actor optimizer
-    critic_opt_state: Any  # optax state of the critic optimizer
+    actor_opt_state: Any
+    critic_opt_state: Any
     log_alpha: Optional[jax.Array]  # f32 scalar log entropy coefficient; None for DDPG
     alpha_opt_state: Any  # optax state of the log_alpha optimizer; None for DDPG
-    normalizer: NormalizerState  # running observation statistics
+    normalizer: NormalizerState
     step: jax.Array  # int32 number of update() calls so far
-    hparams: Any  # {name: f32 scalar} traced gamma, tau, exploration_noise (per-seed sweeps; the learning
-    # rates are traced in the optimizer states: optax.inject_hyperparams)
-    spec: Spec = struct.field(pytree_node=False)  # static sizes the networks were built for
+    hparams: Any  # {name: f32 scalar} traced gamma, tau, exploration_noise (learning rates: in the opt states)
+    spec: Spec = struct.field(pytree_node=False)

@@ -1,2 +1,1 @@
-"""The host layer: the program builder, the runner's loop, the run directory (config, metrics,
-checkpoints, lock), the config's sources and the compile cache."""
+"""The host layer: the program builder, the run loop, the run directory and the config's sources."""

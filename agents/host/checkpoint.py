@@ -1,7 +1,5 @@
-"""Checkpoints with orbax, atomic, the last K kept: every seed's TrainState (without buffer and env
-states where ``save_buffer=false``: a resume then prefills anew) and the host loop's state as JSON.
-A write the system refuses (a full disk, a read-only directory) raises RunWriteError naming the step;
-the step stays an unfinished ``<step>.orbax-checkpoint-tmp*``, never a step, and the ones before it stay."""
+"""Checkpoints with orbax, atomic, the last K kept: every seed's TrainState (less buffer and env states where
+``save_buffer=false``) and the loop's state as JSON. A refused write raises RunWriteError and leaves no step."""
 
 from __future__ import annotations
 
@@ -22,8 +20,7 @@ from agents.host.metrics import RunWriteError, os_reason
 
 
 class _QuietSaveErrors(logging.Filter):
-    """Drops orbax's ERROR records of a failed write (tracebacks from its save threads): the Checkpointer
-    raises that failure as one RunWriteError."""
+    """Drops orbax's ERROR records of a failed write: the Checkpointer raises it as one RunWriteError."""
 
     def filter(self, record):
         return not (record.levelno == logging.ERROR and f"{os.sep}orbax{os.sep}" in record.pathname)
@@ -33,8 +30,7 @@ _QUIET = _QuietSaveErrors()
 
 
 def _drop_late_callbacks(hook):
-    """``sys.unraisablehook`` without the RuntimeError('Event loop is closed') of each TensorStore write that
-    ends after orbax's save of it failed and closed its event loop (a hundred tracebacks after one line)."""
+    """``sys.unraisablehook`` without TensorStore's 'Event loop is closed' after a failed orbax save."""
 
     def unraisable(u):
         if not (u.exc_type is RuntimeError and str(u.exc_value) == "Event loop is closed"):
@@ -108,8 +104,7 @@ class Checkpointer:
         return last or (self.cfg.every_chunks > 0 and chunk % self.cfg.every_chunks == 0)
 
     def save(self, chunk: int, ts, meta: Dict[str, Any]) -> None:
-        """Start writing checkpoint ``chunk`` (asynchronously; the previous write ends first). RunWriteError
-        where the system refuses a write of it or of the previous one."""
+        """Start writing checkpoint ``chunk`` asynchronously, after the previous write; RunWriteError if refused."""
         self.wait()
         part = _flat(_saved_part(ts, self.cfg.save_buffer))
         with self._writes(chunk):
@@ -130,8 +125,7 @@ class Checkpointer:
             raise RunWriteError(self.dir if step is None else os.path.join(self.dir, str(step)), reason) from None
 
     def restore(self, ts_template, warn=None) -> Tuple[Any, Dict[str, Any]]:
-        """Restore the newest intact checkpoint (``latest()`` or older) into the structure of ``ts_template``
-        (arrays or ShapeDtypeStructs). A newer one that cannot be read (a truncated or damaged file) is skipped and
+        """(state, meta) of the newest intact checkpoint, in ``ts_template``'s structure; newer unreadable ones are
         removed, with one line to ``warn``; UsageError if none can be read."""
         part = _saved_part(ts_template, self.cfg.save_buffer)
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _flat(part))
@@ -199,8 +193,7 @@ class Checkpointer:
         self._writing = None
 
     def close(self, quiet: bool = False) -> None:
-        """Wait for the last write and close; ``quiet``: while another error ends the run, a failed write is
-        not told too."""
+        """Wait for the last write and close; ``quiet``: a failed write is not raised (another error ends the run)."""
         try:
             self.wait()
         except RunWriteError:

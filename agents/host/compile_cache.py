@@ -1,7 +1,5 @@
-"""JAX's persistent compilation cache: a program compiled once for the same shapes, settings, JAX
-version and device kind is read from disk (reruns, resumes, a multirun's jobs). JAX keys the
-entries, so nothing is read stale; the directory is never pruned. An optimisation only: a directory
-that cannot be written is reported in one line and the run goes on without it."""
+"""JAX's persistent compilation cache (reruns, resumes, a multirun's jobs), keyed by JAX, never pruned; an
+optimisation only: a directory that cannot be written is one warning line."""
 
 from __future__ import annotations
 
@@ -12,8 +10,7 @@ OFF = ("null", "none", "off", "false", "0")  # e.g. MJX_PUSH_COMPILE_CACHE=null
 
 
 def enable(path: str | None, *, min_compile_secs: float = 1.0, stream=None) -> str | None:
-    """Point the cache at ``path`` (``~`` expanded) before the first compile; the directory used, or
-    None when off (``path`` empty or in ``OFF``) or unusable (one warning line on ``stream``). Programs
+    """Point the cache at ``path`` before the first compile; the directory, or None when off or unusable. Programs
     compiled in less than ``min_compile_secs`` are not stored."""
     if not path or str(path).strip().lower() in OFF:
         return None

@@ -1,5 +1,4 @@
-"""A run's four programs compiled side by side: ``Compiles(program)`` lowers each and compiles it in a
-daemon thread at once (XLA releases the GIL), the chunk, the longest, right after init, against
+"""A run's four programs compiled side by side, each in a daemon thread (XLA releases the GIL), against
 ``shapes`` (init's state, which the others keep); ``wait(poll)`` returns them compiled."""
 
 from __future__ import annotations
@@ -46,8 +45,7 @@ class Compiles:
         self._threads.append(t)
 
     def wait(self, poll: Callable[[], Any] = lambda: None) -> Compiled:
-        """The compiled programs; joins with a timeout and calls ``poll`` meanwhile (it may raise: a noted
-        Ctrl-C), and raises the first compile error."""
+        """The compiled programs, calling ``poll`` (it may raise) while waiting; raises the first compile error."""
         for t in self._threads:
             while t.is_alive():
                 t.join(0.1)

@@ -1,6 +1,5 @@
-"""How much device memory a run needs, checked before anything is allocated: the buffer, env and
-agent states from ``jax.eval_shape`` of the real init functions, one gradient step's working set
-by a formula; ``MemoryBudgetError`` names ``train.buffer_size`` / ``train.num_seeds`` values that fit."""
+"""How much device memory a run needs, checked before anything is allocated: states from ``jax.eval_shape`` of the
+init functions, a gradient step's working set by a formula; ``MemoryBudgetError`` names settings that fit."""
 
 from __future__ import annotations
 
@@ -39,19 +38,18 @@ def buffer_shapes(cfg, env):
 
 
 def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
-    """Bytes one seed needs (``env``: single or ``VecEnv``): buffer, env_state, agent_state,
-    working_set, per_seed, num_seeds, total (over seeds), bytes_per_buffer_row, buffer_rows."""
+    """Bytes (``env``: single or ``VecEnv``): buffer, env_state, agent_state, working_set, per_seed, num_seeds,
+    total, bytes_per_buffer_row, buffer_rows."""
     tc = cfg.train
     buf = buffer_shapes(cfg, env)
     buffer_bytes = _nbytes(buf)
     rows = int(buf.length.shape[0])
-    base_env = getattr(env, "env", env)  # VecEnv -> its single env
+    base_env = getattr(env, "env", env)
     keys = jax.ShapeDtypeStruct((tc.num_envs, 2), jnp.uint32)
     env_bytes = _nbytes(jax.eval_shape(jax.vmap(base_env.reset), keys))
     agent = make_agent(cfg.agent)
     agent_bytes = _nbytes(jax.eval_shape(lambda k: agent.init(k, spec), jax.ShapeDtypeStruct((2,), jnp.uint32)))
-    # One gradient step: the HER batch, and per layer the activations kept for the backward pass and
-    # their gradients, for the actor and every critic (current, target and next-action passes).
+    # a gradient step: the HER batch and, for the actor and every critic pass, each layer's activations and grads
     b = tc.batch_size
     batch = b * (2 * spec.obs_size + spec.action_size + 8) * 4
     width = sum(cfg.agent.hidden_sizes) + spec.obs_size + spec.action_size
@@ -102,8 +100,7 @@ def _gib(n: float) -> str:
 
 
 def check_fits(cfg, env, spec, limit_bytes: Optional[int] = None) -> Dict[str, Any]:
-    """The estimate, with ``limit`` and ``budget``; MemoryBudgetError unless it fits ``HEADROOM`` of
-    ``limit_bytes`` (default ``device_memory_bytes()``; unknown memory skips the check)."""
+    """The estimate with ``limit`` and ``budget``; MemoryBudgetError unless it fits ``HEADROOM`` of the memory."""
     est = estimate_bytes(cfg, env, spec)
     limit = device_memory_bytes() if limit_bytes is None else int(limit_bytes)
     est["limit"] = limit
@@ -117,7 +114,6 @@ def check_fits(cfg, env, spec, limit_bytes: Optional[int] = None) -> Dict[str, A
     n, s = tc.num_seeds, est["num_seeds"]
     t = env.episode_length
     other = est["per_seed"] - est["buffer"]
-    # Largest buffer (whole episodes per env slot) that fits with this many seeds.
     rows_fit = (budget // n - other) // max(est["bytes_per_buffer_row"], 1)
     per_slot = int(rows_fit // tc.num_envs)
     fit_buffer = per_slot * tc.num_envs * t

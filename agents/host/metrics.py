@@ -1,6 +1,5 @@
-"""A run's metrics, written and read: JSONL and CSV records, TensorBoard events and W&B, console
-progress; ``read_metrics`` for every reader (the runner on resume, plot, the tests). A file of the run
-that cannot be written (a full disk, a read-only directory) raises ``RunWriteError`` naming it."""
+"""A run's metrics, written and read: JSONL and CSV records, TensorBoard events and W&B, console progress;
+``read_metrics`` for every reader. A file of the run that cannot be written raises ``RunWriteError``."""
 
 from __future__ import annotations
 
@@ -18,8 +17,7 @@ from typing import Any, Dict, List
 
 
 class RunWriteError(Exception):
-    """A file of a run could not be written: ``path``, the system's ``reason`` and, once the runner has
-    stopped the run, what is kept (``after``)."""
+    """A file of a run could not be written: ``path``, the system's ``reason``, what is kept (``after``)."""
 
     def __init__(self, path: str, reason: str, after: str = ""):
         super().__init__(path, reason, after)
@@ -30,8 +28,8 @@ class RunWriteError(Exception):
 
 
 def os_reason(e: BaseException):
-    """The system's reason for a failed write (``No space left on device``): an OSError's, or the OS error
-    code that TensorStore (orbax's writer) puts in its message, in ``e`` or what caused it; None if none."""
+    """The system's reason for a failed write: an OSError's, or the OS error code in TensorStore's message, of
+    ``e`` or its causes; None if none."""
     import re
 
     while e is not None:
@@ -63,8 +61,7 @@ def _plain(v):
 
 
 def complete_lines(f) -> List[str]:
-    """The non-blank lines of an append-only log file ``f`` that their writer finished (a last line
-    without its newline is being written, or was cut off by a crash)."""
+    """The non-blank lines of an append-only log ``f`` that their writer finished (ending in a newline)."""
     lines = f.read().splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines.pop()
@@ -82,8 +79,7 @@ def is_complete(run_dir: str) -> bool:
 
 @contextlib.contextmanager
 def tee(stream, path: str):
-    """A stream that writes to ``stream`` and appends to the file ``path`` (a run's train.log); a write to the
-    file that fails raises RunWriteError once, and the stream alone is written from then on."""
+    """A stream writing to ``stream`` and appending to ``path``; a failed file write raises RunWriteError once."""
     try:
         t = _Tee(stream, open(path, "a"))
     except OSError as e:
@@ -118,7 +114,7 @@ class _Tee:
         self._to_file(self.file.flush)
 
     def close(self, quiet: bool = False):
-        """Close the file; ``quiet``: while another error ends the run, a failed flush is not told too."""
+        """Close the file; ``quiet``: a failed flush is not raised."""
         try:
             self._to_file(self.file.flush)
         except RunWriteError:
@@ -153,8 +149,7 @@ def reached(mean, thr):
 
 
 def _append(path: str, text: str) -> None:
-    """Append ``text`` in one write call, so that a killed process leaves whole lines (a failed write may leave
-    a part of one, which ``complete_lines`` drops); RunWriteError if it cannot."""
+    """Append ``text`` in one write call (a killed process leaves whole lines); RunWriteError if it cannot."""
     data = memoryview(text.encode())
     try:
         fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -177,10 +172,7 @@ def _csv_text(fields: List[str], rows, header: bool = False) -> str:
 
 
 class RunLogger:
-    """Writes one record per evaluation to ``metrics.jsonl`` and ``metrics.csv`` and TensorBoard.
-
-    Records hold per-seed lists (``eval_success: [s0, s1, ...]``) plus ``*_mean`` scalars.
-    """
+    """One record per evaluation (per-seed lists and ``*_mean`` scalars) to metrics.jsonl, .csv and TensorBoard."""
 
     def __init__(self, run_dir: str, tensorboard: bool = True, stream=None, wandb: dict | None = None,
                  config: dict | None = None):
@@ -192,12 +184,11 @@ class RunLogger:
         self._csv_fields: List[str] | None = None
         self._tb = None
         self._tensorboard = tensorboard
-        self._purge_step = None  # set by truncate: TensorBoard drops earlier-written events from this step on
+        self._purge_step = None
         self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
-        """Drop records after ``chunk``, TensorBoard's too (its purge step), so a resumed run shows no
-        step twice."""
+        """Drop records after ``chunk``, TensorBoard's too (its purge step): a resumed run shows no step twice."""
         keep = []
         if os.path.exists(self.jsonl_path):
             with open(self.jsonl_path) as f:
@@ -239,8 +230,7 @@ class RunLogger:
         print(msg, file=self.stream, flush=True)
 
     def progress(self, rec: Dict[str, Any], total: int, start: float, start_steps: int = 0) -> None:
-        """One progress line; the ETA is the rate since ``start`` / ``start_steps`` (when and where this
-        process began training) applied to the steps left."""
+        """One progress line; the ETA from the rate since ``start`` and ``start_steps`` (this process's start)."""
         done = int(rec["env_steps"])
         frac = min(done / max(total, 1), 1.0)
         elapsed = time.time() - start
@@ -256,13 +246,11 @@ class RunLogger:
         print(msg, file=self.stream, flush=True)
 
     def _writer(self):
-        """The TensorBoard writer, opened at the first record (after a resume's truncate), its file name
-        unique per writer."""
+        """The TensorBoard writer, opened at the first record (after a resume's truncate)."""
         if self._tb is None:
             from tensorboardX import SummaryWriter
 
-            # Flushed here after every record, where a failed write is told, rather than by its writer thread on
-            # a timer; a queue that holds a record, so that a writer thread that died cannot block a record.
+            # flushed per record here, where a failed write is told; a deep queue, so a dead writer cannot block
             self._tb = SummaryWriter(os.path.join(self.run_dir, "tb"), purge_step=self._purge_step,
                                      filename_suffix=f".{os.getpid()}.{time.time_ns()}", flush_secs=86400,
                                      max_queue=1000)
@@ -272,8 +260,7 @@ class RunLogger:
         return self._tb
 
     def close(self, quiet: bool = False):
-        """Close TensorBoard's and W&B's writers; ``quiet``: while another error ends the run, a failed
-        write of theirs is not told too."""
+        """Close TensorBoard's and W&B's writers; ``quiet``: a failed write is not raised."""
         try:
             if self._tb is not None:
                 self._tb.close()

@@ -1,15 +1,5 @@
-"""ONNX files of a policy (``pip install -e '.[onnx]'``): jax2onnx converts a JAX function
-``obs (B, obs_size) float32 -> action (B, A) float32`` (agents.host.policy passes its deterministic
-policy: input normalisation, the actor MLP, tanh; parameters as constants) into a graph any ONNX
-runtime runs without this package:
-
-    import onnxruntime as ort
-    sess = ort.InferenceSession("policy_s0.onnx")
-    action = sess.run(["action"], {"obs": obs})[0]          # obs = [observation, desired_goal]
-
-The file's metadata (``custom_metadata_map``) holds the format, the sizes, the agent config and the
-EnvConfig it was exported with (agents.host.policy.export_onnx_policy writes them).
-"""
+"""ONNX files of a policy (``pip install -e '.[onnx]'``): jax2onnx converts ``obs (B, obs_size) -> action
+(B, A)``, float32, into a graph any ONNX runtime runs; the metadata holds format, sizes, agent and env config."""
 
 from __future__ import annotations
 
@@ -27,12 +17,10 @@ INPUT, OUTPUT = "obs", "action"
 
 
 def write_onnx(fn, obs_size: int, path: str, metadata: dict) -> None:
-    """Convert ``fn`` (obs (B, obs_size) -> action (B, A)) and write it to ``path`` (atomically) with
-    ``metadata`` (str -> str) and ``format``."""
+    """Convert ``fn`` and write it to ``path`` (atomically) with ``metadata`` (str -> str) and ``format``."""
     import jax2onnx
 
-    # jax2onnx imports all its plugins on the first conversion; a few (dm_pix's) do not import under
-    # JAX 0.10 and are skipped with a logged traceback that says nothing about this graph.
+    # a few of the plugins jax2onnx imports (dm_pix's) fail under JAX 0.10 with a traceback about nothing here
     plugin_log = logging.getLogger("jax2onnx.plugins.plugin_system")
     level = plugin_log.level
     plugin_log.setLevel(logging.ERROR)
@@ -55,10 +43,8 @@ def write_onnx(fn, obs_size: int, path: str, metadata: dict) -> None:
 
 
 def read_onnx(path: str):
-    """(policy, metadata) of an exported ONNX policy: ``policy(obs (..., obs_size)) -> action (..., A)`` runs
-    the file in onnxruntime on the CPU, called on numpy or JAX arrays, inside ``jax.jit`` too (through
-    ``jax.pure_callback``, on the host). UsageError for a file that is not an exported mjx-push ONNX
-    policy (another model, a file cut short)."""
+    """(policy, metadata): ``policy(obs (..., obs_size)) -> action (..., A)`` runs the file in onnxruntime on the
+    host, jittable (``jax.pure_callback``). UsageError for a file that is not an exported mjx-push ONNX policy."""
     import json
 
     import onnxruntime as ort

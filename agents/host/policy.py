@@ -1,12 +1,5 @@
-"""A trained policy out of a run: the agent state of a run directory's latest checkpoint, and the
-policy file format (actor parameters, normalizer statistics, network config).
-
-    cfg, agent_state, env_steps = load_agent(run_dir)    # (S, ...) leaves, on this machine's first device
-    export_policy(agent_state, cfg.agent, path, seed_index=0, env_cfg=cfg.env)
-    policy, spec = load_policy(path)                     # jitted deterministic policy(obs) -> action
-    export_onnx_policy(agent_state, cfg.agent, path, seed_index=0, env_cfg=cfg.env)   # agents.host.onnx_policy
-    loaded = read_policy(path)                           # a msgpack or ONNX file
-"""
+"""A trained policy out of a run: the agent state of a run directory's latest checkpoint (``load_agent``), and
+the policy files (``export_policy``, ``export_onnx_policy``; ``load_policy``, ``read_policy``)."""
 
 from __future__ import annotations
 
@@ -36,10 +29,7 @@ def check_seed_index(seed_index: int, num_seeds: int) -> None:
 
 
 def restore_agent(run_dir: str, cfg):
-    """(agent state (S, ...), env steps (S,)) of a run's latest checkpoint, read without the replay
-    buffer and env states, on this machine's first device whatever devices the run trained on: a
-    data-parallel run's replicated parameters are taken from its first device and its env steps
-    summed over devices."""
+    """(agent state (S, ...), env steps (S,) summed over devices) of the latest checkpoint, on the first device."""
     if cfg.train.num_devices == 0:
         raise UsageError("train.num_devices=0 in the run's config.json: the run did not store the device count it "
                          "trained with; set it there to that count")
@@ -56,8 +46,7 @@ def restore_agent(run_dir: str, cfg):
 
 
 def load_agent(run_dir: str, seed_index: int | None = None):
-    """(Config, agent state with a leading seed axis, env steps per seed) of the latest checkpoint;
-    ``seed_index`` is checked against the run's seeds first, before anything is built or read."""
+    """(Config, agent state (S, ...), env steps (S,)) of the latest checkpoint; ``seed_index`` checked first."""
     cfg = load_run_config(run_dir)
     if seed_index is not None:
         check_seed_index(seed_index, cfg.train.num_seeds)
@@ -74,8 +63,7 @@ def checkpoint_policy(run_dir: str, seed_index: int = 0):
 
 
 def deterministic_policy(agent_cfg: AgentConfig, state):
-    """``policy(obs (..., obs_size)) -> action (..., A)``: ``agent.act(state, obs, key, True)`` without the
-    sampling branch, so the traced program has no PRNG operation (what the ONNX export converts)."""
+    """``policy(obs (..., obs_size)) -> action (..., A)``: ``agent.act(..., True)`` with no PRNG op (for ONNX)."""
     if agent_cfg.algo == "ddpg":
         actor, _ = ddpg.networks(agent_cfg, state.spec)
         return lambda obs: actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))
@@ -84,15 +72,14 @@ def deterministic_policy(agent_cfg: AgentConfig, state):
 
 
 def pick_seed(agent_state, seed_index: int | None):
-    """The agent state of vmapped seed ``seed_index`` (``agent_state`` itself if None), as numpy leaves."""
+    """The agent state of vmapped seed ``seed_index`` (all if None), as numpy leaves."""
     pick = (lambda x: np.asarray(x)[seed_index]) if seed_index is not None else np.asarray
     return agent_state.replace(actor_params=jax.tree.map(pick, agent_state.actor_params),
                                normalizer=jax.tree.map(pick, agent_state.normalizer))
 
 
 def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
-    """Write the deterministic policy of ``agent_state`` (of seed ``seed_index`` if it has a seed axis);
-    ``env_cfg`` (the run's EnvConfig) is stored with it, so a reader can tell which task it is for."""
+    """Write the deterministic policy of ``agent_state`` (of seed ``seed_index``) with ``env_cfg``, its task."""
     state = pick_seed(agent_state, seed_index)
     payload = {
         "format": FORMAT,
@@ -107,7 +94,7 @@ def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: in
 
 
 def export_onnx_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
-    """``export_policy``'s policy as an ONNX file (agents.host.onnx_policy; ``pip install -e '.[onnx]'``)."""
+    """``export_policy``'s policy as an ONNX file (``pip install -e '.[onnx]'``)."""
     from agents.host.onnx_policy import write_onnx
 
     state = pick_seed(agent_state, seed_index)
@@ -144,8 +131,7 @@ def _read_msgpack(path: str) -> dict:
 
 
 def _policy_from_payload(payload: dict):
-    """(jitted deterministic policy, spec) of a file's payload. The state's structure comes from tracing
-    ``agent.init`` (nothing runs); only the actor parameters and input statistics are real arrays."""
+    """(jitted deterministic policy, spec) of a file's payload (the state's structure traced from ``agent.init``)."""
     cfg = AgentConfig(**json.loads(payload["config"]))
     spec = Spec(*json.loads(payload["spec"]))
     template = jax.eval_shape(lambda key: make_agent(cfg).init(key, spec), jax.random.PRNGKey(0))
@@ -157,17 +143,13 @@ def _policy_from_payload(payload: dict):
 
 
 def load_policy(path: str):
-    """Return (policy, spec): ``policy(obs (..., obs_size)) -> action (..., A)``, jitted, deterministic.
-
-    ``obs`` is [observation, desired_goal] concatenated, as in training.
-    """
+    """(policy, spec): jitted deterministic ``policy(obs (..., obs_size)) -> action (..., A)``, obs as in training."""
     return _policy_from_payload(_read_msgpack(path))
 
 
 class LoadedPolicy(NamedTuple):
-    """A policy file read back: ``policy(obs (N, obs_size)) -> action (N, A)`` (jittable: an ONNX policy
-    runs through ``jax.pure_callback``), its sizes, the EnvConfig it was exported with (None for a file
-    written before that was stored) and the file's kind (``msgpack`` | ``onnx``)."""
+    """A policy file read back: jittable ``policy(obs (N, obs_size)) -> action (N, A)``, its sizes, the EnvConfig
+    it was exported with (None in older files) and the file's kind (``msgpack`` | ``onnx``)."""
 
     policy: Callable
     spec: Spec
@@ -178,7 +160,7 @@ class LoadedPolicy(NamedTuple):
 def read_policy(path: str) -> LoadedPolicy:
     """Read a policy file: ONNX (``.onnx``, agents.host.onnx_policy) or msgpack (any other name)."""
     if not os.path.isfile(path):
-        raise UsageError(f"--policy={path} is not allowed; it must be a policy file (agents.export)")
+        raise UsageError(f"--policy={path} is not allowed; it must be a policy file (mjx-push export)")
     if path.lower().endswith(".onnx"):
         from agents.host.onnx_policy import read_onnx
 
@@ -198,8 +180,7 @@ def env_config_from_json(text: str):
 
 
 def check_policy_env(loaded: LoadedPolicy, env_cfg, path: str, env) -> None:
-    """UsageError unless the policy in ``path`` fits ``env`` (built from ``env_cfg``): the same task as the one
-    it was exported with, and the env's input and action sizes."""
+    """UsageError unless the policy in ``path`` fits ``env``: the task it was exported with, the env's sizes."""
     if loaded.env_cfg is not None and loaded.env_cfg.task != env_cfg.task:
         raise UsageError(f"{path} is a policy for env.task={loaded.env_cfg.task!r}; the env here is "
                          f"env.task={env_cfg.task!r}")
@@ -211,9 +192,8 @@ def check_policy_env(loaded: LoadedPolicy, env_cfg, path: str, env) -> None:
 
 
 def resolve_policy(path: str, run_dir: str | None = None):
-    """(EnvConfig, env, LoadedPolicy) for a policy file: the run's env config if ``run_dir`` is given, else
-    the one stored in the file (FrankaPush's default for a file written before files held one);
-    UsageError if the policy is of another task than that env."""
+    """(EnvConfig, env, LoadedPolicy) for a policy file, on the run's env config if ``run_dir`` is given, else the
+    file's (FrankaPush's default where it has none); UsageError for a policy of another task."""
     from mjx_push import EnvConfig, make_env
 
     loaded = read_policy(path)

@@ -1,7 +1,5 @@
-"""The one doorway from a Config to a training program: ``program = build_program(cfg)``, then
-``program.init(program.seed_keys())`` -> (S, ...) TrainState, ``prefill``, ``train_chunk`` ->
-(state, (S,) metrics), ``evaluate(agent, eval_keys(chunk))``. On several devices the functions are
-data-parallel (agents.replay.parallel) and the metrics combined, so callers see (S,) either way."""
+"""The one doorway from a Config to a training program: ``build_program(cfg)``; its jitted ``init``, ``prefill``,
+``train_chunk`` and ``evaluate`` see (S,) seeds whether they run on one device or data-parallel on several."""
 
 from __future__ import annotations
 
@@ -51,7 +49,6 @@ class Program(NamedTuple):
         return jax.vmap(lambda s: jax.random.fold_in(base, s))(jnp.arange(self.cfg.train.num_seeds))
 
     def chunk_env_steps(self) -> int:
-        """Env steps per seed in one chunk."""
         return chunk_steps(local_train(self.cfg)) * self.cfg.train.num_envs
 
     def n_chunks(self) -> int:
@@ -60,7 +57,6 @@ class Program(NamedTuple):
         return max(1, math.ceil((self.cfg.train.total_env_steps - prefill) / self.chunk_env_steps()))
 
     def state_template(self):
-        """What a checkpoint of this run holds (``state_template``)."""
         return state_template(self.cfg, self.trainer)
 
 
@@ -84,7 +80,6 @@ def apply_sweep(ts, cfg: Config):
 
 
 def local_train(cfg: Config) -> TrainConfig:
-    """The train settings of one device (the run's own on one device)."""
     d = cfg.train.num_devices
     return cfg.train if d == 1 else per_device(cfg.train, d)
 
@@ -115,8 +110,7 @@ def _by_device(ts, mesh):
 
 
 def state_template(cfg: Config, trainer: Trainer | None = None):
-    """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on this machine's first device.
-    Prefill and the chunk keep init's shapes (a scan's carry), so only init is traced."""
+    """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on the first device (init's, kept by all)."""
     d = cfg.train.num_devices
     if d == 0:
         raise ValueError("train.num_devices=0 is not allowed here: the state's layout needs the device count the "

@@ -1,5 +1,4 @@
-"""What a run reports: each chunk's record (metrics.jsonl), the first times success reached a level,
-and summary.json."""
+"""What a run reports: each chunk's record, the first times success reached a level, and summary.json."""
 
 from __future__ import annotations
 
@@ -99,7 +98,6 @@ def summary(cfg: Config, rec: Dict[str, Any], chunks: int, complete: bool, stopp
 
 
 def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -> str:
-    """The line that says training starts."""
     tc = cfg.train
     rounded = "" if per_chunk == tc.eval_every else \
         f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"

@@ -1,5 +1,5 @@
-"""A run directory's config.json: whether a directory holds a run, the settings a run was started
-with, how other settings differ from them, and which run a train command trains where."""
+"""A run directory's config.json: whether it holds a run, the settings it was started with, how others differ,
+and which run a train command trains where."""
 
 from __future__ import annotations
 
@@ -19,8 +19,7 @@ def holds_run(run_dir: str) -> bool:
 
 
 def load_run_config(run_dir: str, key: str = "run_dir") -> Config:
-    """The validated config a run was started with; ``key`` names the argument that gave the directory
-    in the error for one that holds no run."""
+    """The validated config a run was started with; ``key``: the argument named where ``run_dir`` holds none."""
     path = os.path.join(run_dir, "config.json")
     if not os.path.exists(path):
         raise UsageError(f"{key}={run_dir!r} is not allowed; it must be a run directory holding config.json")
@@ -36,8 +35,7 @@ def load_run_config(run_dir: str, key: str = "run_dir") -> Config:
 
 
 def write_run_config(cfg: Config, run_dir: str) -> None:
-    """config.json, written atomically: the run's settings, the host settings left out (RunWriteError if it
-    cannot be written)."""
+    """config.json, written atomically, without the host settings (RunWriteError if it cannot be written)."""
     write_file(os.path.join(run_dir, "config.json"), json.dumps(run_dict(cfg), indent=2))
 
 
@@ -50,8 +48,7 @@ def flat(d: Mapping[str, Any], prefix: str = "") -> dict:
 
 
 def config_differences(given: Config, stored: Config, only=None) -> list:
-    """'section.key: stored X, given Y' where two configs differ (in the keys ``only``); a given
-    train.num_devices=0 matches the count the stored run resolved it to."""
+    """'section.key: stored X, given Y' where two configs differ (in ``only``); a given num_devices=0 matches any."""
     a, b = flat(run_dict(given)), flat(run_dict(stored))
     if a.get("train.num_devices") == 0:
         a["train.num_devices"] = b.get("train.num_devices")

@@ -1,6 +1,5 @@
-"""One training process per run directory (two would interleave metrics.jsonl and mix checkpoints of
-two histories): an exclusive ``flock`` on ``<run_dir>/.train.lock``, which the kernel drops however
-its holder ends, so it is never left stale. Where ``fcntl`` does not exist (Windows) there is none."""
+"""One training process per run directory: an exclusive ``flock`` on ``<run_dir>/.train.lock``, which the kernel
+drops however its holder ends (never stale). None where ``fcntl`` does not exist (Windows)."""
 
 from __future__ import annotations
 
@@ -37,4 +36,4 @@ def held(run_dir: str):
         f.flush()
         yield
     finally:
-        f.close()  # releases the lock
+        f.close()

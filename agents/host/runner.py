@@ -1,6 +1,5 @@
-"""The host loop, ``summary = run(cfg, run_dir)``: compile once, then train chunk after chunk, and between
-chunks only evaluate, record, check and save. The device's work comes from ``program``; compiling from
-``compiles``, signals from ``signals``, checkpoints from ``checkpoint``, records from ``report``."""
+"""The host loop, ``summary = run(cfg, run_dir)``: compile once, then train chunk after chunk, and between chunks
+only evaluate, record, check and save."""
 
 from __future__ import annotations
 
@@ -38,11 +37,8 @@ class _Loop:
 
 def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
         stop_after_chunks: Optional[int] = None) -> Dict[str, Any]:
-    """Train the run (``resume``: continue it from its newest intact checkpoint) and return its summary.
-    ``stop_after_chunks``: stop, with a checkpoint, once that many are done. SIGTERM / SIGINT stop after
-    the chunk in progress, with a checkpoint (``stopped_by``: the signal's name). A file of the run that
-    cannot be written (a full disk, a read-only directory) stops it: RunWriteError naming the file and the
-    last complete checkpoint, which a resume continues from."""
+    """The run's summary (``resume``: from its newest intact checkpoint). SIGTERM, SIGINT or ``stop_after_chunks``
+    stop it after a chunk with a checkpoint; an unwritable file with RunWriteError naming the last checkpoint."""
     try:
         return _run(cfg, run_dir, resume, stream, stop_after_chunks)
     except RunWriteError as e:
@@ -101,8 +97,8 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
 
 
 def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
-    """(compiled programs, first state, its checkpoint's host record or None). A checkpoint of the whole
-    state is read while the programs compile, so that a damaged one is found at once."""
+    """(compiled programs, first state, its checkpoint's host record or None); a whole-state checkpoint is read
+    while the programs compile, so a damaged one is found at once."""
     compiles = Compiles(program)
     saved = resume and ckpt.latest() is not None
     whole = saved and program.cfg.checkpoint.save_buffer
@@ -118,8 +114,7 @@ def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
 
 
 def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopRequest):
-    """Chunks start.., saved as checkpoint.every_chunks says and where they stop. Returns (chunks done,
-    last record, whether train.stop_at_success ended the run, seconds of training)."""
+    """Train chunks start..; (chunks done, last record, whether stop_at_success ended it, seconds training)."""
     tc, n, t_train = loop.program.cfg.train, loop.program.n_chunks(), time.time()
     last, rec, streak, learned = start, {}, 0, False
     for i in range(start, n):
@@ -140,8 +135,7 @@ def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopReq
 
 
 def _chunk(loop: _Loop, ts, i: int):
-    """Train chunk ``i``, evaluate its policy and write its record; FloatingPointError, before anything
-    of it is saved, where its metrics, parameters or evaluation are not finite. Returns (ts, record)."""
+    """(ts, record) of chunk ``i`` and its evaluation; FloatingPointError, before it is saved, where not finite."""
     t, cfg = time.time(), loop.program.cfg
     ts, m = loop.compiled.train_chunk(ts)
     ev = loop.compiled.evaluate(ts.agent, loop.program.eval_keys(i))

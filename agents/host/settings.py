@@ -1,6 +1,5 @@
-"""A run's Config from the command line: Hydra composes the package's configs (agents/configs/) over the
-schema's defaults (agents.train, the tools); a bad command line is told in one line, before Hydra makes a
-directory for any job."""
+"""A run's Config from the command line: Hydra composes the package's configs (agents/configs/) over the schema's
+defaults; a bad command line is one line, before Hydra makes a directory for any job."""
 
 from __future__ import annotations
 
@@ -16,7 +15,7 @@ from agents.errors import UsageError
 from agents.host.run_config import flat
 from agents.host.run_config import load_run_config  # noqa: F401 - read here by agents.host.policy, tools.video
 
-CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")  # package data
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
 PACKAGES = {"algo": "agent.", "env": "env.", "preset": ""}  # where each config group's files put their keys
 
 
@@ -69,9 +68,8 @@ def _refuse_if_bad(compose, job: str = "") -> None:
 
 
 class CheckJobs(Callback):
-    """Every job's config built, and a bad one refused (one line, exit code 2), before Hydra makes a
-    directory for any job (agents/configs/config.yaml names this callback). An exit, since Hydra turns a
-    callback's exceptions into warnings."""
+    """Every job's config built, and a bad one refused (one line, exit code 2), before Hydra makes a directory for
+    any job (agents/configs/config.yaml names it); an exit, as Hydra turns a callback's exceptions into warnings."""
 
     def on_run_start(self, config, **kwargs) -> None:
         _refuse_if_bad(lambda: config)
@@ -113,8 +111,7 @@ def compose_config(overrides, config_dir: str = CONFIG_DIR) -> Config:
 
 
 def named_keys(overrides, config_dir: str = CONFIG_DIR) -> set:
-    """The dotted keys that command-line overrides set: their own, and a group choice's (algo=, env=,
-    preset=) the keys its file sets."""
+    """The dotted keys the overrides set: their own, and for a group choice (algo=, env=, preset=) its file's."""
     from omegaconf import OmegaConf
 
     named = set()

@@ -1,6 +1,5 @@
-"""What SIGTERM and SIGINT do to a run: while it compiles a Ctrl-C ends it (``CompileInterrupts``);
-while it trains they stop it after the chunk in progress, with a checkpoint (``StopRequest``).
-Handlers go only into the main thread, the one Python runs them in."""
+"""What SIGTERM and SIGINT do to a run: while it compiles a Ctrl-C ends it (``CompileInterrupts``); while it
+trains they stop it after the chunk in progress, with a checkpoint (``StopRequest``). Main thread only."""
 
 from __future__ import annotations
 
@@ -19,9 +18,8 @@ def _main_thread() -> bool:
 
 
 class StopRequest:
-    """SIGTERM / SIGINT while training: ``signum`` is set, and the loop stops after the chunk in progress.
-    A repeat within REPEAT_S is the same request (launchers often signal a wrapper and its process group);
-    a later one ends the process at once with exit code 128 + the signal number."""
+    """SIGTERM / SIGINT while training: ``signum`` is set, the loop stops after the chunk. A repeat within REPEAT_S
+    is the same request (launchers signal a wrapper and its group); a later one exits at once, 128 + signal."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
     REPEAT_S = 2.0
@@ -37,7 +35,7 @@ class StopRequest:
                   f"checkpoint)", file=self.stream, flush=True)
         elif time.monotonic() - self.t >= self.REPEAT_S:
             print(f"\n{signal.Signals(signum).name} again: stopping at once, without a checkpoint of the chunk in "
-                  f"progress; python train.py resume=<run dir> continues from the last checkpoint", file=self.stream,
+                  f"progress; mjx-push train resume=<run dir> continues from the last checkpoint", file=self.stream,
                   flush=True)
             os._exit(128 + signum)
 
@@ -65,9 +63,8 @@ def _in_gc_callback(frame) -> bool:
 
 
 class CompileInterrupts:
-    """Ctrl-C while compiling raises KeyboardInterrupt, and is remembered. One that lands in a garbage-
-    collector callback (XLA runs one while it compiles), where Python would print the exception and go
-    on, is only noted: ``raise_if_hit`` (polled by the compile wait) or the end of the block raises it."""
+    """Ctrl-C while compiling raises KeyboardInterrupt; one in a garbage-collector callback (XLA runs one while it
+    compiles; Python would print it and go on) is noted, for ``raise_if_hit`` or the block's end to raise."""
 
     def __enter__(self):
         self.hit = False
@@ -92,8 +89,8 @@ class CompileInterrupts:
 
 
 def wait_ready(tree, poll_s: float = 0.002) -> None:
-    """Wait for every array in ``tree`` by polling, not in one blocking call: Python runs signal handlers
-    only between bytecodes, so a SIGTERM is answered within ``poll_s``, not after the chunk."""
+    """Wait for ``tree``'s arrays by polling: Python runs signal handlers only between bytecodes, so a SIGTERM is
+    answered within ``poll_s``, not after the chunk."""
     leaves = [x for x in jax.tree.leaves(tree) if isinstance(x, jax.Array)]
     while not all(x.is_ready() for x in leaves):
         time.sleep(poll_s)

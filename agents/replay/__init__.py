@@ -1,2 +1,1 @@
-"""The device-side training loop: the episode replay buffer, HER relabeling, the chunked loop and
-its data-parallel form."""
+"""The device-side training loop: replay buffer, HER, the chunked loop and its data-parallel form."""

@@ -1,19 +1,14 @@
-"""Episode-shaped replay buffer that lives on the device.
+"""Episode-shaped replay buffer on the device: ``E`` rows of whole episodes, ``T`` = episode_length steps each.
 
-Layout: ``E`` rows of whole episodes, each ``T`` = episode_length transitions long.
-
-    obs    (E, T+1, O)   observation at t = 0..L (index L is the final, pre-reset one)
+    obs    (E, T+1, O)   observation at t = 0..L, L <= T the episode's length (L: the final, pre-reset one)
     ag     (E, T+1, G)   achieved goal at t = 0..L
     dg     (E, G)        the episode's desired goal
     action (E, T, A)
-    fault  (E, T) bool   the step ended in a physics fault (kept for metrics; HER bootstraps it)
+    fault  (E, T) bool   the step ended in a physics fault (metrics only; HER bootstraps it)
     length (E,) int32    transitions in a finished episode; 0 while empty or being written
 
-Env slot ``i`` of ``N`` owns rows ``i, i + N, i + 2N, ...`` (``R = E // N`` of them) and writes
-its k-th episode to row ``i + N * (k % R)``; starting a row sets its length to 0, so an
-unfinished episode is never sampled and a step past an episode's end never exists.
-Sampling is uniform over stored transitions (row chosen with probability length / total).
-"""
+Env slot ``i`` of ``N`` writes its k-th episode to row ``i + N * (k % (E // N))``, setting the row's length to 0
+first, so an unfinished episode is never sampled. Sampling is uniform over stored transitions."""
 
 from __future__ import annotations
 
@@ -76,23 +71,19 @@ def init(capacity: int, num_envs: int, episode_length: int, obs_size: int, goal_
 
 
 def add(buf: ReplayBuffer, obs: dict, action: jax.Array, next_obs: dict, done: jax.Array, fault: jax.Array) -> ReplayBuffer:
-    """Append one transition per env slot.
-
-    obs, next_obs: observation dicts with leading (N,) (next_obs is the pre-reset final one).
-    action (N, A); done (N,) the episode ended (terminated or truncated); fault (N,) physics fault.
-    """
+    """Append one transition per env slot: obs, next_obs (the pre-reset one) dicts with leading (N,); action
+    (N, A); done (N,) terminated or truncated; fault (N,) physics fault."""
     n, t_max = buf.num_slots, buf.episode_length
     row, t = buf.slot_row, buf.slot_t
     t_next = jnp.minimum(t + 1, t_max)
     obs_arr = buf.obs.at[row, t].set(obs["observation"]).at[row, t_next].set(next_obs["observation"])
     ag_arr = buf.ag.at[row, t].set(obs["achieved_goal"]).at[row, t_next].set(next_obs["achieved_goal"])
-    # An episode also ends when its row is full (a wrapper with no time limit): never write past T.
+    # a full row ends the episode too (an env without time limit): never write past T
     done = done | (t_next >= t_max)
     length = buf.length.at[row].set(jnp.where(done, t_next, 0))
     episodes = buf.slot_episodes + done.astype(jnp.int32)
     rows_per_slot = buf.num_rows // n
     new_row = jnp.where(done, jnp.arange(n, dtype=jnp.int32) + n * (episodes % rows_per_slot), row)
-    # The row a slot starts writing holds no finished episode any more.
     length = length.at[new_row].set(jnp.where(done, 0, length[new_row]))
     return buf.replace(
         obs=obs_arr,
@@ -112,23 +103,18 @@ def size(buf: ReplayBuffer) -> jax.Array:
     return jnp.sum(buf.length)
 
 
-# jnp.searchsorted method for the row search: "scan_unrolled" is a binary search without a device
-# loop (a loop on a GPU costs a device-to-host round trip per iteration); agents.profile_update
-# can time the others.
+# jnp.searchsorted's: a binary search with no device loop; `mjx-push benchmark update --search-method` times others
 SEARCH_METHOD = "scan_unrolled"
 
 
 def row_cdf(buf: ReplayBuffer) -> jax.Array:
-    """(E,) int32 cumulative transition counts over rows; compute it once per buffer state and
-    pass it to ``sample_indices`` for every batch drawn from that state."""
+    """(E,) int32 cumulative transition counts over rows, once per buffer state for ``sample_indices``."""
     return jnp.cumsum(buf.length)
 
 
 def sample_indices(buf: ReplayBuffer, key: jax.Array, shape, cdf: jax.Array | None = None
                    ) -> tuple[jax.Array, jax.Array]:
-    """(row, t) of transitions drawn uniformly from finished episodes; requires size(buf) > 0.
-
-    The row search is a binary search over ``cdf`` (method ``SEARCH_METHOD``)."""
+    """(row, t) of transitions drawn uniformly from finished episodes (size(buf) > 0), rows by ``cdf``."""
     k_row, k_t = jax.random.split(key)
     cdf = row_cdf(buf) if cdf is None else cdf
     u = jax.random.uniform(k_row, shape) * cdf[-1]

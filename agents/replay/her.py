@@ -1,20 +1,14 @@
 """Hindsight Experience Replay, in-graph: sample a batch from the episode buffer and relabel goals.
 
-Strategies (Andrychowicz et al. 2017; the report's section 3.3):
-  future   goal = achieved goal at a uniformly drawn later step t' in [t+1, L] of the same episode
-  final    goal = achieved goal at the episode's end, index L
-  episode  goal = achieved goal at a uniformly drawn step in [1, L] of the same episode
+Strategies (Andrychowicz et al. 2017; the report's section 3.3), for transition t of an episode of length L:
+  future   the achieved goal at a uniformly drawn later step t' in [t+1, L]
+  final    the achieved goal at L
+  episode  the achieved goal at a uniformly drawn step in [1, L]
   none     no relabeling
-A transition is relabeled with probability ``relabel_prob`` (``agents.config.relabel_prob``: k / (k + 1) = 0.8
-for k = 4).
-Rewards are recomputed with the env's own ``compute_reward``; when the env terminates on success,
-the transition is terminal for the (relabeled) goal it reaches (``terminal_rule="relabeled"``), or,
-with ``terminal_rule="stored"`` (Stable-Baselines3 2.2.1's rule), only where its own episode ended
-on success, whatever goal it was relabeled with. A physics fault (a non-finite
-state the env caught) ends the episode but is not part of the task: its transition bootstraps like
-a time-limit truncation, so a policy cannot escape the -1 per step by crashing the simulator
-(a terminal there would be worth -1 against about -1 / (1 - gamma) for going on).
-"""
+A transition is relabeled with probability ``relabel_prob`` (k / (k + 1)), its reward the env's ``compute_reward``.
+Where the env terminates on success a transition is terminal for the goal it reaches (``terminal_rule="relabeled"``)
+or where its episode ended on success (``"stored"``, SB3 2.2.1's rule). A physics fault bootstraps like a
+truncation: a terminal there would let a policy escape the -1 per step by crashing the simulator."""
 
 from __future__ import annotations
 
@@ -43,11 +37,8 @@ def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: st
 
 def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strategy: str, relabel_prob,
            cdf: jax.Array | None = None, terminal_rule: str = "relabeled"):
-    """Draw ``batch_size`` transitions and relabel them. Returns (Transition, info dict).
-
-    relabel_prob: a float or a traced f32 scalar (per-seed sweeps); cdf: ``rb.row_cdf(buf)``,
-    computed once when many batches are drawn from one buffer state; terminal_rule: relabeled | stored
-    (see the module docstring)."""
+    """(Transition (B,), info) of ``batch_size`` relabeled transitions. relabel_prob: float or traced f32;
+    cdf: ``rb.row_cdf(buf)`` if already computed; terminal_rule: relabeled | stored."""
     if strategy not in STRATEGIES:
         raise ValueError(f"her.strategy={strategy!r} is not allowed; choose one of {STRATEGIES}")
     if terminal_rule not in HER_TERMINALS:

@@ -1,16 +1,5 @@
 """One training loop for every algorithm: rollouts, buffer, HER and gradient steps in one compiled chunk.
-
-``make_train(cfg, env, agent)`` returns pure functions; the caller jits (and vmaps over seeds):
-
-    init(key)              -> TrainState
-    prefill(ts)            -> TrainState        random actions until ``learning_starts`` transitions
-    train_chunk(ts)        -> (TrainState, metrics)   ``chunk_steps`` vector env steps, each followed
-                                                      by ``updates_per_step`` gradient steps
-    evaluate(agent, key)   -> metrics           deterministic policy, ``eval_episodes`` episodes
-    update(agent, buffer, key, relabel_prob) -> (agent, metrics)   the gradient steps after one env step
-
-Chunk lengths and gradient steps per env step are functions of the config (agents.config).
-"""
+``make_train(cfg, env, agent)`` returns a ``Trainer`` of pure functions; the caller jits (and vmaps over seeds)."""
 
 from __future__ import annotations
 
@@ -41,9 +30,9 @@ class TrainState:
 
 class Trainer(NamedTuple):
     init: Callable  # key -> TrainState
-    prefill: Callable  # TrainState -> TrainState
-    train_chunk: Callable  # TrainState -> (TrainState, metrics)
-    evaluate: Callable  # (agent state, key) -> metrics
+    prefill: Callable  # TrainState -> TrainState: random actions until learning_starts transitions
+    train_chunk: Callable  # TrainState -> (TrainState, metrics): chunk_steps vector steps, each + its gradient steps
+    evaluate: Callable  # (agent state, key) -> metrics: eval_episodes deterministic episodes
     update: Callable  # (agent state, buffer, key, relabel_prob) -> (agent state, metrics)
     venv: Any  # the VecEnv of train.num_envs slots
     spec: Spec  # the agent's input and action sizes
@@ -55,12 +44,7 @@ def policy_input(obs: dict) -> jax.Array:
 
 
 def param_health(agent_state) -> dict:
-    """Cheap end-of-chunk checks of the learned state, read by the runner before it saves.
-
-    param_norm: global L2 norm of the online and target network parameters (inf/NaN if any is).
-    nonfinite_params: number of non-finite entries in any float leaf of the agent state
-    (parameters, optimizer moments, entropy coefficient, normalizer statistics).
-    """
+    """End-of-chunk checks the runner reads before saving: param_norm (all networks), nonfinite_params (any leaf)."""
     nets = [agent_state.actor_params, agent_state.critic_params, agent_state.target_actor_params,
             agent_state.target_critic_params]
     sq = [jnp.sum(jnp.square(x.astype(jnp.float32))) for x in jax.tree.leaves(nets)]
@@ -70,9 +54,8 @@ def param_health(agent_state) -> dict:
 
 
 def make_update(cfg: TrainConfig, env_cfg, agent, n_updates: int) -> Callable:
-    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics): ``n_updates``
-    sequential HER batches + gradient steps in ``lax.scan`` (unrolled ``cfg.update_unroll``
-    times), the metrics averaged over them. relabel_prob: f32 scalar (TrainState.relabel_prob)."""
+    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics averaged): ``n_updates`` sequential
+    HER batches and gradient steps in a ``lax.scan`` unrolled ``cfg.update_unroll`` times."""
 
     def step(a, k, buf, relabel_prob, cdf):
         k_batch, k_upd = jax.random.split(k)
@@ -129,7 +112,6 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
     update = make_update(cfg, env.cfg, agent, n_upd)
 
     def train_step(ts: TrainState, _):
-        """One vector env step and its gradient steps; returns (ts, metrics)."""
         key, k_act, k_upd = jax.random.split(ts.key, 3)
         action = agent.act(ts.agent, policy_input(ts.env.obs), k_act, False)
         ts, stats = env_step(ts.replace(key=key), action, venv.step(ts.env, action))
@@ -182,13 +164,9 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
 
 
 def batched_like(tree, key: jax.Array):
-    """``tree`` unchanged in value, with every leaf depending on ``key``.
-
-    Under an outer ``vmap`` (over seeds) a leaf of a fresh reset that does not depend on the key (the
-    arm's neutral pose, zero velocities) is unbatched. A ``lax.scan`` whose carry starts like that
-    and ends batched makes JAX batch the scan body again until the batching settles, and each round
-    re-traces MJX's step: about 10 s of tracing per evaluation program on a CPU. Tying each leaf to
-    the key (adding a zero made from it) makes the carry batched from the start."""
+    """``tree`` unchanged in value, every leaf made to depend on ``key``: under a vmap over seeds, a reset leaf
+    that does not (the neutral pose) is unbatched, and a scan carry that starts so and ends batched makes JAX
+    re-trace the body (MJX's step) until the batching settles."""
     zero = jnp.zeros((), jnp.int32) * jax.random.key_data(key).ravel()[0].astype(jnp.int32)
 
     def tie(x):

@@ -1,14 +1,6 @@
-"""Data-parallel training over local devices with ``jax.shard_map``.
-
-Each device runs its own share of the environments and holds its own share of the replay
-buffer; parameters and optimizer states are replicated; every gradient step averages the
-gradients over devices (``pmean`` on the mesh axis ``"dp"``) and merges the whole global batch
-into the input normalizer, so the parameters stay identical on all devices. The global batch
-is ``batch_size`` (``batch_size / D`` per device) and the update-to-data ratio is unchanged.
-
-Multi-host: call ``jax.distributed.initialize()`` before building (``init_distributed``); the
-mesh then spans every process's devices and the same code runs on each host.
-"""
+"""Data-parallel training over local devices with ``jax.shard_map``: each device its share of the envs and the
+buffer, parameters replicated; gradients averaged (``pmean`` over ``"dp"``) and the global batch (``batch_size``)
+merged into the normaliser, so parameters stay identical. Multi-host: ``init_distributed`` first."""
 
 from __future__ import annotations
 
@@ -35,8 +27,7 @@ class ParallelTrainer(NamedTuple):
 
 
 def init_distributed(**kwargs) -> None:
-    """Multi-host start: ``jax.distributed.initialize`` (coordinator address etc. from the
-    cluster environment, e.g. SLURM, or from kwargs). Call before any other JAX work."""
+    """``jax.distributed.initialize(**kwargs)`` (else from the cluster environment, e.g. SLURM), before JAX work."""
     jax.distributed.initialize(**kwargs)
 
 
@@ -49,16 +40,13 @@ def _expand(tree):
 
 
 def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | None = None) -> ParallelTrainer:
-    """The loop of ``agents.replay.loop`` sharded over ``devices`` (default: all local ones),
-    vmapped over seeds on each; the per-device sizes are ``agents.config.per_device``. ``agent``:
-    made with ``axis_name=AXIS`` (``agents.algos.make_agent``), so its updates average over devices."""
+    """The loop sharded over ``devices`` (default: all local), vmapped over seeds; ``agent`` has ``axis_name=AXIS``."""
     devices = list(devices if devices is not None else jax.devices())
     n = len(devices)
     trainer = make_train(per_device(cfg, n), env, agent)
     mesh = Mesh(devices, (AXIS,))
 
     def sharded(f, nargs=1):
-        """shard_map f over the leading device axis of each argument (and of the outputs)."""
         return jax.shard_map(lambda *a: _expand(f(*_squeeze(a))), mesh=mesh,
                              in_specs=(P(AXIS),) * nargs, out_specs=P(AXIS), check_vma=False)
 

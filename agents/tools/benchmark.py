@@ -2,13 +2,9 @@
 
     mjx-push benchmark train algo=sac env=push train.num_envs=64 --chunks 3
 
-Reports, for one config: compile time, env steps/s of pure rollouts (policy + env, no buffer),
-gradient steps/s of pure updates (HER sampling + update), env steps/s of the full training chunk,
-the time of one evaluation (``train.eval_episodes`` episodes per seed, run after every chunk) and
-and what share of a run's time that is. ``--trace`` adds, per piece, the GPU kernels of one call, their
-time and the fraction of the call the GPU was busy (the rest is host round trips and launch gaps).
-Overrides use the same keys as mjx-push train (dotted, YAML values).
-"""
+For one config (``mjx-push train`` overrides): compile times, env steps/s of pure rollouts (policy + env), grad
+steps/s of pure updates (HER + update), the training chunk, one evaluation and its share of a run's time;
+``--trace`` adds each piece's GPU kernels, kernel time and busy fraction."""
 
 from __future__ import annotations
 
@@ -41,8 +37,7 @@ def _time(f, *args, reps):
 
 
 def _time_chunks(f, ts, *args, reps):
-    """Seconds per call of a chunk function that takes and donates the train state first: one warm-up
-    call, then ``reps`` timed calls, each on the state the last one returned. Returns (s, last output)."""
+    """(s per call, last output) of a chunk function donating its state: a warm-up, ``reps`` calls chained."""
     out = f(ts, *args)
     jax.block_until_ready(out)
     t = time.perf_counter()
@@ -67,9 +62,7 @@ def _trace_into(res, name, trace, f, *args):
 
 
 def _compile(res, name, fn, *args, program: str = "train_chunk", donate: bool = False):
-    """``jax.jit(jax.vmap(fn))`` compiled for ``args`` with the compile options of the run's ``program``
-    (agents.host.compile_options; the rollout and update pieces are parts of the chunk); the seconds it
-    took go to res[name_compile_s]."""
+    """``jax.jit(jax.vmap(fn))`` compiled with the run's ``program``'s options; the seconds go to res."""
     t = time.perf_counter()
     options = compiler_options(jax.devices()[0].platform, program)
     f = jax.jit(jax.vmap(fn), donate_argnums=0 if donate else (), compiler_options=options).lower(*args).compile()
@@ -115,7 +108,6 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
             res["update_grad_steps_per_s"] = S * n_chunk * n_upd / dt
         _trace_into(res, name, trace, f, ts)
 
-    # The evaluation after every chunk: eval_episodes episodes per seed, episode_length vector steps.
     keys = seed_keys(1, S)
     f = _compile(res, "evaluate", trainer.evaluate, ts.agent, keys, program="evaluate")
     dt, _ = _time(f, ts.agent, keys, reps=chunks)
@@ -128,7 +120,6 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     res["chunk_s"] = dt
     res["train_env_steps_per_s"] = S * N * n_chunk / dt
     res["train_grad_steps_per_s"] = S * n_chunk * n_upd / dt
-    # What a run does per chunk: the chunk, then the evaluation (the runner waits for both).
     res["eval_share_of_run"] = res["evaluate_s"] / (dt + res["evaluate_s"])
     res["run_env_steps_per_s"] = S * N * n_chunk / (dt + res["evaluate_s"])
     if trace:

@@ -1,10 +1,9 @@
 """Evaluate a run's latest checkpoint, or an exported policy file (msgpack or ONNX): deterministic
 episodes, success rate and final distance.
 
-    python -m agents.evaluate runs/<run dir> --episodes 100
-    python -m agents.evaluate --policy policy_s0.onnx --episodes 100     # the env config stored in the file
-    python -m agents.evaluate runs/<run dir> --policy policy_s0.onnx     # the run's env config (same task)
-"""
+    mjx-push evaluate runs/<run dir> --episodes 100
+    mjx-push evaluate --policy policy_s0.onnx --episodes 100     # the env config stored in the file
+    mjx-push evaluate runs/<run dir> --policy policy_s0.onnx     # the run's env config (same task)"""
 
 from __future__ import annotations
 
@@ -17,8 +16,7 @@ from mjx_push import xla_flags
 
 
 def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
-    """Evaluate every seed of a run's latest checkpoint on ``episodes`` episodes (PRNG seed ``seed``),
-    on this machine's first device; writes and returns eval.json's contents."""
+    """Evaluate every seed of a run's latest checkpoint on ``episodes`` episodes; write and return eval.json's."""
     import jax
     import numpy as np
 
@@ -44,9 +42,8 @@ def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
 
 
 def evaluate_policy(env, policy, episodes: int, seed: int = 0) -> dict:
-    """``episodes`` deterministic episodes of ``policy(obs (N, obs_size)) -> action (N, A)`` on ``env`` (PRNG
-    seed ``seed``), in one jitted scan; an episode succeeds if it reaches the goal before it ends (the
-    training loop's evaluation rule). Returns success and mean final distance (m)."""
+    """Success rate (the goal reached before the episode ends) and mean final distance (m) of ``episodes``
+    deterministic episodes of ``policy(obs (N, obs_size)) -> action (N, A)`` on ``env``, in one jitted scan."""
     import jax
     import jax.numpy as jnp
 
@@ -75,7 +72,7 @@ def main(argv=None):
     xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
-    p.add_argument("--policy", default=None, help="an exported policy file (agents.export: .msgpack or .onnx) "
+    p.add_argument("--policy", default=None, help="an exported policy file (mjx-push export: .msgpack or .onnx) "
                    "instead of the checkpoint; with run_dir, evaluated on the run's env")
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the evaluation episodes")

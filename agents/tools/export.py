@@ -1,10 +1,8 @@
-"""Export the policy of a run's latest checkpoint to one small file: msgpack (``agents.host.policy.load_policy``
-reads it back as a jitted deterministic ``policy(obs) -> action``) or ONNX (any ONNX runtime runs it;
-``pip install -e '.[onnx]'``). Both store the run's env config, so evaluate and video know its task.
+"""Export the policy of a run's latest checkpoint to one small file: msgpack (``load_policy`` reads it back as a
+jitted ``policy(obs) -> action``) or ONNX (any ONNX runtime; ``pip install -e '.[onnx]'``), with the env config.
 
-    python -m agents.export runs/<run dir> --seed-index 0 --out policy.msgpack
-    python -m agents.export runs/<run dir> --format onnx              # <run dir>/policy_s0.onnx
-"""
+    mjx-push export runs/<run dir> --seed-index 0 --out policy.msgpack
+    mjx-push export runs/<run dir> --format onnx              # <run dir>/policy_s0.onnx"""
 
 from __future__ import annotations
 

@@ -12,8 +12,7 @@ import jax
 
 
 def kernel_stats(trace_dir: str, wall_s: float):
-    """Kernel count, kernel time and busy fraction on the first GPU, from a profiler trace; None when
-    the trace holds no GPU kernels (a CPU run)."""
+    """Kernel count, kernel time and busy fraction on the first GPU from a trace; None without GPU kernels."""
     from jax.profiler import ProfileData
 
     files = glob.glob(os.path.join(trace_dir, "**", "*.xplane.pb"), recursive=True)

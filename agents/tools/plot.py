@@ -2,11 +2,8 @@
 
     mjx-push plot runs/a runs/b --out docs/curves.png [--labels SAC TQC]
 
-Each run's ``metrics.jsonl`` (or ``metrics.jsonl.gz``) holds per-seed evaluation success; runs
-with the same label (default: the algorithm, plus the swept values of a per-seed sweep, so a
-run with ``sweep.n_sampled_goal=[4,4,0,0]`` gives two curves) are pooled, and the plot shows the
-mean over seeds with a band of one standard deviation (and the min-max range, lighter).
-"""
+Runs with one label (default: the algorithm and the values a sweep varies) are pooled; the plot shows the mean
+over seeds, a band of one standard deviation and the min-max range."""
 
 from __future__ import annotations
 
@@ -21,8 +18,7 @@ from agents.host.metrics import read_metrics, reached
 
 
 def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:
-    """ALGO, "(no HER)" for n_sampled_goal 0, and name=value for each swept name whose value
-    differs between the run's seeds (n_sampled_goal only when its non-zero values differ)."""
+    """ALGO, "(no HER)" for n_sampled_goal 0, and name=value of each swept name that differs between seeds."""
     label = algo.upper()
     k = swept.get("n_sampled_goal")
     if her_none or k == 0:
@@ -34,9 +30,8 @@ def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:
 
 
 def read_run_groups(run_dir: str):
-    """[(label, env_steps (C,), success (C, S_group), wall_s (C,))]: one entry per group of seeds
-    that share their swept values (one entry when the run has no sweep). wall_s: seconds since
-    the run's start (compile included) at each evaluation."""
+    """[(label, env_steps (C,), success (C, S_group), wall_s (C,) since the run's start)], one per group of seeds
+    sharing their swept values."""
     recs = read_metrics(run_dir)
     cfg = json.load(open(os.path.join(run_dir, "config.json")))
     steps = np.array([r["env_steps"] for r in recs])
@@ -56,10 +51,7 @@ def read_run_groups(run_dir: str):
 
 
 def pool(runs):
-    """Group runs by label; seeds of runs with the same label and steps are concatenated.
-
-    Returns {label: (steps, success (C, S), wall_s)}; wall_s is the first run's (pooled runs
-    that ran apart have no common clock)."""
+    """{label: (steps, success (C, S), wall_s of the first run)}, the seeds of runs with one label concatenated."""
     groups = defaultdict(list)
     for label, steps, succ, *wall in runs:
         groups[label].append((steps, succ, wall[0] if wall else np.full(len(steps), np.nan)))
@@ -80,8 +72,7 @@ def _reach(steps, wall, mean, thr) -> str:
 
 
 def table(pooled) -> str:
-    """Markdown: final success (mean ± std over seeds, at the last evaluation) and the env steps
-    (wall-clock since the run's start) at which the mean over seeds first reached 50/90/95%."""
+    """Markdown: final success (mean ± std over seeds) and the env steps (wall-clock) of the first 50/90/95%."""
     lines = ["| algorithm | seeds | env steps | final success (%) | first 50% | first 90% | first 95% |",
              "|---|---|---|---|---|---|---|"]
     for label, (steps, succ, wall) in pooled.items():

@@ -2,21 +2,10 @@
 
     mjx-push benchmark update --algos sac tqc --seeds 5 10 --unroll 1 4 --steps 512 [--trace]
 
-For every (algo, num_seeds, update_unroll) it compiles the loop's own update (``agents.replay.loop.
-make_update``: HER sampling + agent update, ``--steps`` sequential steps in one ``lax.scan``,
-vmapped over seeds) on a synthetic full replay buffer (random data: the timing does not depend on
-it, and no env has to be compiled), then reports
-
-- grad steps/s summed over seeds, and the time of one sequential step (all seeds at once);
-- ops per step in the compiled loop body: top-level instructions of the while body that launch
-  work (fusions, library calls such as cuBLAS GEMMs, copies, ...), by kind;
-- with ``--trace``, from a jax.profiler trace of one timed call: GPU kernels per step, kernel
-  time per step and the fraction of wall time the GPU was busy (the rest is launch latency and
-  host-device round trips), and the kernels that take most time.
-
-XLA flags (command buffers etc.) apply per process: set XLA_FLAGS and run again. The matmul
-precision is ``--matmul-precision`` (a ``train.matmul_precision`` override is not read here).
-"""
+For each (algo, seeds, unroll): the loop's update (``--steps`` steps in one scan, vmapped over seeds) on a
+synthetic full buffer; grad steps/s summed over seeds, ms and work-launching ops per step; ``--trace`` adds GPU
+kernels and kernel time per step, busy fraction and top kernels. XLA flags apply per process (set XLA_FLAGS and
+run again); the matmul precision is ``--matmul-precision``, not ``train.matmul_precision``."""
 
 from __future__ import annotations
 
@@ -42,7 +31,7 @@ from agents.replay import buffer as rb  # noqa: E402
 from agents.replay.loop import make_update  # noqa: E402
 from agents.tools.gpu_trace import traced  # noqa: E402
 
-# Instructions of a compiled computation that launch no work of their own.
+# instructions that launch no work of their own
 _FREE = {"parameter", "get-tuple-element", "tuple", "constant", "bitcast", "after-all", "partition-id",
          "replica-id", "opt-barrier"}
 
@@ -125,7 +114,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
     compile_s = time.perf_counter() - t
     ops = body_op_counts(compiled.as_text())
     per_iter = max(1, min(unroll, steps))
-    agents_, _ = compiled(agents_, bufs, keys, relabel)  # warm-up
+    agents_, _ = compiled(agents_, bufs, keys, relabel)
     jax.block_until_ready(agents_)
     best = float("inf")
     for _ in range(reps):

@@ -1,19 +1,13 @@
 """The report's Table 2 in one command: DDPG, SAC and TQC at Table 1 settings, as three ``mjx-push train``
-processes started together on one machine, then the table and the figure (``mjx-push plot``).
+processes started together, then the table and the figure (``mjx-push plot``).
 
     mjx-push table2                        # runs/table2/{ddpg,sac,tqc}, then runs/table2/table2.png
     mjx-push table2 --out runs/t2 train.total_env_steps=200000   # overrides go to all three runs
     mjx-push table2 --sequential           # one after the other (e.g. on a CPU)
 
-On an NVIDIA GPU the three processes share the card through the CUDA Multi-Process Service when
-``nvidia-cuda-mps-control`` is installed (their small kernels then run side by side: 1.7x one process
-alone on an H100, docs/BENCHMARKS.md); ``--no-mps`` time-slices them instead. Each process gets
-``XLA_PYTHON_CLIENT_MEM_FRACTION=0.28`` of the GPU memory unless that variable is set.
-
-Each run has its own directory ``<out>/<algo>`` (its train.log holds the progress) and runs with
-``resume=auto``: Ctrl-C or SIGTERM stops all three after their chunk in progress, with a checkpoint,
-and the same command again continues them (a finished run is not retrained).
-"""
+On an NVIDIA GPU they share the card through CUDA MPS if installed (``--no-mps``: time-sliced), each with
+``XLA_PYTHON_CLIENT_MEM_FRACTION=0.28`` unless set. Each run (``<out>/<algo>``) has ``resume=auto``: Ctrl-C or
+SIGTERM stops all three with a checkpoint, and the same command continues them."""
 
 from __future__ import annotations
 
@@ -32,28 +26,25 @@ MEM_FRACTION = "0.28"  # of the GPU memory per process (JAX would preallocate 75
 
 
 def table1_overrides(num_seeds: int) -> list:
-    """Table 1 settings (the defaults of agents/config.py) with docs/RESULTS.md's Table 2 deviations:
-    64 envs per seed at the same update-to-data ratio, seeds vmapped, the update loop unrolled by 4."""
+    """Table 1 settings (agents/config.py's defaults) with docs/RESULTS.md's Table 2 deviations."""
     return ["train.num_envs=64", f"train.num_seeds={num_seeds}", "train.update_unroll=4"]
 
 
 def command(name: str, *args) -> list:
-    """The process that runs ``mjx-push <name> <args>`` with this interpreter (installed or not)."""
+    """``mjx-push <name> <args>`` with this interpreter (installed or not)."""
     return [sys.executable, "-m", "agents", name, *args]
 
 
 def run_args(algo: str, out: str, num_seeds: int, overrides: list) -> list:
-    """The train command's arguments for one algorithm's run; an override of the user's replaces the default
-    of the same key."""
+    """The train command's arguments for one algorithm's run; the user's overrides replace the defaults."""
     given = {o.split("=", 1)[0] for o in overrides}
     base = [o for o in table1_overrides(num_seeds) if o.split("=", 1)[0] not in given]
     return [f"algo={algo}", *base, *overrides, f"hydra.run.dir={os.path.join(out, algo)}", "resume=auto"]
 
 
 def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
-    """Everything the train command would refuse, found before any run starts (UsageError): a misspelled key or
-    a bad value for any of the algorithms, or a run already in ``<out>/<algo>`` that was started with
-    other settings (resume=auto would refuse to continue it)."""
+    """UsageError, before any run starts, for what the train command would refuse: a bad key or value for any
+    algorithm, or a run in ``<out>/<algo>`` started with other settings."""
     from agents.errors import UsageError
     from agents.host.run_config import config_differences, holds_run, load_run_config
     from agents.host.settings import compose, from_hydra
@@ -73,8 +64,7 @@ def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
 
 
 def _start_mps(out: str, env: dict, stream) -> bool:
-    """Start a CUDA MPS daemon of our own (pipe and log directories under ``out``); True if it runs.
-    Its clients are the processes given ``env``."""
+    """Start a CUDA MPS daemon of our own for the processes given ``env`` (files under ``out``); True if it runs."""
     ctl = shutil.which("nvidia-cuda-mps-control")
     if ctl is None or shutil.which("nvidia-smi") is None:
         return False
@@ -117,8 +107,7 @@ def _last_progress(run_dir: str) -> str:
 
 
 def _say(stream, msg: str) -> None:
-    """Print a line; a terminal gone (SIGHUP, a dropped ssh) must not stop the launcher from waiting
-    for its runs to checkpoint."""
+    """Print a line; a terminal gone must not stop the launcher from waiting for its runs to checkpoint."""
     try:
         print(msg, file=stream, flush=True)
     except OSError:
@@ -127,9 +116,8 @@ def _say(stream, msg: str) -> None:
 
 def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, mps: bool,
            poll_s: float = 30.0, stream=sys.stdout) -> int:
-    """Run the train command for each algorithm (together, or one after the other), print their progress
-    every ``poll_s`` seconds, and return the exit code: 0 when all finished, 128 + signal when the
-    user stopped them (the same call continues them), 1 when one failed."""
+    """Run and watch the train command of each algorithm; the exit code: 0 all finished, 128 + signal the user
+    stopped them (the same call continues them), 1 one failed."""
     os.makedirs(out, exist_ok=True)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (CODE_DIR, os.environ.get("PYTHONPATH")) if p))
     if not sequential:
@@ -145,7 +133,7 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
 
-    # SIGHUP too: a closed terminal or a dropped ssh must not leave the runs training unwatched
+    # SIGHUP too: a closed terminal must not leave the runs training unwatched
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     start = time.time()
     try:
@@ -153,7 +141,7 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
         while (queue and not stop) or any(p.poll() is None for p in procs.values()):
             while queue and not stop and (not sequential or all(p.poll() is not None for p in procs.values())):
                 algo = queue.pop(0)
-                log = open(os.path.join(out, f"{algo}.out"), "a")  # the run's own stdout/stderr
+                log = open(os.path.join(out, f"{algo}.out"), "a")
                 logs.append(log)
                 procs[algo] = subprocess.Popen(command("train", *run_args(algo, out, num_seeds, overrides)),
                                                env=env, stdout=log, stderr=subprocess.STDOUT,
@@ -173,7 +161,7 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
         if mps_on:
             _stop_mps(env)
     _say(stream, f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}")
-    if stop:  # every run that did not finish counts as stopped: its last checkpoint (atomic) stands
+    if stop:
         _say(stream, "table2: stopped; the runs that were training saved a checkpoint of their last chunk. "
                      "The same command continues them.")
         return 128 + stop[0]
@@ -183,7 +171,6 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             log = os.path.join(out, a + ".out")
             _say(stream, f"table2: the {a} run failed (exit {c}){_error_line(log)}; its output: {log}")
         return 1
-    # the table and the figure: the plot command, as its own process like the runs
     p = subprocess.run(command("plot", *(os.path.join(out, a) for a in algos), "--out", os.path.join(out, "table2.png")),
                        env=env)
     return p.returncode
@@ -208,7 +195,7 @@ def main(argv=None) -> int:
     if bad:
         p.error(f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume, hydra.run.dir "
                 f"(this tool sets those per run) and train.num_seeds (use --seeds)")
-    algos, out = list(dict.fromkeys(a.algos)), os.path.abspath(a.out)  # the runs' directories, wherever they start
+    algos, out = list(dict.fromkeys(a.algos)), os.path.abspath(a.out)
     check_runs(algos, out, a.seeds, a.overrides)
     return launch(algos, out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
 

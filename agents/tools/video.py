@@ -1,16 +1,12 @@
-"""Render deterministic episodes of a trained policy to an MP4 or GIF (see docs/VIDEOS.md).
+"""Render deterministic episodes of a trained policy to an MP4 or GIF (docs/VIDEOS.md).
 
-    python -m agents.video runs/<run dir> --episodes 4 --out video.mp4          # latest checkpoint
-    python -m agents.video runs/<run dir> --episodes 4 --out video.gif          # GIF by extension
-    python -m agents.video runs/<run dir> --out video.mp4 --gif                 # both (video.gif too)
-    python -m agents.video --policy policy.msgpack --episodes 4 --out video.mp4 # an exported policy
-    python -m agents.video --policy policy_s0.onnx --out video.mp4              # or an ONNX one (agents.export)
+    mjx-push video runs/<run dir> --episodes 4 --out video.mp4          # latest checkpoint
+    mjx-push video runs/<run dir> --episodes 4 --out video.gif          # GIF by extension
+    mjx-push video runs/<run dir> --out video.mp4 --gif                 # both (video.gif too)
+    mjx-push video --policy policy.msgpack --episodes 4 --out video.mp4 # an exported policy
+    mjx-push video --policy policy_s0.onnx --out video.mp4              # or an ONNX one (mjx-push export)
 
-The episodes (PRNG seed ``--seed``, default 0) run on whatever JAX device exists, in one jitted
-scan that records the physics ``qpos`` and the goal at every control step; MuJoCo then renders
-them offscreen on the CPU side (``mjx_push.render``: EGL, else OSMesa, checked before anything compiles).
-Each episode is one tile of the grid; a finished episode holds its last frame.
-"""
+Episodes run in one jitted scan on the JAX device; MuJoCo renders them offscreen, one tile each."""
 
 from __future__ import annotations
 
@@ -24,12 +20,8 @@ from mjx_push import xla_flags
 
 
 def rollout(env, policy, episodes: int, seed: int = 0):
-    """Run ``episodes`` deterministic episodes; return a list of (qpos (T_i+1, nq), goals (T_i+1, 3)).
-
-    ``policy(obs (N, obs_size)) -> action (N, A)`` where obs = [observation, desired_goal].
-    T_i is the episode's length (it ends on success or after ``env.episode_length`` steps);
-    row 0 is the reset state.
-    """
+    """[(qpos (T_i+1, nq), goals (T_i+1, 3))] of ``episodes`` deterministic episodes of ``policy(obs (N, obs_size))
+    -> action (N, A)``; T_i is episode i's length, row 0 its reset state."""
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -84,7 +76,7 @@ def make_video(
     if policy_path:
         from agents.host.policy import resolve_policy
 
-        env_cfg, env, loaded = resolve_policy(policy_path, run_dir)  # the file's env config, or the run's
+        env_cfg, env, loaded = resolve_policy(policy_path, run_dir)
         policy = loaded.policy
     else:
         from agents.host.policy import checkpoint_policy
@@ -107,8 +99,8 @@ def main(argv=None):
     xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
-    p.add_argument("--policy", default=None, help="an exported policy file (agents.export: .msgpack or .onnx) instead "
-                   "of a checkpoint; with run_dir, shown on the run's env")
+    p.add_argument("--policy", default=None, help="an exported policy file (mjx-push export: .msgpack or .onnx) "
+                   "instead of a checkpoint; with run_dir, shown on the run's env")
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the episodes")
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed of the run to show")
