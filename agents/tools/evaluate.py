@@ -85,6 +85,7 @@ def main(argv=None):
         p.error(f"--episodes={a.episodes} is not allowed; it must be >= 1")
     if a.policy is not None:
         from agents.host.policy import resolve_policy
+        from agents.host.report import engine_name
 
         env_cfg, env, loaded = resolve_policy(a.policy, a.run_dir)
         if a.backend is not None and a.backend != env_cfg.backend:
@@ -93,7 +94,8 @@ def main(argv=None):
             env_cfg = dataclasses.replace(env_cfg, backend=a.backend)
             env = make_env(env_cfg)
         out = evaluate_policy(env, loaded.policy, a.episodes, a.seed)
-        print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}, {getattr(env, 'backend', 'jax')} engine): success {out['success']:.3f}, mean final "
+        engine = "" if env_cfg.task == "point" else f", {engine_name(env_cfg)}"
+        print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}{engine}): success {out['success']:.3f}, mean final "
               f"distance {out['final_distance']:.4f} m over {a.episodes} episodes")
         return
     out = evaluate_run(a.run_dir, a.episodes, a.seed)
