@@ -1,11 +1,12 @@
 """Every setting of a run: frozen dataclasses whose fields declare type, default, allowed values and help once,
-checked in one loop, then their relations; derived values are the functions at the end, never stored back."""
+checked in one loop, then their relations. Values derived from them are functions of the module that reads them
+(agents.algos.common, agents.replay.loop / her / parallel), never stored back."""
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
-import math
+import functools
 from typing import Any, List, Mapping, Optional, Tuple
 
 from mjx_push import fields
@@ -19,9 +20,8 @@ HER_TERMINALS = ("relabeled", "stored")
 MAX_SEED = 2**32 - 1 - 1_000_003  # evaluation keys use seed + 1000003, and PRNGKey(seed) wraps at 2**32
 
 
-def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, algos=None, host=False):
-    """A field and the algorithms that read it (None: all); ``host``: how this process runs (not in config.json)."""
-    return fields.setting(default, help, choices=choices, ge=ge, gt=gt, le=le, algos=algos, host=host)
+# a field and the algorithms that read it (None: all); ``host``: how this process runs (not in config.json)
+setting = functools.partial(fields.setting, algos=None, host=False)
 
 
 def unknown(key: str) -> str:
@@ -195,57 +195,6 @@ def build(d: Mapping[str, Any]) -> Config:
 def run_dict(cfg: Config) -> dict:
     """The settings that make a run (config.json): all but the host ones."""
     return {k: v for k, v in dataclasses.asdict(cfg).items() if k not in HOST_KEYS}
-
-
-HPARAMS = {a: tuple(f.name for f in dataclasses.fields(SweepConfig)  # read from the agent state: traced per seed
-                    if f.name != "n_sampled_goal" and a in (f.metadata["algos"] or ALGOS)) for a in ALGOS}
-
-
-def exploration_noise(c: AgentConfig) -> float:
-    """The action-noise std a config means: its own, or the algorithm's default."""
-    return {"ddpg": 0.2}.get(c.algo, 0.0) if c.exploration_noise is None else float(c.exploration_noise)
-
-
-def hparam_values(c: AgentConfig) -> dict:
-    """{name: float} of the traced hyperparameters of c.algo at their config values."""
-    return {k: exploration_noise(c) if k == "exploration_noise" else float(getattr(c, k)) for k in HPARAMS[c.algo]}
-
-
-def target_entropy(c: AgentConfig, action_size: int) -> float:
-    """SAC/TQC target entropy in nats: c.target_entropy, or -action_size when null."""
-    return float(-action_size) if c.target_entropy is None else float(c.target_entropy)
-
-
-def chunk_steps(c: TrainConfig) -> int:
-    """Vector env steps per compiled chunk (>= 1)."""
-    return max(1, round(c.eval_every / c.num_envs))
-
-
-def updates_per_step(c: TrainConfig) -> int:
-    """Gradient steps after each vector env step."""
-    return max(1, round(c.updates_per_env_step * c.num_envs))
-
-
-def prefill_steps(c: TrainConfig, episode_length: int) -> int:
-    """Vector env steps of random actions: ``learning_starts`` transitions, and at least one whole episode a slot."""
-    return max(-(-c.learning_starts // c.num_envs), episode_length)
-
-
-def relabel_prob(n_sampled_goal) -> float:
-    """Fraction of relabeled transitions for k sampled goals per real one: k / (k + 1)."""
-    return n_sampled_goal / (n_sampled_goal + 1.0)
-
-
-def per_device(c: TrainConfig, n: int) -> TrainConfig:
-    """The train settings of one of ``n`` data-parallel devices (the same global gradient steps per vector step);
-    ValueError naming a setting that does not split evenly."""
-    for key in ("num_envs", "batch_size", "eval_episodes"):
-        if getattr(c, key) % n:
-            fail(f"train.{key}", getattr(c, key), f"with {n} devices it must be divisible by {n}")
-    return dataclasses.replace(
-        c, num_envs=c.num_envs // n, batch_size=c.batch_size // n, buffer_size=c.buffer_size // n,
-        eval_episodes=c.eval_episodes // n, learning_starts=math.ceil(c.learning_starts / n),
-        eval_every=max(1, c.eval_every // n), num_devices=1, updates_per_env_step=c.updates_per_env_step * n)
 
 
 def swept(s: SweepConfig) -> Tuple[Tuple[str, Tuple[float, ...]], ...]:

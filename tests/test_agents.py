@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from agents.algos import Spec, Transition, common, ddpg, make_agent, normalizer, sac, tqc
-from agents.config import AgentConfig, target_entropy
+from agents.algos.common import target_entropy
+from agents.config import AgentConfig
 from agents.algos.networks import sample_tanh_gaussian, tanh_gaussian_log_prob
 from conftest import jit_quick
 

@@ -11,7 +11,7 @@ import pytest
 from conftest import all_finite, checkpoint_steps, jit_quick, restore_step, tiny_point_cfg, unfinished_checkpoints
 
 from agents.algos import make_agent
-from agents.config import chunk_steps
+from agents.replay.loop import chunk_steps
 from agents.host.checkpoint import Checkpointer
 from agents.host.memory import MemoryBudgetError, check_fits, estimate_bytes
 from agents.host.program import build_program

@@ -128,7 +128,8 @@ def test_data_parallel_on_four_fake_devices():
 def test_per_device_config_rejects_indivisible_settings():
     import pytest
 
-    from agents.config import TrainConfig, per_device
+    from agents.config import TrainConfig
+    from agents.replay.parallel import per_device
 
     with pytest.raises(ValueError, match="train.num_envs=6"):
         per_device(TrainConfig(num_envs=6), 4)

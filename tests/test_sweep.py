@@ -10,7 +10,8 @@ from agents.algos import Spec, Transition, make_agent
 from agents.algos.common import get_hparams, set_hparams
 from agents.replay import her
 from agents.replay import buffer as rb
-from agents.config import HPARAMS, AgentConfig, build as build_config, sweep_groups, swept
+from agents.algos.common import HPARAMS
+from agents.config import AgentConfig, build as build_config, sweep_groups, swept
 from agents.host.runner import run
 from agents.host.run_config import load_run_config
 from conftest import POINT_ENV, jit_quick

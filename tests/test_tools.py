@@ -110,7 +110,7 @@ def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     import numpy as np
 
     from agents.tools.plot import _reach
-    from agents.host.runner import mark_first
+    from agents.host.report import mark_first
 
     # as the run's metrics.jsonl stores them (float32 means of 100 episodes, written as float64)
     rates = [0.47999998927116394, 0.5, 0.4599999785423279, 0.44999998807907104, 0.6100000143051147]

@@ -3,6 +3,7 @@ hyperparameters; each algorithm module gives its networks, TD target and losses 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Callable, Dict, NamedTuple, Optional, Tuple
 
@@ -13,12 +14,30 @@ import optax
 from agents.algos import normalizer
 from agents.algos.networks import CriticEnsemble, GaussianActor, sample_tanh_gaussian
 from agents.algos.types import AgentState, Spec, Transition
-from agents.config import AgentConfig, hparam_values, target_entropy
+from agents.config import ALGOS, AgentConfig, SweepConfig
 
 # every update returns exactly these f32 scalars (unused ones 0): the loop scans and logs any algorithm alike
 METRIC_KEYS = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "target_mean",
                "log_prob", "critic_grad_norm", "actor_grad_norm")
 
+
+HPARAMS = {a: tuple(f.name for f in dataclasses.fields(SweepConfig)  # read from the agent state: traced per seed
+                    if f.name != "n_sampled_goal" and a in (f.metadata["algos"] or ALGOS)) for a in ALGOS}
+
+
+def exploration_noise(c: AgentConfig) -> float:
+    """The action-noise std a config means: its own, or the algorithm's default."""
+    return {"ddpg": 0.2}.get(c.algo, 0.0) if c.exploration_noise is None else float(c.exploration_noise)
+
+
+def hparam_values(c: AgentConfig) -> dict:
+    """{name: float} of the traced hyperparameters of c.algo at their config values."""
+    return {k: exploration_noise(c) if k == "exploration_noise" else float(getattr(c, k)) for k in HPARAMS[c.algo]}
+
+
+def target_entropy(c: AgentConfig, action_size: int) -> float:
+    """SAC/TQC target entropy in nats: c.target_entropy, or -action_size when null."""
+    return float(-action_size) if c.target_entropy is None else float(c.target_entropy)
 
 
 class Algorithm(NamedTuple):

@@ -18,7 +18,7 @@ from agents.config import AgentConfig
 from agents.errors import UsageError
 from agents.host.checkpoint import Checkpointer
 from agents.host.program import state_template
-from agents.host.settings import load_run_config
+from agents.host.run_config import load_run_config
 
 FORMAT = "mjx-push-policy-v1"  # files written before the env config was stored have no "env" entry
 

@@ -13,10 +13,11 @@ from jax.sharding import NamedSharding, PartitionSpec
 
 from agents.algos import Agent, Spec, make_agent
 from agents.algos.common import set_hparams
-from agents.config import Config, TrainConfig, chunk_steps, per_device, prefill_steps, relabel_prob, swept
+from agents.config import Config, TrainConfig, swept
 from agents.host.compile_options import compiler_options
-from agents.replay.loop import Trainer, make_train
-from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train
+from agents.replay.her import relabel_prob
+from agents.replay.loop import Trainer, chunk_steps, make_train, prefill_steps
+from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train, per_device
 from mjx_push import make_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded with chunk and seed

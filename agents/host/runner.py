@@ -18,7 +18,6 @@ from agents.host.memory import check_fits
 from agents.host.metrics import RunLogger, RunWriteError, read_metrics, write_file
 from agents.host.program import Program, build_program, local_train, with_device_count
 from agents.host.report import chunk_record, closing_lines, mark_reached, nonfinite, opening_line, summary
-from agents.host.report import mark_first  # noqa: F401 - tests/test_tools.py reads it here
 from agents.host.run_config import holds_run, write_run_config
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 

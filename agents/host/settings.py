@@ -13,7 +13,6 @@ from hydra.experimental.callback import Callback
 from agents.config import Config, build, unknown
 from agents.errors import UsageError
 from agents.host.run_config import flat
-from agents.host.run_config import load_run_config  # noqa: F401 - read here by agents.host.policy, tools.video
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
 PACKAGES = {"algo": "agent.", "env": "env.", "preset": ""}  # where each config group's files put their keys

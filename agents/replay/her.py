@@ -22,6 +22,11 @@ from agents.replay import buffer as rb
 from mjx_push.goals import compute_reward, is_success
 
 
+def relabel_prob(n_sampled_goal) -> float:
+    """Fraction of relabeled transitions for k sampled goals per real one: k / (k + 1)."""
+    return n_sampled_goal / (n_sampled_goal + 1.0)
+
+
 def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: str) -> jax.Array:
     """Index into the episode's achieved goals (0..L) for relabeling transition t of an episode of length L."""
     u = jax.random.uniform(key, t.shape)

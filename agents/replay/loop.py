@@ -10,11 +10,27 @@ import jax.numpy as jnp
 from flax import struct
 
 from agents.algos.types import Spec
-from agents.config import TrainConfig, chunk_steps, prefill_steps, relabel_prob, updates_per_step
+from agents.config import TrainConfig
 from agents.replay import buffer as rb
 from agents.replay import her
+from agents.replay.her import relabel_prob
 from mjx_push.types import EnvState
 from mjx_push.wrappers import VecEnv, select_slots
+
+
+def chunk_steps(c: TrainConfig) -> int:
+    """Vector env steps per compiled chunk (>= 1)."""
+    return max(1, round(c.eval_every / c.num_envs))
+
+
+def updates_per_step(c: TrainConfig) -> int:
+    """Gradient steps after each vector env step."""
+    return max(1, round(c.updates_per_env_step * c.num_envs))
+
+
+def prefill_steps(c: TrainConfig, episode_length: int) -> int:
+    """Vector env steps of random actions: ``learning_starts`` transitions, and at least one whole episode a slot."""
+    return max(-(-c.learning_starts // c.num_envs), episode_length)
 
 
 @struct.dataclass

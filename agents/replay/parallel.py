@@ -4,17 +4,32 @@ merged into the normaliser, so parameters stay identical. Multi-host: ``init_dis
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Any, Callable, NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
 from jax.sharding import Mesh, PartitionSpec as P
 
-from agents.config import TrainConfig, per_device
+from agents.config import TrainConfig
 from agents.replay.loop import make_train
+from mjx_push.fields import fail
 
 AXIS = "dp"
 SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "nonfinite_params", "env_steps", "buffer_size")
+
+
+def per_device(c: TrainConfig, n: int) -> TrainConfig:
+    """The train settings of one of ``n`` data-parallel devices (the same global gradient steps per vector step);
+    ValueError naming a setting that does not split evenly."""
+    for key in ("num_envs", "batch_size", "eval_episodes"):
+        if getattr(c, key) % n:
+            fail(f"train.{key}", getattr(c, key), f"with {n} devices it must be divisible by {n}")
+    return dataclasses.replace(
+        c, num_envs=c.num_envs // n, batch_size=c.batch_size // n, buffer_size=c.buffer_size // n,
+        eval_episodes=c.eval_episodes // n, learning_starts=math.ceil(c.learning_starts / n),
+        eval_every=max(1, c.eval_every // n), num_devices=1, updates_per_env_step=c.updates_per_env_step * n)
 
 
 class ParallelTrainer(NamedTuple):
