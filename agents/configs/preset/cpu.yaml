@@ -1,8 +1,8 @@
 # @package _global_
 # Learn FrankaPush on a laptop CPU (report physics): 16 envs, batch 256, one gradient step per 4 env
 # steps, [256, 256] networks, and the run ends once evaluation success holds at 90 %.
-# On 2 cores (the env on MuJoCo C, env.backend=auto) it reaches 90 % after about 115k env steps in
-# about 10 minutes: docs/RESULTS.md.
+# On 2 idle cores (the env on MuJoCo C, env.backend=auto) it reaches 90 % after about 115k env steps
+# in about 5 minutes: docs/RESULTS.md.
 agent:
   hidden_sizes: [256, 256]
 train:
