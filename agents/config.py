@@ -1,12 +1,12 @@
 """Every setting of a run: frozen dataclasses whose fields declare type, default, allowed values and help once,
-checked in one loop, then their relations. Values derived from them are functions of the module that reads them
-(agents.algos.common, agents.replay.loop / her / parallel), never stored back."""
+checked in one loop, then their relations; its queries ``swept``, ``sweep_groups`` and ``run_dict`` serve several
+layers. A value derived for one reader is a function of that reader's module (agents.algos.common, agents.replay.loop
+/ her / parallel), never stored back."""
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
-import functools
 from typing import Any, List, Mapping, Optional, Tuple
 
 from mjx_push import fields
@@ -20,8 +20,9 @@ HER_TERMINALS = ("relabeled", "stored")
 MAX_SEED = 2**32 - 1 - 1_000_003  # evaluation keys use seed + 1000003, and PRNGKey(seed) wraps at 2**32
 
 
-# a field and the algorithms that read it (None: all); ``host``: how this process runs (not in config.json)
-setting = functools.partial(fields.setting, algos=None, host=False)
+def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, algos=None, host=False):
+    """A field and the algorithms that read it (None: all); ``host``: how this process runs (not in config.json)."""
+    return fields.setting(default, help, choices=choices, ge=ge, gt=gt, le=le, algos=algos, host=host)
 
 
 def unknown(key: str) -> str:

@@ -12,8 +12,8 @@ import pytest
 
 from agents.algos import Spec, Transition, common, ddpg, make_agent, normalizer, sac, tqc
 from agents.algos.common import target_entropy
-from agents.config import AgentConfig
 from agents.algos.networks import sample_tanh_gaussian, tanh_gaussian_log_prob
+from agents.config import AgentConfig
 from conftest import jit_quick
 
 ALGOS = ("ddpg", "sac", "tqc")

@@ -16,10 +16,7 @@ from agents.config import build as build_config  # noqa: E402
 from agents.errors import UsageError  # noqa: E402
 from agents.host.policy import (check_policy_env, checkpoint_policy, deterministic_policy,  # noqa: E402
                                 export_onnx_policy, export_policy, load_policy, read_policy)
-try:  # agents.host.run_config holds it since config.json's helpers left agents.host.settings
-    from agents.host.run_config import write_run_config  # noqa: E402
-except ImportError:
-    from agents.host.settings import write_run_config  # noqa: E402
+from agents.host.run_config import write_run_config  # noqa: E402
 from agents.host.runner import run  # noqa: E402
 from agents.tools import cli  # noqa: E402
 from agents.tools import evaluate, export  # noqa: E402

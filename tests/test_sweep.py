@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from agents.algos import Spec, Transition, make_agent
-from agents.algos.common import get_hparams, set_hparams
+from agents.algos.common import HPARAMS, get_hparams, set_hparams
 from agents.replay import her
 from agents.replay import buffer as rb
-from agents.algos.common import HPARAMS
 from agents.config import AgentConfig, build as build_config, sweep_groups, swept
 from agents.host.runner import run
 from agents.host.run_config import load_run_config

@@ -71,8 +71,8 @@ def test_plot_writes_png_and_table(run_dir, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("stored", [
-    {"n_sampled_goal": [4, 1, 0, 4], "tau": [0.05, 0.05, 0.05, 0.05], "gamma": None},  # config.json now
-    [["n_sampled_goal", [4, 1, 0, 4]], ["tau", [0.05, 0.05, 0.05, 0.05]]],  # config.json of earlier runs
+    {"n_sampled_goal": [4, 1, 0, 4], "tau": [0.05, 0.05, 0.05, 0.05], "gamma": None},  # config.json's sweep
+    [["n_sampled_goal", [4, 1, 0, 4]], ["tau", [0.05, 0.05, 0.05, 0.05]]],  # the pairs layout of some docs/results/*/config.json
 ])
 def test_plot_groups_a_sweep_by_its_values(tmp_path, stored):
     import json

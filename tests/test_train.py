@@ -205,8 +205,8 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
     assert "is already complete; nothing to train" in p.stdout and "compil" not in p.stdout
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
 
-    # resume=<dir> with a setting that differs from the stored run is refused (not silently
-    # ignored); settings equal to the stored ones are fine. Hydra's own time-stamped
+    # resume=<dir> with a setting that differs from the stored run is refused; settings equal to
+    # the stored ones are fine. Hydra's own time-stamped
     # directory under out_dir is removed, since the run's records go to <dir>.
     out = str(tmp_path / "out")
     p = train_py(f"resume={d}", "train.total_env_steps=2000", f"out_dir={out}")

@@ -98,9 +98,11 @@ def summary(cfg: Config, rec: Dict[str, Any], chunks: int, complete: bool, stopp
 
 
 def engine_name(env_cfg) -> str:
-    """The physics engine a Franka env config runs on, in words (the point env has none)."""
+    """The physics engine an env config runs on, in words; "" for the point env, which has none."""
     from mjx_push.franka import physics_backend
 
+    if env_cfg.task == "point":
+        return ""
     return {"mujoco": "MuJoCo C physics", "mjx": "MJX physics"}[physics_backend(env_cfg)]
 
 
@@ -108,7 +110,7 @@ def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -
     tc = cfg.train
     rounded = "" if per_chunk == tc.eval_every else \
         f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"
-    engine = f" ({engine_name(cfg.env)})" if cfg.env.task != "point" else ""
+    engine = f" ({engine_name(cfg.env)})" if engine_name(cfg.env) else ""
     return (f"[{cfg.agent.algo}] {cfg.env.task}{engine}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
             f"{per_chunk} env steps{rounded}; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}")
 

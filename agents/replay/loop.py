@@ -13,7 +13,6 @@ from agents.algos.types import Spec
 from agents.config import TrainConfig
 from agents.replay import buffer as rb
 from agents.replay import her
-from agents.replay.her import relabel_prob
 from mjx_push.types import EnvState
 from mjx_push.wrappers import VecEnv, select_slots
 
@@ -100,7 +99,7 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         k_env, k_agent, k_loop = jax.random.split(key, 3)
         buf = rb.init(cfg.buffer_size, cfg.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size)
         zero = jnp.zeros((), jnp.int32)
-        p = jnp.asarray(relabel_prob(cfg.n_sampled_goal), jnp.float32)
+        p = jnp.asarray(her.relabel_prob(cfg.n_sampled_goal), jnp.float32)
         return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, p)
 
     def env_step(ts: TrainState, action, nxt):

@@ -94,7 +94,7 @@ def main(argv=None):
             env_cfg = dataclasses.replace(env_cfg, backend=a.backend)
             env = make_env(env_cfg)
         out = evaluate_policy(env, loaded.policy, a.episodes, a.seed)
-        engine = "" if env_cfg.task == "point" else f", {engine_name(env_cfg)}"
+        engine = f", {engine_name(env_cfg)}" if engine_name(env_cfg) else ""
         print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}{engine}): success {out['success']:.3f}, mean final "
               f"distance {out['final_distance']:.4f} m over {a.episodes} episodes")
         return

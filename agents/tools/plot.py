@@ -37,7 +37,7 @@ def read_run_groups(run_dir: str):
     steps = np.array([r["env_steps"] for r in recs])
     wall = np.array([r.get("wall_s", np.nan) for r in recs], dtype=float)
     succ = np.array([np.atleast_1d(r["eval_success"]) for r in recs], dtype=float)
-    stored = cfg.get("sweep") or {}  # {name: values or null}; runs before SweepConfig stored [[name, values], ...]
+    stored = cfg.get("sweep") or {}  # {name: values or null}, or [[name, values], ...] (the GPU runs in docs/results)
     sweep = {k: v for k, v in (stored.items() if isinstance(stored, dict) else stored) if v is not None}
     her_none = cfg["train"].get("her_strategy") == "none"
     varying = {n for n, v in sweep.items() if len(set(v)) > 1}

@@ -23,11 +23,11 @@ xla_flags.configure()
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from agents.replay.her import relabel_prob  # noqa: E402
-from agents.host.program import build_program, seed_keys  # noqa: E402
 from agents.host.compiles import matmul_precision  # noqa: E402
+from agents.host.program import build_program, seed_keys  # noqa: E402
 from agents.host.settings import compose_config  # noqa: E402
 from agents.replay import buffer as rb  # noqa: E402
+from agents.replay.her import relabel_prob  # noqa: E402
 from agents.replay.loop import make_update  # noqa: E402
 from agents.tools.gpu_trace import traced  # noqa: E402
 
