@@ -41,11 +41,8 @@ def checked(cls, prefix: str, values: Mapping[str, Any]) -> dict:
     return fields.checked(cls, prefix, values, unknown)
 
 
-_Section = fields.Section
-
-
 @dataclasses.dataclass(frozen=True)
-class AgentConfig(_Section):
+class AgentConfig(fields.Section):
     algo: str = setting("ddpg", "the algorithm (agents/configs/algo/ picks it)", choices=ALGOS)
     hidden_sizes: Tuple[int, ...] = setting((256, 256, 256), "units per hidden layer, actor and critic (ReLU)", ge=1)
     actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0)
@@ -78,7 +75,7 @@ class AgentConfig(_Section):
 
 
 @dataclasses.dataclass(frozen=True)
-class TrainConfig(_Section):
+class TrainConfig(fields.Section):
     num_envs: int = setting(16, "environments stepped in parallel per seed", ge=1)
     num_seeds: int = setting(1, "independent agents trained by one program (vmapped)", ge=1)
     total_env_steps: int = setting(500_000, "env transitions per seed (Table 1: 5e5)", ge=1)
@@ -111,7 +108,7 @@ class TrainConfig(_Section):
 
 
 @dataclasses.dataclass(frozen=True)
-class CheckpointConfig(_Section):
+class CheckpointConfig(fields.Section):
     every_chunks: int = setting(10, "save after every N chunks and at the end; 0 = only at the end", ge=0)
     keep: int = setting(3, "checkpoints kept, oldest deleted", ge=1)
     save_buffer: bool = setting(True, "include the replay buffer and env states (an exact resume; larger files)")
@@ -122,7 +119,7 @@ _PER_SEED = "one value per seed (train.num_seeds of them); null = not swept"
 
 
 @dataclasses.dataclass(frozen=True)
-class SweepConfig(_Section):
+class SweepConfig(fields.Section):
     """Per-seed values of the hyperparameters read from the state: one program's vmapped seeds differ in them."""
     n_sampled_goal: Values = setting(None, f"HER relabels per real transition, 0 = no HER; {_PER_SEED}")
     actor_lr: Values = setting(None, f"Adam learning rate of the actor; {_PER_SEED}")
@@ -134,7 +131,7 @@ class SweepConfig(_Section):
 
 
 @dataclasses.dataclass(frozen=True)
-class WandbConfig(_Section):
+class WandbConfig(fields.Section):
     enabled: bool = setting(False, "log to Weights & Biases too (needs `pip install wandb`)")
     mode: str = setting("offline", "offline: files under <run dir>/wandb, `wandb sync` later",
                         choices=("offline", "online", "disabled"))
@@ -142,7 +139,7 @@ class WandbConfig(_Section):
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(_Section):
+class Config(fields.Section):
     env: EnvConfig = setting(EnvConfig, "the task and its physics (mjx_push.EnvConfig checks its own)")
     agent: AgentConfig = setting(AgentConfig, "networks, optimizers, losses (agents.algos)")
     train: TrainConfig = setting(TrainConfig, "envs, seeds, replay, HER, chunks, evaluation (agents.replay.loop)")

@@ -19,7 +19,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 
-from mjx_push.config import EnvConfig  # noqa: E402
+from mjx_push.config import BACKENDS, EnvConfig  # noqa: E402
 
 
 def _parse(argv=None):
@@ -32,7 +32,7 @@ def _parse(argv=None):
     p.add_argument("--solver-iterations", type=int, default=None, help="override EnvConfig.solver_iterations")
     p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
     p.add_argument("--timestep", type=float, default=None, help="override EnvConfig.timestep")
-    p.add_argument("--backend", choices=("mjx", "mujoco"), default=None, help="override EnvConfig.backend")
+    p.add_argument("--backend", choices=BACKENDS, default=None, help="override EnvConfig.backend")
     return p.parse_args(argv)
 
 
@@ -75,7 +75,7 @@ def main(argv=None) -> None:
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  XLA_FLAGS={mjx_push.xla_flags.configure()!r}")
     print(
-        f"backend={cfg.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
+        f"backend={env.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
         f"iterations={cfg.solver_iterations}  ls_iterations={cfg.ls_iterations}  steps={args.steps}"
     )
     print()

@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from mjx_push.config import BACKENDS
+
 REFERENCE_DIR = os.path.join(os.path.dirname(__file__), "reference")
 TRANSITIONS = os.path.join(REFERENCE_DIR, "franka_push_transitions.npz")
 FIGURES = os.path.join(REFERENCE_DIR, "reference_figures.json")
@@ -249,7 +251,7 @@ def main(argv=None) -> None:
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env.dynamics", dest="dynamics", choices=("report", "fast"), default=None)
-    p.add_argument("--env.backend", dest="backend", choices=("auto", "mjx", "mujoco"), default=None)
+    p.add_argument("--env.backend", dest="backend", choices=BACKENDS, default=None)
     for name, typ in (("timestep", float), ("n_substeps", int), ("solver_iterations", int), ("ls_iterations", int)):
         p.add_argument(f"--env.{name}", dest=name, type=typ, default=None, help=f"override EnvConfig.{name}")
     p.add_argument("--json", default=None, help="also write the figures to this JSON file")

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from mjx_push.config import REWARD_TYPES
+from mjx_push.fields import fail
+
 
 def goal_distance(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray) -> jnp.ndarray:
     """Euclidean distance over the last axis: (..., G), (..., G) -> (...,)."""
@@ -23,4 +26,4 @@ def compute_reward(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray, cfg) -
         return -(d > cfg.distance_threshold).astype(jnp.float32)
     if cfg.reward_type == "dense":
         return -d.astype(jnp.float32)
-    raise ValueError(f"env.reward_type={cfg.reward_type!r} is not allowed; choose one of ('sparse', 'dense')")
+    fail("env.reward_type", cfg.reward_type, f"choose one of {REWARD_TYPES}")

@@ -12,7 +12,7 @@ import sys
 import time
 
 import pytest
-from conftest import ROOT, all_finite, restore_step, unfinished_checkpoints
+from conftest import ROOT, all_finite, restore_step, train_py, unfinished_checkpoints
 
 from agents.host.checkpoint import last_complete
 from agents.host.metrics import RunLogger, RunWriteError, read_metrics, tee
@@ -95,7 +95,7 @@ def _check_stopped(p, stderr, run_dir, path_pattern, reason):
     assert step == last_complete(ck_dir) and 2 <= step < N_CHUNKS, (step, os.listdir(ck_dir))
     state, meta = restore_step(run_dir, load_run_config(run_dir), step)
     assert meta["chunk"] == step and all_finite(state)
-    return m.group(1), step
+    return step
 
 
 def _finish(run_dir, log, resumed_at: int):
@@ -124,7 +124,7 @@ def test_a_full_disk_mid_run_stops_it_in_one_line_and_resume_auto_continues(tmp_
 
     p = _start(run_dir, tmp_path / "a.log")
     stderr = _fault_after(p, os.path.join(run_dir, "checkpoints"), 2, disk_full)
-    path, step = _check_stopped(p, stderr, run_dir, re.escape(metrics), "No space left on device")
+    step = _check_stopped(p, stderr, run_dir, re.escape(metrics), "No space left on device")
     os.replace(metrics + ".kept", metrics)  # the disk has room again
     _finish(run_dir, tmp_path / "b.log", step)
 
@@ -197,8 +197,7 @@ def test_a_run_directory_on_a_read_only_filesystem_is_one_line(tmp_path):
     fs = str(tmp_path / "fs")
     os.makedirs(fs)
     with _mounted(fs, "-t", "tmpfs", "-o", "size=1m,ro", "tmpfs"):
-        p = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *ARGS, f"hydra.run.dir={fs}/run"], cwd=ROOT,
-                           env={**os.environ, "JAX_PLATFORMS": "cpu"}, capture_output=True, text=True, timeout=120)
+        p = train_py(*ARGS, f"hydra.run.dir={fs}/run", timeout=120)
     assert p.returncode == 2 and p.stderr == f"error: {fs}/run: Read-only file system\n", p.stderr
 
 
@@ -222,7 +221,7 @@ def test_a_small_filesystem_that_fills_up_then_a_read_only_checkpoint_directory(
 
         p = _start(run_dir, tmp_path / "a.log")
         stderr = _fault_after(p, ck_dir, 2, fill)
-        path, first = _check_stopped(p, stderr, run_dir, re.escape(run_dir) + r"/\S+", "No space left on device")
+        first = _check_stopped(p, stderr, run_dir, re.escape(run_dir) + r"/\S+", "No space left on device")
         os.remove(filler)
 
         p = _start(run_dir, tmp_path / "b.log")
@@ -232,6 +231,6 @@ def test_a_small_filesystem_that_fills_up_then_a_read_only_checkpoint_directory(
                 _mount(ck_dir, "-o", "remount,bind,ro")
 
             stderr = _fault_after(p, ck_dir, first + 2, read_only)
-            _, second = _check_stopped(p, stderr, run_dir, re.escape(ck_dir) + r"/\d+", "Read-only file system")
+            second = _check_stopped(p, stderr, run_dir, re.escape(ck_dir) + r"/\d+", "Read-only file system")
         assert second >= first + 2
         _finish(run_dir, tmp_path / "c.log", second)

@@ -10,8 +10,8 @@ import sys
 import sysconfig
 
 import pytest
+from conftest import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COMMANDS = ("train", "evaluate", "export", "video", "plot", "table2", "benchmark", "fidelity")
 
 
@@ -22,9 +22,9 @@ def _mjx_push() -> str:
     return path
 
 
-def _run(cmd, cwd=ROOT, timeout=120, **env):
-    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, "JAX_PLATFORMS": "cpu", **env})
+def _run(cmd, timeout=120):
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, "JAX_PLATFORMS": "cpu"})
 
 
 def test_mjx_push_help_lists_each_command_in_one_line():

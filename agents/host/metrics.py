@@ -216,9 +216,10 @@ class RunLogger:
         if self._tensorboard:
             step = int(rec.get("env_steps", 0))
             try:
+                writer = self._writer()
                 for k, v in flat.items():
                     if isinstance(v, (int, float)) and v is not None and k != "env_steps":
-                        self._writer().add_scalar(k, v, step)
+                        writer.add_scalar(k, v, step)
                 self._writer().flush()
             except OSError as e:
                 raise RunWriteError(e.filename or os.path.join(self.run_dir, "tb"), os_reason(e)) from None

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import logging
-import os
 
 import jax
 import jax.numpy as jnp
@@ -16,8 +15,8 @@ FORMAT = "mjx-push-policy-onnx-v1"
 INPUT, OUTPUT = "obs", "action"
 
 
-def write_onnx(fn, obs_size: int, path: str, metadata: dict) -> None:
-    """Convert ``fn`` and write it to ``path`` (atomically) with ``metadata`` (str -> str) and ``format``."""
+def onnx_bytes(fn, obs_size: int, metadata: dict) -> bytes:
+    """``fn`` converted to a serialised ONNX model with ``metadata`` (str -> str) and ``format``."""
     import jax2onnx
 
     # a few of the plugins jax2onnx imports (dm_pix's) fail under JAX 0.10 with a traceback about nothing here
@@ -32,14 +31,7 @@ def write_onnx(fn, obs_size: int, path: str, metadata: dict) -> None:
     for k, v in {"format": FORMAT, **metadata}.items():
         entry = model.metadata_props.add()
         entry.key, entry.value = k, v
-    tmp = f"{path}.tmp{os.getpid()}"
-    try:
-        with open(tmp, "wb") as f:
-            f.write(model.SerializeToString())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    return model.SerializeToString()
 
 
 def read_onnx(path: str):

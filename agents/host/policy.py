@@ -95,13 +95,13 @@ def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: in
 
 def export_onnx_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
     """``export_policy``'s policy as an ONNX file (``pip install -e '.[onnx]'``)."""
-    from agents.host.onnx_policy import write_onnx
+    from agents.host.onnx_policy import onnx_bytes
 
     state = pick_seed(agent_state, seed_index)
     meta = {"spec": json.dumps(list(state.spec)), "agent": json.dumps(dataclasses.asdict(agent_cfg))}
     if env_cfg is not None:
         meta["env"] = json.dumps(dataclasses.asdict(env_cfg))
-    write_onnx(deterministic_policy(agent_cfg, state), state.spec.obs_size, path, meta)
+    write_atomically(path, onnx_bytes(deterministic_policy(agent_cfg, state), state.spec.obs_size, meta))
 
 
 def write_atomically(path: str, data: bytes) -> None:
@@ -191,9 +191,10 @@ def check_policy_env(loaded: LoadedPolicy, env_cfg, path: str, env) -> None:
                          f"{want.action_size}: it is a policy of another task")
 
 
-def resolve_policy(path: str, run_dir: str | None = None):
+def resolve_policy(path: str, run_dir: str | None = None, backend: str | None = None):
     """(EnvConfig, env, LoadedPolicy) for a policy file, on the run's env config if ``run_dir`` is given, else the
-    file's (FrankaPush's default where it has none); UsageError for a policy of another task."""
+    file's (FrankaPush's default where it has none), on physics engine ``backend`` if given; UsageError for a
+    policy of another task."""
     from mjx_push import EnvConfig, make_env
 
     loaded = read_policy(path)
@@ -201,6 +202,8 @@ def resolve_policy(path: str, run_dir: str | None = None):
         env_cfg = load_run_config(run_dir).env
     else:
         env_cfg = loaded.env_cfg if loaded.env_cfg is not None else EnvConfig(task="push")
+    if backend is not None:
+        env_cfg = dataclasses.replace(env_cfg, backend=backend)
     env = make_env(env_cfg)
     check_policy_env(loaded, env_cfg, path, env)
     return env_cfg, env, loaded

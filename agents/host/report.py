@@ -110,7 +110,8 @@ def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -
     tc = cfg.train
     rounded = "" if per_chunk == tc.eval_every else \
         f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"
-    engine = f" ({engine_name(cfg.env)})" if engine_name(cfg.env) else ""
+    engine = engine_name(cfg.env)
+    engine = f" ({engine})" if engine else ""
     return (f"[{cfg.agent.algo}] {cfg.env.task}{engine}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
             f"{per_chunk} env steps{rounded}; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}")
 

@@ -87,14 +87,10 @@ def main(argv=None):
         from agents.host.policy import resolve_policy
         from agents.host.report import engine_name
 
-        env_cfg, env, loaded = resolve_policy(a.policy, a.run_dir)
-        if a.backend is not None and a.backend != env_cfg.backend:
-            from mjx_push import make_env
-
-            env_cfg = dataclasses.replace(env_cfg, backend=a.backend)
-            env = make_env(env_cfg)
+        env_cfg, env, loaded = resolve_policy(a.policy, a.run_dir, a.backend)
         out = evaluate_policy(env, loaded.policy, a.episodes, a.seed)
-        engine = f", {engine_name(env_cfg)}" if engine_name(env_cfg) else ""
+        engine = engine_name(env_cfg)
+        engine = f", {engine}" if engine else ""
         print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}{engine}): success {out['success']:.3f}, mean final "
               f"distance {out['final_distance']:.4f} m over {a.episodes} episodes")
         return
