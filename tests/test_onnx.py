@@ -126,7 +126,8 @@ def test_a_truncated_or_foreign_file_is_one_clear_error(files, capsys):
     other = onnx.helper.make_model(onnx.helper.make_graph(
         [onnx.helper.make_node("Relu", ["x"], ["y"])], "g",
         [onnx.helper.make_tensor_value_info("x", onnx.TensorProto.FLOAT, [1])],
-        [onnx.helper.make_tensor_value_info("y", onnx.TensorProto.FLOAT, [1])]))
+        [onnx.helper.make_tensor_value_info("y", onnx.TensorProto.FLOAT, [1])]),
+        opset_imports=[onnx.helper.make_opsetid("", 17)], ir_version=8)  # any runtime since 1.14 loads these
     onnx.save(other, str(d / "other.onnx"))
     with pytest.raises(UsageError, match="is not an exported mjx-push ONNX policy"):
         read_policy(str(d / "other.onnx"))
