@@ -1,7 +1,8 @@
 """Env throughput: ``jit(vmap(env.step))`` in a ``lax.scan`` of ``--steps`` control steps (random actions, no
-auto-reset) on JAX's default device, per batch size, compile time apart.
+auto-reset) on JAX's default device, per batch size, compile time apart; ``--kernels`` adds the GPU kernels of one
+traced rollout per batch size (where the time goes).
 
-    mjx-push benchmark env --batch-sizes 1 16 64 --steps 50 [--dynamics fast] [--n-substeps 20]
+    mjx-push benchmark env --batch-sizes 1 16 64 --steps 50 [--dynamics fast] [--n-substeps 20] [--backend warp]
 """
 
 from __future__ import annotations
@@ -33,6 +34,10 @@ def _parse(argv=None):
     p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
     p.add_argument("--timestep", type=float, default=None, help="override EnvConfig.timestep")
     p.add_argument("--backend", choices=BACKENDS, default=None, help="override EnvConfig.backend")
+    p.add_argument("--warp-graph-mode", choices=("none", "jax", "warp"), default=None,
+                   help="the Warp engine's CUDA graph capture (MJX's GraphMode; default: MJX's choice for the device)")
+    p.add_argument("--kernels", type=int, default=0, metavar="N",
+                   help="trace one rollout per batch size and print its N longest GPU kernels")
     return p.parse_args(argv)
 
 
@@ -71,16 +76,24 @@ def main(argv=None) -> None:
     from mjx_push.push import PushEnv
 
     env = PushEnv(cfg)
+    if args.warp_graph_mode is not None:
+        if env.backend != "warp":
+            raise SystemExit("--warp-graph-mode needs --backend warp")
+        from mjx_push.warp_physics import WarpPhysics
+
+        env._engine = jax.jit(WarpPhysics(env.mj_model, env.n_substeps, graph_mode=args.warp_graph_mode))
     dev = jax.devices()[0]
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  XLA_FLAGS={mjx_push.xla_flags.configure()!r}")
     print(
         f"backend={env.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
         f"iterations={cfg.solver_iterations}  ls_iterations={cfg.ls_iterations}  steps={args.steps}"
+        + (f"  warp graph mode={args.warp_graph_mode}" if args.warp_graph_mode else "")
     )
     print()
-    print(f"| batch | compile (s) | control steps/s | physics steps/s | ms / control step |")
-    print(f"| --- | --- | --- | --- | --- |")
+    print("| batch | compile (s) | control steps/s | physics steps/s | ms / control step |")
+    print("| --- | --- | --- | --- | --- |")
+    traces = []
     for batch in args.batch_sizes:
         fn = make_rollout(env, batch, args.steps)
         key = jax.random.PRNGKey(0)
@@ -100,6 +113,26 @@ def main(argv=None) -> None:
             f"{1e3 * best / args.steps:.2f} |",
             flush=True,
         )
+        if args.kernels:
+            from mjx_push.gpu_trace import traced
+
+            traces.append((batch, traced(fn, jax.random.PRNGKey(99), top=args.kernels)[1]))
+    for batch, stats in traces:
+        print_kernels(batch, args.steps, stats)
+
+
+def print_kernels(batch: int, steps: int, stats) -> None:
+    """The kernel statistics of one traced rollout of ``steps`` control steps, per control step."""
+    if stats is None:
+        print(f"\nbatch {batch}: no GPU kernels in the trace")
+        return
+    print(f"\nbatch {batch}: {stats['kernels'] / steps:,.0f} GPU kernels per control step, "
+          f"{1e3 * stats['kernel_s'] / steps:.2f} ms of kernel time per control step, GPU busy "
+          f"{100 * stats['busy_fraction']:.0f} % of the traced call")
+    print("| kernel | ms per control step | share of kernel time |")
+    print("| --- | --- | --- |")
+    for name, ms in stats["top"]:
+        print(f"| `{name}` | {ms / steps:.3f} | {100 * ms * 1e-3 / stats['kernel_s']:.0f} % |")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from mjx_push.fields import Section, setting
 TASKS = ("push", "slide", "pick_and_place", "point")
 REWARD_TYPES = ("sparse", "dense")
 DYNAMICS = ("report", "fast")
-BACKENDS = ("auto", "mjx", "mujoco")
+BACKENDS = ("auto", "mjx", "warp", "mujoco")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,6 +29,7 @@ class EnvConfig(Section):
     n_substeps: Optional[int] = setting(None, "physics steps per control step; null = the dynamics' own", ge=1)
     solver_iterations: int = setting(4, "Newton solver iterations per physics step", ge=1)
     ls_iterations: int = setting(6, "line-search iterations per Newton iteration", ge=1)
-    backend: str = setting("auto", "physics engine of the Franka tasks: mjx (MJX, any device) | mujoco (MuJoCo C on "
-                           "host threads, CPU only) | auto (mujoco where JAX runs on the CPU, else mjx)",
-                           choices=BACKENDS)
+    backend: str = setting("auto", "physics engine of the Franka tasks: mjx (MJX's JAX implementation, any device) | "
+                           "warp (MJX's Warp implementation, NVIDIA GPU or CPU; needs warp-lang) | mujoco (MuJoCo C on "
+                           "host threads, CPU only) | auto (mujoco where JAX runs on the CPU, warp on a GPU where "
+                           "warp-lang imports, else mjx)", choices=BACKENDS)

@@ -27,10 +27,16 @@ SETTLE_TIME = 2.0  # s of MuJoCo C that settles the fast-dynamics arm onto its w
 
 
 def physics_backend(cfg: EnvConfig) -> str:
-    """The engine ``cfg.backend`` names: ``auto`` is mujoco (the faster) where JAX runs on the CPU, else mjx."""
+    """The engine ``cfg.backend`` names. ``auto``: mujoco where JAX runs on the CPU, warp on an NVIDIA GPU where
+    MJX's Warp implementation imports, else mjx (the fastest there is on each, docs/BENCHMARKS.md)."""
     if cfg.backend != "auto":
         return cfg.backend
-    return "mujoco" if jax.default_backend() == "cpu" else "mjx"
+    platform = jax.default_backend()
+    if platform == "cpu":
+        return "mujoco"
+    from mjx_push.warp_physics import available
+
+    return "warp" if platform == "gpu" and available() else "mjx"
 
 
 def quat_to_mat(q: jax.Array) -> jax.Array:
@@ -53,6 +59,11 @@ def mat_to_euler(mat: jax.Array) -> jax.Array:
     ey = -jnp.arctan2(-mat[0, 2], cy)
     ex = jnp.where(ok, -jnp.arctan2(mat[1, 2], mat[2, 2]), 0.0)
     return jnp.stack([ex, ey, ez])
+
+
+def _no_overflow(physics):
+    """An engine that always holds the step: ``physics(data)`` with overflow False."""
+    return lambda data: (physics(data), jnp.bool_(False))
 
 
 class FrankaEnv:
@@ -94,9 +105,13 @@ class FrankaEnv:
         if self.backend == "mujoco":
             from mjx_push.c_physics import CPhysics
 
-            self._physics = jax.jit(CPhysics(m, self.n_substeps))
+            self._engine = jax.jit(_no_overflow(CPhysics(m, self.n_substeps)))
+        elif self.backend == "warp":
+            from mjx_push.warp_physics import WarpPhysics
+
+            self._engine = jax.jit(WarpPhysics(m, self.n_substeps))
         else:
-            self._physics = jax.jit(self._mjx_physics)
+            self._engine = jax.jit(_no_overflow(self._mjx_physics))
 
     def load_model(self) -> mujoco.MjModel:
         return build_model(self.cfg, self.task, self.edit_spec)
@@ -130,7 +145,12 @@ class FrankaEnv:
 
     def physics(self, data):
         """One control period, ``n_substeps`` physics steps; one ``jax.jit`` per env, so programs share one trace."""
-        return self._physics(data)
+        return self._engine(data)[0]
+
+    def physics_overflow(self, data):
+        """(``physics(data)``, overflow): overflow is True where the engine could not hold the step's contacts or
+        constraints (the Warp engine's capacity; never for the others), so the step is not the model's physics."""
+        return self._engine(data)
 
     def _mjx_physics(self, data):
         return jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(self.model, d), data)
@@ -198,6 +218,7 @@ class FrankaEnv:
                 "distance": goal_distance(obs["achieved_goal"], goal).astype(jnp.float32),
                 "nonfinite": jnp.float32(0.0),
                 "nonfinite_action": jnp.float32(0.0),
+                "physics_overflow": jnp.float32(0.0),
             },
         )
 
@@ -225,9 +246,9 @@ class FrankaEnv:
         goal = state.obs["desired_goal"]
         target = self._target(state.obs["observation"][:3], action)
         data = state.data.replace(mocap_pos=state.data.mocap_pos.at[self._target_mocap].set(target))
-        data = self.physics(self.set_controls(data, state.data, action))
-        # a physics fault keeps the previous (finite) data and ends the episode
-        finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+        data, overflow = self.physics_overflow(self.set_controls(data, state.data, action))
+        # a physics fault (non-finite state, or an engine out of capacity) keeps the previous data and ends the episode
+        finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel)) & ~overflow
         data = jax.tree.map(lambda new, old: jnp.where(finite, new, old), data, state.data)
         obs = self._obs(data, goal)
         success = is_success(obs["achieved_goal"], goal, self.cfg)
@@ -246,5 +267,6 @@ class FrankaEnv:
                 "distance": goal_distance(obs["achieved_goal"], goal).astype(jnp.float32),
                 "nonfinite": (~finite).astype(jnp.float32),
                 "nonfinite_action": bad_action.astype(jnp.float32),
+                "physics_overflow": overflow.astype(jnp.float32),
             },
         )

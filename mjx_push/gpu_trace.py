@@ -11,7 +11,7 @@ import time
 import jax
 
 
-def kernel_stats(trace_dir: str, wall_s: float):
+def kernel_stats(trace_dir: str, wall_s: float, top: int = 8):
     """Kernel count, kernel time and busy fraction on the first GPU from a trace; None without GPU kernels."""
     from jax.profiler import ProfileData
 
@@ -40,10 +40,10 @@ def kernel_stats(trace_dir: str, wall_s: float):
         by_name[n] += d
     return {"kernels": len(events), "kernel_s": sum(e[2] for e in events) * 1e-9, "busy_s": busy * 1e-9,
             "busy_fraction": busy * 1e-9 / wall_s,
-            "top": [(n[:80], round(t * 1e-6, 3)) for n, t in by_name.most_common(8)]}
+            "top": [(n[:80], round(t * 1e-6, 3)) for n, t in by_name.most_common(top)]}
 
 
-def traced(f, *args):
+def traced(f, *args, top: int = 8):
     """Runs ``f(*args)`` once under the profiler: (its output, kernel_stats or None, the trace dir)."""
     d = tempfile.mkdtemp(prefix="mjx_push_trace_")
     with jax.profiler.trace(d):
@@ -51,4 +51,4 @@ def traced(f, *args):
         out = f(*args)
         jax.block_until_ready(out)
         wall = time.perf_counter() - t
-    return out, kernel_stats(d, wall), d
+    return out, kernel_stats(d, wall, top), d

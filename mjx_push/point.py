@@ -37,7 +37,8 @@ class PointReach:
             step=jnp.zeros((), jnp.int32),
             key=key,
             info={"is_success": is_success(pos, goal, self.cfg), "nonfinite": jnp.zeros((), bool)},
-            metrics={"distance": goal_distance(pos, goal), "nonfinite": zero, "nonfinite_action": zero},
+            metrics={"distance": goal_distance(pos, goal), "nonfinite": zero, "nonfinite_action": zero,
+                     "physics_overflow": zero},
         )
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
@@ -67,5 +68,6 @@ class PointReach:
                 "distance": goal_distance(pos, goal),
                 "nonfinite": nonfinite.astype(jnp.float32),
                 "nonfinite_action": bad_action.astype(jnp.float32),
+                "physics_overflow": jnp.zeros((), jnp.float32),
             },
         )

@@ -1,7 +1,9 @@
-"""Import ``mujoco.mjx`` without the lines it prints when the optional MuJoCo Warp backend is missing."""
+"""Import ``mujoco.mjx`` without the lines it prints when the optional MuJoCo Warp backend is missing, and keep
+Warp's start-up banner and per-module load lines (info-level logs) off stdout where it is installed."""
 
 import contextlib
 import io
+import sys
 
 
 def import_mjx_quietly() -> None:
@@ -12,3 +14,6 @@ def import_mjx_quietly() -> None:
     for line in out.getvalue().splitlines():
         if not line.startswith(("Failed to import warp:", "Failed to import mujoco_warp:")):
             print(line)
+    warp = sys.modules.get("warp")
+    if warp is not None and hasattr(warp, "LOG_WARNING"):
+        warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)

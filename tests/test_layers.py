@@ -59,7 +59,7 @@ def test_imports_only_go_down_the_layers():
     assert not up, up
     assert not [(m, d) for m, ds in deps.items() if m.startswith("mjx_push") for d in ds if d.startswith("agents")]
     tools = [(m, d) for m, ds in deps.items() if m.startswith("agents.tools.") for d in ds
-             if d.startswith("agents.tools.") and d != "agents.tools.gpu_trace"]
+             if d.startswith("agents.tools.")]
     assert not tools, tools  # a tool imports no sibling tool
 
 

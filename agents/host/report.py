@@ -103,7 +103,7 @@ def engine_name(env_cfg) -> str:
 
     if env_cfg.task == "point":
         return ""
-    return {"mujoco": "MuJoCo C physics", "mjx": "MJX physics"}[physics_backend(env_cfg)]
+    return {"mujoco": "MuJoCo C physics", "mjx": "MJX physics", "warp": "MJX-Warp physics"}[physics_backend(env_cfg)]
 
 
 def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -> str:

@@ -10,6 +10,7 @@ import time
 from typing import Any, Callable, Dict, Optional
 
 import jax
+import numpy as np
 
 from agents.config import Config, run_dict
 from agents.host.checkpoint import Checkpointer, last_complete
@@ -150,6 +151,15 @@ def _chunk(loop: _Loop, ts, i: int):
         raise FloatingPointError(f"non-finite training metrics or parameters {nonfinite(m)} {where} and this chunk is "
                                  f"not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
                                  f"{loop.ckpt.latest()}). {todo} from it with resume=<run dir>.")
+    overflows = int(np.sum(m.get("physics_overflows", 0)))
+    if overflows:
+        loop.log.write(rec)
+        loop.ckpt.wait()
+        raise RuntimeError(f"the physics engine ({cfg.env.backend}) could not hold the contacts or constraint rows of "
+                           f"{overflows} env steps {where}; those steps were not the model's physics, so this chunk "
+                           f"is not saved (last good checkpoint: chunk {loop.ckpt.latest()} in {loop.ckpt.dir}). "
+                           f"Train it with env.backend=mjx, and report the scene: mjx_push.warp_physics.capacity "
+                           f"is meant to hold every contact it can make.")
     mark_reached(loop.first, rec, cfg)
     loop.log.write(rec)
     if nonfinite(ev):

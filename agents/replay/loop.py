@@ -111,6 +111,7 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
             "successes": jnp.sum(done & nxt.info["is_success"]).astype(jnp.float32),
             "nonfinite": jnp.sum(nxt.info["nonfinite"]).astype(jnp.float32),
             "nonfinite_actions": jnp.sum(nxt.metrics["nonfinite_action"]).astype(jnp.float32),
+            "physics_overflows": jnp.sum(nxt.metrics["physics_overflow"]).astype(jnp.float32),
         }
         return ts.replace(env=nxt, buffer=buf, env_steps=ts.env_steps + cfg.num_envs), stats
 
@@ -135,7 +136,7 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         return ts, {**m, **stats}
 
     def chunk_metrics(ts: TrainState, m):
-        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions")}
+        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions", "physics_overflows")}
         means = {k: jnp.mean(v) for k, v in m.items() if k not in sums}
         return {
             **means,
@@ -143,6 +144,7 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
             "train_success": sums["successes"] / jnp.maximum(sums["episodes"], 1.0),
             "nonfinite_episodes": sums["nonfinite"],
             "nonfinite_actions": sums["nonfinite_actions"],
+            "physics_overflows": sums["physics_overflows"],
             **param_health(ts.agent),
             "env_steps": ts.env_steps,
             "grad_steps": ts.grad_steps,

@@ -17,7 +17,7 @@ from agents.replay.loop import make_train
 from mjx_push.fields import fail
 
 AXIS = "dp"
-SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "nonfinite_params", "env_steps", "buffer_size")
+SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "physics_overflows", "nonfinite_params", "env_steps", "buffer_size")
 
 
 def per_device(c: TrainConfig, n: int) -> TrainConfig:

@@ -23,7 +23,7 @@ from agents.host.compile_options import compiler_options  # noqa: E402
 from agents.host.program import build_program, seed_keys  # noqa: E402
 from agents.host.settings import compose_config  # noqa: E402
 from agents.replay.loop import chunk_steps, make_update, policy_input, updates_per_step  # noqa: E402
-from agents.tools.gpu_trace import traced  # noqa: E402
+from mjx_push.gpu_trace import traced  # noqa: E402
 
 def _time(f, *args, reps):
     out = f(*args)

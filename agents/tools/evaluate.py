@@ -13,6 +13,7 @@ import json
 import os
 
 from mjx_push import xla_flags
+from mjx_push.config import BACKENDS
 
 
 def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
@@ -76,7 +77,7 @@ def main(argv=None):
                    "instead of the checkpoint; with run_dir, evaluated on the run's env")
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the evaluation episodes")
-    p.add_argument("--backend", choices=("auto", "mjx", "mujoco"), default=None,
+    p.add_argument("--backend", choices=BACKENDS, default=None,
                    help="physics engine to evaluate a --policy on (default: the one its env config names)")
     a = p.parse_args(argv)
     if a.run_dir is None and a.policy is None:

@@ -29,7 +29,7 @@ from agents.host.settings import compose_config  # noqa: E402
 from agents.replay import buffer as rb  # noqa: E402
 from agents.replay.her import relabel_prob  # noqa: E402
 from agents.replay.loop import make_update  # noqa: E402
-from agents.tools.gpu_trace import traced  # noqa: E402
+from mjx_push.gpu_trace import traced  # noqa: E402
 
 # instructions that launch no work of their own
 _FREE = {"parameter", "get-tuple-element", "tuple", "constant", "bitcast", "after-all", "partition-id",
