@@ -89,6 +89,8 @@ class TrainConfig(fields.Section):
     n_sampled_goal: int = setting(4, "HER relabels per real transition, k (relabel probability k / (k + 1))", ge=0)
     stop_at_success: Optional[float] = setting(None, "end the run at this eval success; null: never", gt=0.0, le=1.0)
     stop_patience: int = setting(3, "evaluations in a row at or above stop_at_success that end it", ge=1)
+    stop_confirm_episodes: int = setting(200, "episodes of the evaluation that must confirm a stop_at_success stop "
+                                         "(run only where more than eval_episodes; 0: none)", ge=0)
     her_terminal: str = setting("relabeled", "terminal where a sample reaches its goal | its episode ended (SB3 2.2.1)",
                                 choices=HER_TERMINALS)
     num_devices: int = setting(1, "devices to train data-parallel over; 0 = all local devices", ge=0)

@@ -48,6 +48,28 @@ def test_stop_at_success_ends_a_learned_run(tmp_path):
     assert all(r["eval_success_mean"] >= 0.9 for r in recs[-2:])
     assert not (len(recs) > 2 and recs[-3]["eval_success_mean"] >= 0.9 and recs[-2]["eval_success_mean"] >= 0.9)
     assert os.path.isdir(tmp_path / "checkpoints" / str(summary["chunks"]))
+    # the stop was confirmed on train.stop_confirm_episodes (200) other episodes than the chunk's 64
+    confirmation = summary["stop_confirmation"]
+    assert confirmation["held"] and confirmation["episodes"] == 200 and confirmation["env_steps"] == recs[-1]["env_steps"]
+    assert np.mean(confirmation["success"]) >= 0.9
+
+
+def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monkeypatch, capsys):
+    """Evaluations at the threshold whose confirming evaluation falls short do not end the run."""
+    import agents.host.runner as runner
+
+    built = runner.build_program
+
+    def failing_confirm(cfg, env=None):
+        program = built(cfg, env)
+        return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.zeros(keys.shape[0])})
+
+    monkeypatch.setattr(runner, "build_program", failing_confirm)
+    summary = run(_point_cfg("sac", total_env_steps=8000, stop_at_success=0.01, stop_patience=1), str(tmp_path),
+                  stream=sys.stdout)
+    assert summary["complete"] and summary["stopped_by"] is None, summary
+    assert summary["stop_confirmation"]["held"] is False
+    assert "over 200 episodes per seed, below train.stop_at_success=0.01; training on" in capsys.readouterr().out
 
 
 def _tiny_trainer(algo="sac", **train):

@@ -21,6 +21,7 @@ from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train, p
 from mjx_push import make_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded with chunk and seed
+CONFIRM_FOLD = 7  # a stop's confirming evaluation: the chunk's evaluation keys folded with this
 
 
 class Program(NamedTuple):
@@ -34,6 +35,7 @@ class Program(NamedTuple):
     prefill: Callable  # jitted, donating: TrainState -> TrainState
     train_chunk: Callable  # jitted, donating: TrainState -> (TrainState, metrics (S,))
     evaluate: Callable  # jitted: (agent states, eval keys (S, 2)) -> metrics (S,)
+    confirm: Callable  # jitted: the same with train.stop_confirm_episodes episodes (compiled where a stop needs it)
     state_sharding: Any  # how init lays out every TrainState leaf on the devices
 
     def state_shapes(self):
@@ -48,6 +50,10 @@ class Program(NamedTuple):
         """The evaluation keys after chunk ``chunk`` (0-based), one per seed."""
         base = jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + EVAL_SEED_OFFSET), chunk)
         return jax.vmap(lambda s: jax.random.fold_in(base, s))(jnp.arange(self.cfg.train.num_seeds))
+
+    def confirm_keys(self, chunk: int) -> jax.Array:
+        """The keys of the evaluation that confirms a stop after chunk ``chunk``: other episodes than eval_keys'."""
+        return jax.vmap(lambda k: jax.random.fold_in(k, CONFIRM_FOLD))(self.eval_keys(chunk))
 
     def chunk_env_steps(self) -> int:
         return chunk_steps(local_train(self.cfg)) * self.cfg.train.num_envs
@@ -142,6 +148,7 @@ def build_program(cfg: Config, env=None) -> Program:
             prefill=jit("prefill", jax.vmap(trainer.prefill), donate_argnums=0),
             train_chunk=jit("train_chunk", jax.vmap(trainer.train_chunk), donate_argnums=0),
             evaluate=jit("evaluate", jax.vmap(trainer.evaluate)),
+            confirm=jit("evaluate", jax.vmap(trainer.confirm)),
             state_sharding=jax.sharding.SingleDeviceSharding(devices[0]))
     agent = make_agent(cfg.agent, axis_name=AXIS)
     pt = make_parallel_train(cfg.train, env, agent, devices)
@@ -156,4 +163,5 @@ def build_program(cfg: Config, env=None) -> Program:
         prefill=jit("prefill", pt.prefill, donate_argnums=0),
         train_chunk=jit("train_chunk", chunk, donate_argnums=0),
         evaluate=jit("evaluate", lambda a, k: combine_metrics(pt.evaluate(a, k))),
+        confirm=jit("evaluate", lambda a, k: combine_metrics(pt.confirm(a, k))),
         state_sharding=NamedSharding(pt.mesh, PartitionSpec(AXIS)))

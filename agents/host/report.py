@@ -76,6 +76,7 @@ def summary(cfg: Config, rec: Dict[str, Any], chunks: int, complete: bool, stopp
     return {
         "algo": cfg.agent.algo,
         "task": cfg.env.task,
+        "physics": engine_name(cfg.env) or None,  # the engine env.backend resolved to (none for the point env)
         "num_seeds": tc.num_seeds,
         "num_envs": tc.num_envs,
         "complete": complete,
@@ -94,7 +95,17 @@ def summary(cfg: Config, rec: Dict[str, Any], chunks: int, complete: bool, stopp
         "device": str(jax.devices()[0]),
         "device_kind": jax.devices()[0].device_kind,
         "jax": jax.__version__,
+        "mujoco": _version("mujoco"),
     }
+
+
+def _version(package: str):
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(package)
+    except PackageNotFoundError:
+        return None
 
 
 def engine_name(env_cfg) -> str:
@@ -120,7 +131,9 @@ def closing_lines(s: Dict[str, Any], cfg: Config, run_dir: str, ckpt_dir: str, n
     """What a run says at its end (``s``: its summary): why it stopped early, and its final success."""
     tc, stopped, lines = cfg.train, s["stopped_by"], []
     if stopped == "stop_at_success":
-        lines.append(f"learned: eval success >= {tc.stop_at_success:g} in {tc.stop_patience} evaluations in a row; "
+        confirmed = s.get("stop_confirmation")
+        also = f" and over {confirmed['episodes']} more episodes per seed" if confirmed else ""
+        lines.append(f"learned: eval success >= {tc.stop_at_success:g} in {tc.stop_patience} evaluations in a row{also}; "
                      f"stopped after chunk {s['chunks']} of {n_chunks} ({s['env_steps']} env steps per seed). Its "
                      f"checkpoint is in {ckpt_dir}; mjx-push train resume={run_dir} trains on.")
     elif stopped:

@@ -25,7 +25,8 @@ from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 @dataclasses.dataclass(frozen=True)
 class _Loop:
-    """What the chunk loop reads; to ``first`` (when success first reached each level) it adds."""
+    """What the chunk loop reads; to ``first`` (when success first reached each level) and ``confirmation`` (the
+    last stop check's evaluation) it adds."""
 
     program: Program
     compiled: Compiled
@@ -33,6 +34,7 @@ class _Loop:
     log: RunLogger
     first: Dict[str, Any]
     wall_s: Callable[[], float]  # the run's wall-clock so far, a resumed run's earlier time included
+    confirmation: Dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
@@ -90,6 +92,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
     stopped_by = (stop.name or ("stop_at_success" if learned else None)) if last < n else None
     out = summary(cfg, rec, last, last >= n, stopped_by, loop.first,
                   {"compile_s": compile_s, "train_s": train_s, "wall_s": loop.wall_s()})
+    out["stop_confirmation"] = loop.confirmation or None  # the last stop check (train.stop_confirm_episodes)
     write_file(os.path.join(run_dir, "summary.json"), json.dumps(out, indent=2))
     for line in closing_lines(out, cfg, run_dir, ckpt.dir, n):
         log.say(line)
@@ -113,6 +116,23 @@ def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
     return compiled, ts, meta
 
 
+def _confirmed(loop: _Loop, ts, i: int, rec: Dict[str, Any]) -> bool:
+    """Whether an evaluation of train.stop_confirm_episodes other episodes holds stop_at_success too (True where
+    the chunk's own evaluation has at least as many); the line it prints says what it found."""
+    tc = loop.program.cfg.train
+    if tc.stop_confirm_episodes <= tc.eval_episodes:
+        return True
+    ev = jax.device_get(loop.program.confirm(ts.agent, loop.program.confirm_keys(i)))
+    success = float(np.mean(ev["eval_success"]))
+    held = success >= tc.stop_at_success
+    loop.confirmation.update({"env_steps": rec["env_steps"], "episodes": tc.stop_confirm_episodes,
+                                       "success": np.asarray(ev["eval_success"]).tolist(), "held": held})
+    loop.log.say(f"stop check at {rec['env_steps']:,} env steps: success {success:.3f} over {tc.stop_confirm_episodes} "
+                 f"episodes per seed, {'at or above' if held else 'below'} train.stop_at_success="
+                 f"{tc.stop_at_success:g}; {'stopping' if held else 'training on'}")
+    return held
+
+
 def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopRequest):
     """Train chunks start..; (chunks done, last record, whether stop_at_success ended it, seconds training)."""
     tc, n, t_train = loop.program.cfg.train, loop.program.n_chunks(), time.time()
@@ -125,7 +145,7 @@ def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopReq
         loop.log.progress(rec, tc.total_env_steps, t_train, steps0)
         above = tc.stop_at_success is not None and rec["eval_success_mean"] >= tc.stop_at_success
         streak = streak + 1 if above else 0
-        learned = streak >= tc.stop_patience and last < n
+        learned = streak >= tc.stop_patience and last < n and _confirmed(loop, ts, i, rec)
         stopping = (stop_after is not None and last >= stop_after) or stop.signum is not None or learned
         if loop.ckpt.should_save(last, last == n or stopping):
             loop.ckpt.save(last, ts, {"chunk": last, "first": loop.first, "wall_s": rec["wall_s"]})

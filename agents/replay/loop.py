@@ -48,6 +48,7 @@ class Trainer(NamedTuple):
     prefill: Callable  # TrainState -> TrainState: random actions until learning_starts transitions
     train_chunk: Callable  # TrainState -> (TrainState, metrics): chunk_steps vector steps, each + its gradient steps
     evaluate: Callable  # (agent state, key) -> metrics: eval_episodes deterministic episodes
+    confirm: Callable  # (agent state, key) -> metrics: stop_confirm_episodes deterministic episodes
     update: Callable  # (agent state, buffer, key, relabel_prob) -> (agent state, metrics)
     venv: Any  # the VecEnv of train.num_envs slots
     spec: Spec  # the agent's input and action sizes
@@ -155,29 +156,36 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         ts, m = jax.lax.scan(train_step, ts, None, length=n_chunk)
         return ts, chunk_metrics(ts, m)
 
-    # Evaluation: eval_episodes episodes of the deterministic policy; finished episodes stay frozen.
-    def eval_start(key):
-        n = cfg.eval_episodes
-        start = jax.vmap(env.reset)(jax.random.split(key, n)), jnp.zeros((n,), bool), jnp.zeros((n,), bool)
-        return batched_like(start, key)
+    evaluate = make_evaluate(env, agent, cfg.eval_episodes)
+    confirm = make_evaluate(env, agent, max(cfg.stop_confirm_episodes, 1))
+    return Trainer(init, prefill, train_chunk, evaluate, confirm, update, venv, spec)
 
-    def eval_step(agent_state, ev, key):
+
+def make_evaluate(env, agent, episodes: int) -> Callable:
+    """``evaluate(agent state, key) -> metrics``: ``episodes`` episodes of the deterministic policy, each from its
+    own reset; an episode that ended stays frozen until the last step."""
+
+    def start(key):
+        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
+        return batched_like((state, jnp.zeros((episodes,), bool), jnp.zeros((episodes,), bool)), key)
+
+    def step(agent_state, ev, key):
         state, done, success = ev
         nxt = jax.vmap(env.step)(state, agent.act(agent_state, policy_input(state.obs), key, True))
         success = success | (~done & nxt.info["is_success"])
         return select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success
 
-    def eval_metrics(ev):
+    def metrics(ev):
         state, _, success = ev
         dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
         return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
 
     def evaluate(agent_state, key):
-        ev = jax.lax.scan(lambda ev, _: (eval_step(agent_state, ev, key), None), eval_start(key), None,
+        ev = jax.lax.scan(lambda ev, _: (step(agent_state, ev, key), None), start(key), None,
                           length=env.episode_length)[0]
-        return eval_metrics(ev)
+        return metrics(ev)
 
-    return Trainer(init, prefill, train_chunk, evaluate, update, venv, spec)
+    return evaluate
 
 
 def batched_like(tree, key: jax.Array):

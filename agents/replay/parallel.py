@@ -23,12 +23,13 @@ SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "physics_
 def per_device(c: TrainConfig, n: int) -> TrainConfig:
     """The train settings of one of ``n`` data-parallel devices (the same global gradient steps per vector step);
     ValueError naming a setting that does not split evenly."""
-    for key in ("num_envs", "batch_size", "eval_episodes"):
+    for key in ("num_envs", "batch_size", "eval_episodes", "stop_confirm_episodes"):
         if getattr(c, key) % n:
             fail(f"train.{key}", getattr(c, key), f"with {n} devices it must be divisible by {n}")
     return dataclasses.replace(
         c, num_envs=c.num_envs // n, batch_size=c.batch_size // n, buffer_size=c.buffer_size // n,
-        eval_episodes=c.eval_episodes // n, learning_starts=math.ceil(c.learning_starts / n),
+        eval_episodes=c.eval_episodes // n, stop_confirm_episodes=c.stop_confirm_episodes // n,
+        learning_starts=math.ceil(c.learning_starts / n),
         eval_every=max(1, c.eval_every // n), num_devices=1, updates_per_env_step=c.updates_per_env_step * n)
 
 
@@ -37,6 +38,7 @@ class ParallelTrainer(NamedTuple):
     prefill: Callable
     train_chunk: Callable  # state -> (state, metrics (D, S))
     evaluate: Callable  # (agent (D, S), keys (S, 2)) -> metrics (D, S)
+    confirm: Callable  # the same with stop_confirm_episodes episodes
     mesh: Mesh
     trainer: Any  # the per-device agents.replay.loop.Trainer (its venv and spec)
 
@@ -80,12 +82,15 @@ def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | N
     def train_chunk(ts):
         return sharded(jax.vmap(trainer.train_chunk))(ts)
 
-    def evaluate(agent_state, keys):
-        def one(a, k):
-            return trainer.evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
-        return sharded(jax.vmap(one), nargs=2)(agent_state, jnp.broadcast_to(keys, (n,) + keys.shape))
+    def on_devices(evaluate):
+        def run(agent_state, keys):
+            def one(a, k):
+                return evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
+            return sharded(jax.vmap(one), nargs=2)(agent_state, jnp.broadcast_to(keys, (n,) + keys.shape))
+        return run
 
-    return ParallelTrainer(init, prefill, train_chunk, evaluate, mesh, trainer)
+    return ParallelTrainer(init, prefill, train_chunk, on_devices(trainer.evaluate), on_devices(trainer.confirm),
+                           mesh, trainer)
 
 
 def combine_metrics(m: dict) -> dict:

@@ -1,8 +1,8 @@
 # @package _global_
 # Learn FrankaPush on a laptop CPU (report physics): 16 envs, batch 256, one gradient step per 4 env
-# steps, [256, 256] networks, and the run ends once evaluation success holds at 90 %.
-# On 2 idle cores (the env on MuJoCo C, env.backend=auto) it reaches 90 % after about 115k env steps
-# in about 5 minutes: docs/RESULTS.md.
+# steps, [256, 256] networks, and the run ends once evaluation success holds at 90 % (two 32-episode
+# evaluations in a row, then train.stop_confirm_episodes=200 other episodes). On 2 idle cores (the env
+# on MuJoCo C, env.backend=auto) that is after about 115k env steps, in about 4-5 minutes: docs/RESULTS.md.
 agent:
   hidden_sizes: [256, 256]
 train:
