@@ -115,6 +115,18 @@ def test_read_policy_gives_either_format_with_its_env_and_runs_under_jit(files):
     assert not np.allclose(in_jit, np.asarray(deterministic_policy(cfg, a)(obs)), atol=1e-3)
 
 
+def test_export_converts_a_msgpack_policy_file_to_onnx(files, tmp_path):
+    """``mjx-push export policy.msgpack`` writes the same policy, env config included, as an ONNX file."""
+    d = files["dir"]
+    out = tmp_path / "converted.onnx"
+    assert cli.run(export.main, [str(d / "tqc_s1.msgpack"), "--out", str(out)]) == 0
+    mp, onnx = read_policy(str(d / "tqc_s1.msgpack")), read_policy(str(out))
+    assert onnx.kind == "onnx" and onnx.spec == mp.spec and onnx.env_cfg == mp.env_cfg == PUSH
+    obs = _obs(Spec(21, 3), 16)
+    np.testing.assert_allclose(np.asarray(onnx.policy(obs)), np.asarray(mp.policy(obs)), atol=1e-5)
+    assert cli.run(export.main, [str(d / "tqc_s1.msgpack"), "--format", "msgpack"]) == 2  # nothing to convert
+
+
 def test_a_truncated_or_foreign_file_is_one_clear_error(files, capsys):
     d = files["dir"]
     with pytest.raises(UsageError, match="is not a readable ONNX file"):

@@ -130,16 +130,29 @@ def _read_msgpack(path: str) -> dict:
     return payload
 
 
-def _policy_from_payload(payload: dict):
-    """(jitted deterministic policy, spec) of a file's payload (the state's structure traced from ``agent.init``)."""
+def _state_from_payload(payload: dict):
+    """(AgentConfig, agent state holding the file's actor and normaliser) of a file's payload (the state's
+    structure traced from ``agent.init``; its other leaves are shapes only)."""
     cfg = AgentConfig(**json.loads(payload["config"]))
     spec = Spec(*json.loads(payload["spec"]))
     template = jax.eval_shape(lambda key: make_agent(cfg).init(key, spec), jax.random.PRNGKey(0))
-    state = template.replace(
+    return cfg, template.replace(
         actor_params=jax.tree.map(jnp.asarray, serialization.from_state_dict(template.actor_params, payload["actor_params"])),
         normalizer=jax.tree.map(jnp.asarray, serialization.from_state_dict(template.normalizer, payload["normalizer"])),
     )
-    return jax.jit(deterministic_policy(cfg, state)), spec
+
+
+def _policy_from_payload(payload: dict):
+    """(jitted deterministic policy, spec) of a file's payload."""
+    cfg, state = _state_from_payload(payload)
+    return jax.jit(deterministic_policy(cfg, state)), state.spec
+
+
+def policy_file_agent(path: str):
+    """(AgentConfig, agent state, EnvConfig or None) of a msgpack policy file, for ``export_onnx_policy``."""
+    payload = _read_msgpack(path)
+    cfg, state = _state_from_payload(payload)
+    return cfg, state, env_config_from_json(payload["env"]) if "env" in payload else None
 
 
 def load_policy(path: str):
