@@ -11,13 +11,21 @@ import sys
 # name: (module, its main(argv), one line of help); "benchmark" has its own table
 BENCHMARKS = {
     "env": ("mjx_push.benchmark", "env throughput: control and physics steps/s per batch size (--batch-sizes 1 16 64)"),
-    "train": ("agents.tools.benchmark", "a run's pieces: compile time, rollout, update, chunk and evaluation "
-                                        "throughput (train overrides: algo=sac train.num_envs=64)"),
-    "update": ("agents.tools.profile_update", "gradient steps/s and GPU kernels per step of the update loop "
-                                              "(--seeds 5 20 --unroll 1 4)"),
+    "train": (
+        "agents.tools.benchmark",
+        "a run's pieces: compile time, rollout, update, chunk and evaluation "
+        "throughput (train overrides: algo=sac train.num_envs=64)",
+    ),
+    "update": (
+        "agents.tools.profile_update",
+        "gradient steps/s and GPU kernels per step of the update loop (--seeds 5 20 --unroll 1 4)",
+    ),
 }
 COMMANDS = {
-    "train": ("agents.train", "train DDPG / SAC / TQC with HER; Hydra overrides, as python train.py (algo=sac env=point)"),
+    "train": (
+        "agents.train",
+        "train DDPG / SAC / TQC with HER; Hydra overrides, as python train.py (algo=sac env=point)",
+    ),
     "evaluate": ("agents.tools.evaluate", "success rate and final distance of a run's checkpoint or a policy file"),
     "export": ("agents.tools.export", "a run's policy as one file: msgpack (load_policy) or ONNX"),
     "video": ("agents.tools.video", "deterministic episodes of a run or a policy file rendered to MP4 / GIF"),
@@ -38,8 +46,10 @@ def _help(prog: str, table: dict) -> str:
     width = max(map(len, table)) + 2
     lines = [f"usage: {prog} <command> [<args>]", ""]
     if table is COMMANDS:
-        lines += [f"Goal-conditioned manipulation on MJX: DDPG, SAC and TQC with in-graph HER (mjx-push {__version__}).",
-                  ""]
+        lines += [
+            f"Goal-conditioned manipulation on MJX: DDPG, SAC and TQC with in-graph HER (mjx-push {__version__}).",
+            "",
+        ]
     lines += ["commands:"] + [f"  {name:<{width}}{entry[1]}" for name, entry in table.items()]
     return "\n".join(lines + ["", f"{prog} <command> --help: the command's own arguments."])
 
@@ -56,8 +66,11 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
     name, rest = argv[0], argv[1:]
     if name not in table:
         near = difflib.get_close_matches(name, table, n=1)
-        print(f"{prog}: {name!r} is not a command; {f'did you mean {near[0]}? ' if near else ''}choose one of "
-              f"{', '.join(table)} ({prog} --help)", file=sys.stderr)
+        print(
+            f"{prog}: {name!r} is not a command; {f'did you mean {near[0]}? ' if near else ''}choose one of "
+            f"{', '.join(table)} ({prog} --help)",
+            file=sys.stderr,
+        )
         return 2
     target = table[name][0]
     if isinstance(target, dict):

@@ -11,7 +11,9 @@ from typing import Any, List, Mapping, Optional, Tuple
 
 from mjx_push import fields
 from mjx_push.config import EnvConfig
-from mjx_push.fields import base_type as _base, declared as _declared, fail, message, value
+from mjx_push.fields import base_type as _base
+from mjx_push.fields import declared as _declared
+from mjx_push.fields import fail, message, value
 
 ALGOS = ("ddpg", "sac", "tqc")
 SAC_TQC = ("sac", "tqc")
@@ -68,10 +70,18 @@ class AgentConfig(fields.Section):
 
     def _relations(self):
         drop, n = self.top_quantiles_to_drop, self.n_quantiles
-        yield drop < n, message("agent.top_quantiles_to_drop", drop, f"it must be an integer in [0, n_quantiles - 1] "
-                                                                     f"= [0, {n - 1}]")
-        yield self.log_std_max > self.log_std_min, message("agent.log_std_max", self.log_std_max, f"it must be a finite "
-                                                           f"number > log_std_min={self.log_std_min}")
+        yield (
+            drop < n,
+            message(
+                "agent.top_quantiles_to_drop", drop, f"it must be an integer in [0, n_quantiles - 1] = [0, {n - 1}]"
+            ),
+        )
+        yield (
+            self.log_std_max > self.log_std_min,
+            message(
+                "agent.log_std_max", self.log_std_max, f"it must be a finite number > log_std_min={self.log_std_min}"
+            ),
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,24 +99,46 @@ class TrainConfig(fields.Section):
     n_sampled_goal: int = setting(4, "HER relabels per real transition, k (relabel probability k / (k + 1))", ge=0)
     stop_at_success: Optional[float] = setting(None, "end the run at this eval success; null: never", gt=0.0, le=1.0)
     stop_patience: int = setting(3, "evaluations in a row at or above stop_at_success that end it", ge=1)
-    stop_confirm_episodes: int = setting(200, "episodes of the evaluation that must confirm a stop_at_success stop "
-                                         "(run only where more than eval_episodes; 0: none)", ge=0)
-    her_terminal: str = setting("relabeled", "terminal where a sample reaches its goal | its episode ended (SB3 2.2.1)",
-                                choices=HER_TERMINALS)
+    stop_confirm_episodes: int = setting(
+        200,
+        "episodes of the evaluation that must confirm a stop_at_success stop "
+        "(run only where more than eval_episodes; 0: none)",
+        ge=0,
+    )
+    her_terminal: str = setting(
+        "relabeled", "terminal where a sample reaches its goal | its episode ended (SB3 2.2.1)", choices=HER_TERMINALS
+    )
     num_devices: int = setting(1, "devices to train data-parallel over; 0 = all local devices", ge=0)
     update_unroll: int = setting(1, "gradient steps per iteration of the compiled update loop (speed only)", ge=1)
-    matmul_precision: str = setting("default", "float32 matmuls (default: TF32 on GPUs)",
-                                    choices=("default", "bfloat16", "tensorfloat32", "float32"))
+    matmul_precision: str = setting(
+        "default",
+        "float32 matmuls (default: TF32 on GPUs)",
+        choices=("default", "bfloat16", "tensorfloat32", "float32"),
+    )
 
     def _relations(self):
         u, n = self.updates_per_env_step, self.num_envs
-        yield abs(u * n - round(u * n)) <= 1e-6 and round(u * n) >= 1, message(
-            "train.updates_per_env_step", u, f"updates_per_env_step * num_envs ({u * n:g}) must be a whole number >= 1 "
-                                            f"(gradient steps after each step of the {n} envs)")
-        yield self.eval_every >= n, message("train.eval_every", self.eval_every,
-                                            f"it must be >= train.num_envs ({n}): a chunk steps every env once or more")
-        yield self.buffer_size >= self.batch_size, message("train.buffer_size", self.buffer_size,
-                                                           f"it must be >= train.batch_size ({self.batch_size})")
+        yield (
+            abs(u * n - round(u * n)) <= 1e-6 and round(u * n) >= 1,
+            message(
+                "train.updates_per_env_step",
+                u,
+                f"updates_per_env_step * num_envs ({u * n:g}) must be a whole number >= 1 "
+                f"(gradient steps after each step of the {n} envs)",
+            ),
+        )
+        yield (
+            self.eval_every >= n,
+            message(
+                "train.eval_every",
+                self.eval_every,
+                f"it must be >= train.num_envs ({n}): a chunk steps every env once or more",
+            ),
+        )
+        yield (
+            self.buffer_size >= self.batch_size,
+            message("train.buffer_size", self.buffer_size, f"it must be >= train.batch_size ({self.batch_size})"),
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,6 +155,7 @@ _PER_SEED = "one value per seed (train.num_seeds of them); null = not swept"
 @dataclasses.dataclass(frozen=True)
 class SweepConfig(fields.Section):
     """Per-seed values of the hyperparameters read from the state: one program's vmapped seeds differ in them."""
+
     n_sampled_goal: Values = setting(None, f"HER relabels per real transition, 0 = no HER; {_PER_SEED}")
     actor_lr: Values = setting(None, f"Adam learning rate of the actor; {_PER_SEED}")
     critic_lr: Values = setting(None, f"Adam learning rate of the critic(s); {_PER_SEED}")
@@ -135,8 +168,9 @@ class SweepConfig(fields.Section):
 @dataclasses.dataclass(frozen=True)
 class WandbConfig(fields.Section):
     enabled: bool = setting(False, "log to Weights & Biases too (needs `pip install wandb`)")
-    mode: str = setting("offline", "offline: files under <run dir>/wandb, `wandb sync` later",
-                        choices=("offline", "online", "disabled"))
+    mode: str = setting(
+        "offline", "offline: files under <run dir>/wandb, `wandb sync` later", choices=("offline", "online", "disabled")
+    )
     project: str = setting("mjx-push", "W&B project name")
 
 
@@ -152,28 +186,47 @@ class Config(fields.Section):
     run_name: str = setting("", "a free-form label stored with the run")
     out_dir: str = setting("runs", "where run directories go (hydra.run.dir, agents/configs/config.yaml)", host=True)
     tensorboard: bool = setting(True, "write TensorBoard events under <run dir>/tb", host=True)
-    compile_cache: Optional[str] = setting("${oc.env:MJX_PUSH_COMPILE_CACHE,'~/.cache/mjx-push/jax'}",
-                                           "JAX's persistent compilation cache; null = off", host=True)
+    compile_cache: Optional[str] = setting(
+        "${oc.env:MJX_PUSH_COMPILE_CACHE,'~/.cache/mjx-push/jax'}",
+        "JAX's persistent compilation cache; null = off",
+        host=True,
+    )
     resume: Optional[str] = setting(None, "a run directory to continue, or auto: this job's own (train.py)", host=True)
 
     def _relations(self):
         t, algo = self.train, self.agent.algo
         need = 2 * t.num_envs * self.env.episode_length
-        yield t.buffer_size >= need, message("train.buffer_size", t.buffer_size, f"it must hold >= 2 episodes per env "
-                                             f"slot: >= 2 * num_envs * episode_length = {need}")
+        yield (
+            t.buffer_size >= need,
+            message(
+                "train.buffer_size",
+                t.buffer_size,
+                f"it must hold >= 2 episodes per env slot: >= 2 * num_envs * episode_length = {need}",
+            ),
+        )
         for name, section in (("agent", self.agent), ("sweep", self.sweep)):
             for f in dataclasses.fields(section):
                 readers = f.metadata["algos"] or ALGOS
-                yield (algo in readers or getattr(section, f.name) == f.default,
-                       f"{name}.{f.name} is read only by algo={'|'.join(readers)}, not by algo={algo}")
+                yield (
+                    algo in readers or getattr(section, f.name) == f.default,
+                    f"{name}.{f.name} is read only by algo={'|'.join(readers)}, not by algo={algo}",
+                )
         for name, values in swept(self.sweep):
-            yield len(values) == t.num_seeds, message(f"sweep.{name}", values, f"it must have one value per seed: "
-                                                      f"{t.num_seeds} (train.num_seeds), not {len(values)}")
+            yield (
+                len(values) == t.num_seeds,
+                message(
+                    f"sweep.{name}",
+                    values,
+                    f"it must have one value per seed: {t.num_seeds} (train.num_seeds), not {len(values)}",
+                ),
+            )
             hints, fields = _declared(TrainConfig if name == "n_sampled_goal" else AgentConfig)
             for i, v in enumerate(values):
                 value(f"sweep.{name}[{i}]", _base(hints[name]), fields[name].metadata, v)
-            yield name != "n_sampled_goal" or t.her_strategy != "none", message(
-                f"sweep.{name}", values, "train.her_strategy is 'none', so no seed relabels: use future")
+            yield (
+                name != "n_sampled_goal" or t.her_strategy != "none",
+                message(f"sweep.{name}", values, "train.her_strategy is 'none', so no seed relabels: use future"),
+            )
 
 
 SECTIONS = {f.name: f.default_factory for f in dataclasses.fields(Config) if isinstance(f.default_factory, type)}

@@ -47,8 +47,11 @@ def _main(cfg) -> None:
     try:
         if resuming and is_complete(run_dir):
             with tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
-                print(f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)",
-                      file=stream, flush=True)
+                print(
+                    f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)",
+                    file=stream,
+                    flush=True,
+                )
             return
         with run_lock.held(run_dir), tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
             _train(run_cfg, run_dir, resuming, stream)
@@ -71,9 +74,12 @@ def _train(run_cfg, run_dir: str, resuming: bool, stream) -> None:
     try:
         summary = run(run_cfg, run_dir, resume=resuming, stream=stream)
     except KeyboardInterrupt:  # Ctrl-C before the first chunk (compile, prefill): nothing to save yet
-        print(f"interrupted before the first chunk; nothing was trained. Start again with the same command"
-              f"{f' (resume={run_dir} continues from its last checkpoint)' if resuming else ''}.",
-              file=sys.stderr, flush=True)
+        print(
+            f"interrupted before the first chunk; nothing was trained. Start again with the same command"
+            f"{f' (resume={run_dir} continues from its last checkpoint)' if resuming else ''}.",
+            file=sys.stderr,
+            flush=True,
+        )
         stream.flush()
         os._exit(130)  # without the interpreter's teardown, which XLA's compile threads can crash
     if summary["stopped_by"] in ("SIGTERM", "SIGINT"):

@@ -6,8 +6,8 @@ from mjx_push import xla_flags as _xla_flags
 
 _xla_flags.configure_on_import()  # before anything below imports JAX (the CPU flag, see xla_flags)
 
-from mjx_push.config import EnvConfig  # noqa: E402  (no JAX: a config error is told before JAX loads)
 from mjx_push import registration as _registration  # noqa: E402  (Gymnasium ids; no JAX either)
+from mjx_push.config import EnvConfig  # noqa: E402  (no JAX: a config error is told before JAX loads)
 
 _registration.register_envs()
 

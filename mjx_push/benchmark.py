@@ -34,10 +34,19 @@ def _parse(argv=None):
     p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
     p.add_argument("--timestep", type=float, default=None, help="override EnvConfig.timestep")
     p.add_argument("--backend", choices=BACKENDS, default=None, help="override EnvConfig.backend")
-    p.add_argument("--warp-graph-mode", choices=("none", "jax", "warp"), default=None,
-                   help="the Warp engine's CUDA graph capture (MJX's GraphMode; default: MJX's choice for the device)")
-    p.add_argument("--kernels", type=int, default=0, metavar="N",
-                   help="trace one rollout per batch size and print its N longest GPU kernels")
+    p.add_argument(
+        "--warp-graph-mode",
+        choices=("none", "jax", "warp"),
+        default=None,
+        help="the Warp engine's CUDA graph capture (MJX's GraphMode; default: MJX's choice for the device)",
+    )
+    p.add_argument(
+        "--kernels",
+        type=int,
+        default=0,
+        metavar="N",
+        help="trace one rollout per batch size and print its N longest GPU kernels",
+    )
     return p.parse_args(argv)
 
 
@@ -84,9 +93,13 @@ def main(argv=None) -> None:
         env._engine = jax.jit(WarpPhysics(env.mj_model, env.n_substeps, graph_mode=args.warp_graph_mode))
     dev = jax.devices()[0]
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
-    print(f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  XLA_FLAGS={mjx_push.xla_flags.configure()!r}")
     print(
-        f"backend={env.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  control period={env.dt} s  "
+        f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  "
+        f"XLA_FLAGS={mjx_push.xla_flags.configure()!r}"
+    )
+    print(
+        f"backend={env.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  "
+        f"control period={env.dt} s  "
         f"iterations={cfg.solver_iterations}  ls_iterations={cfg.ls_iterations}  steps={args.steps}"
         + (f"  warp graph mode={args.warp_graph_mode}" if args.warp_graph_mode else "")
     )
@@ -126,9 +139,11 @@ def print_kernels(batch: int, steps: int, stats) -> None:
     if stats is None:
         print(f"\nbatch {batch}: no GPU kernels in the trace")
         return
-    print(f"\nbatch {batch}: {stats['kernels'] / steps:,.0f} GPU kernels per control step, "
-          f"{1e3 * stats['kernel_s'] / steps:.2f} ms of kernel time per control step, GPU busy "
-          f"{100 * stats['busy_fraction']:.0f} % of the traced call")
+    print(
+        f"\nbatch {batch}: {stats['kernels'] / steps:,.0f} GPU kernels per control step, "
+        f"{1e3 * stats['kernel_s'] / steps:.2f} ms of kernel time per control step, GPU busy "
+        f"{100 * stats['busy_fraction']:.0f} % of the traced call"
+    )
     print("| kernel | ms per control step | share of kernel time |")
     print("| --- | --- | --- |")
     for name, ms in stats["top"]:

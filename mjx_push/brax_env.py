@@ -17,8 +17,12 @@ import mjx_push  # noqa: E402
 from mjx_push.registration import env_config  # noqa: E402
 
 # Brax registry name -> EnvConfig.task
-BRAX_NAMES = {"mjx_push_franka_push": "push", "mjx_push_franka_slide": "slide",
-              "mjx_push_franka_pick_and_place": "pick_and_place", "mjx_push_point": "point"}
+BRAX_NAMES = {
+    "mjx_push_franka_push": "push",
+    "mjx_push_franka_slide": "slide",
+    "mjx_push_franka_pick_and_place": "pick_and_place",
+    "mjx_push_point": "point",
+}
 
 
 def _device_put_replicated(x, devices):
@@ -56,8 +60,11 @@ class BraxPushEnv(Env):
             reward=s.reward,
             done=s.terminated.astype(jnp.float32),
             metrics=dict(s.metrics),
-            info={**{k: v.astype(jnp.float32) for k, v in s.info.items()},
-                  "achieved_goal": s.obs["achieved_goal"], "desired_goal": s.obs["desired_goal"]},
+            info={
+                **{k: v.astype(jnp.float32) for k, v in s.info.items()},
+                "achieved_goal": s.obs["achieved_goal"],
+                "desired_goal": s.obs["desired_goal"],
+            },
         )
 
     def reset(self, rng: jax.Array) -> State:
@@ -67,8 +74,14 @@ class BraxPushEnv(Env):
         s = self.task_env.step(state.pipeline_state, action)
         out = self._wrap(s)
         # keep the keys Brax's wrappers added (steps, truncation, first_obs, ...)
-        return state.replace(pipeline_state=s, obs=out.obs, reward=out.reward, done=out.done,
-                             metrics={**state.metrics, **out.metrics}, info={**state.info, **out.info})
+        return state.replace(
+            pipeline_state=s,
+            obs=out.obs,
+            reward=out.reward,
+            done=out.done,
+            metrics={**state.metrics, **out.metrics},
+            info={**state.info, **out.info},
+        )
 
     @property
     def observation_size(self) -> int:

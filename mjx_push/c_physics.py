@@ -85,5 +85,7 @@ class CPhysics:
         specs = {k: jax.ShapeDtypeStruct(getattr(data, k).shape, getattr(data, k).dtype) for k in names}
         # "time" is a scalar per env: a trailing axis puts the batch dims of every input in front
         ins = [jnp.reshape(data.time, (1,)) if k == "time" else getattr(data, k) for k in STATE_IN]
-        outs = jax.pure_callback(partial(self._host_step, specs), tuple(specs.values()), *ins, vmap_method="broadcast_all")
+        outs = jax.pure_callback(
+            partial(self._host_step, specs), tuple(specs.values()), *ins, vmap_method="broadcast_all"
+        )
         return data.replace(**dict(zip(names, outs)))

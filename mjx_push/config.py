@@ -15,21 +15,33 @@ BACKENDS = ("auto", "mjx", "warp", "mujoco")
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig(Section):
-    task: str = setting("push", "push (FrankaPush) | slide (FrankaSlide) | pick_and_place (FrankaPickAndPlace) | "
-                        "point (2-D point reach, for tests)", choices=TASKS)
+    task: str = setting(
+        "push",
+        "push (FrankaPush) | slide (FrankaSlide) | pick_and_place (FrankaPickAndPlace) | "
+        "point (2-D point reach, for tests)",
+        choices=TASKS,
+    )
     reward_type: str = setting("sparse", "sparse (0 / -1) | dense (-distance)", choices=REWARD_TYPES)
     distance_threshold: float = setting(0.05, "success radius, m", gt=0)
     episode_length: int = setting(50, "control steps per episode", ge=1)
     terminate_on_success: bool = setting(True, "end the episode when the goal is reached")
     action_scale: float = setting(0.05, "m of mocap displacement per unit action", gt=0)
-    dynamics: Optional[str] = setting(None, "report (servo-held arm, 40 x 0.008 s per control step; push's) | fast "
-                                      "(gravity-compensated arm, 4 x 0.01 s; slide's, pick_and_place's); null = the "
-                                      "task's own (docs/ENV.md)", choices=DYNAMICS)
+    dynamics: Optional[str] = setting(
+        None,
+        "report (servo-held arm, 40 x 0.008 s per control step; push's) | fast "
+        "(gravity-compensated arm, 4 x 0.01 s; slide's, pick_and_place's); null = the "
+        "task's own (docs/ENV.md)",
+        choices=DYNAMICS,
+    )
     timestep: Optional[float] = setting(None, "physics step, s; null = the dynamics' own", gt=0, le=0.02)
     n_substeps: Optional[int] = setting(None, "physics steps per control step; null = the dynamics' own", ge=1)
     solver_iterations: int = setting(4, "Newton solver iterations per physics step", ge=1)
     ls_iterations: int = setting(6, "line-search iterations per Newton iteration", ge=1)
-    backend: str = setting("auto", "physics engine of the Franka tasks: mjx (MJX's JAX implementation, any device) | "
-                           "warp (MJX's Warp implementation, NVIDIA GPU or CPU; needs warp-lang) | mujoco (MuJoCo C on "
-                           "host threads, CPU only) | auto (mujoco where JAX runs on the CPU, warp on a GPU where "
-                           "warp-lang imports, else mjx)", choices=BACKENDS)
+    backend: str = setting(
+        "auto",
+        "physics engine of the Franka tasks: mjx (MJX's JAX implementation, any device) | "
+        "warp (MJX's Warp implementation, NVIDIA GPU or CPU; needs warp-lang) | mujoco (MuJoCo C on "
+        "host threads, CPU only) | auto (mujoco where JAX runs on the CPU, warp on a GPU where "
+        "warp-lang imports, else mjx)",
+        choices=BACKENDS,
+    )

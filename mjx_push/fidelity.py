@@ -82,11 +82,17 @@ def transition_metrics(ref: dict, ours: dict) -> dict:
     ratio = (od / np.maximum(rd, 1e-9))[contact]
     ee = np.linalg.norm(ours["ee"] - ref["next_ee_pos"], axis=1)[free] * 1e3
     return {
-        "transitions": int(len(rd)), "contact_steps": int(contact.sum()), "free_moves": int(free.sum()),
-        "cube_disp_err_mm_p50": float(np.median(disp)), "cube_disp_err_mm_p90": float(np.percentile(disp, 90)),
-        "cube_ori_err_deg_p50": float(np.median(ori)), "cube_ori_err_deg_p90": float(np.percentile(ori, 90)),
-        "disp_ratio_p50": float(np.median(ratio)), "missed_push_share": float(np.mean(ratio < MISSED_RATIO)),
-        "free_ee_err_mm_p50": float(np.median(ee)), "free_ee_err_mm_p90": float(np.percentile(ee, 90)),
+        "transitions": int(len(rd)),
+        "contact_steps": int(contact.sum()),
+        "free_moves": int(free.sum()),
+        "cube_disp_err_mm_p50": float(np.median(disp)),
+        "cube_disp_err_mm_p90": float(np.percentile(disp, 90)),
+        "cube_ori_err_deg_p50": float(np.median(ori)),
+        "cube_ori_err_deg_p90": float(np.percentile(ori, 90)),
+        "disp_ratio_p50": float(np.median(ratio)),
+        "missed_push_share": float(np.mean(ratio < MISSED_RATIO)),
+        "free_ee_err_mm_p50": float(np.median(ee)),
+        "free_ee_err_mm_p90": float(np.percentile(ee, 90)),
         "cube_speed_end_contact_mean": float(ours["cube_speed"][contact].mean()),
     }
 
@@ -135,19 +141,27 @@ def episodes(env, policy, n: int, key) -> dict:
     success = np.any(r["success"] & live, axis=0)
     tilt = np.where(live, tilt_deg(r["quat"]), 0.0).max(0)
     return {
-        "success": success, "length": length, "max_tilt_deg": tilt,
+        "success": success,
+        "length": length,
+        "max_tilt_deg": tilt,
         "free_ee_err": r["ee_err"][live & r["free"]],
-        "cube_speed": r["cube_speed"][live], "cube_angspeed": r["cube_angspeed"][live], "ee_speed": r["ee_speed"][live],
+        "cube_speed": r["cube_speed"][live],
+        "cube_angspeed": r["cube_angspeed"][live],
+        "ee_speed": r["ee_speed"][live],
     }
 
 
 def episode_figures(ep: dict) -> dict:
     t, e = ep["max_tilt_deg"], ep["free_ee_err"] * 1e3
     return {
-        "episodes": int(len(t)), "success": float(ep["success"].mean()), "mean_length": float(ep["length"].mean()),
-        "max_tilt_deg_p50": float(np.median(t)), "max_tilt_deg_p90": float(np.percentile(t, 90)),
+        "episodes": int(len(t)),
+        "success": float(ep["success"].mean()),
+        "mean_length": float(ep["length"].mean()),
+        "max_tilt_deg_p50": float(np.median(t)),
+        "max_tilt_deg_p90": float(np.percentile(t, 90)),
         "max_tilt_deg_max": float(t.max()),
-        "frac_tilt_gt_10": float(np.mean(t > 10)), "frac_tilt_gt_30": float(np.mean(t > 30)),
+        "frac_tilt_gt_10": float(np.mean(t > 10)),
+        "frac_tilt_gt_30": float(np.mean(t > 30)),
         "frac_tilt_gt_57": float(np.mean(t > TILT_LIMIT)),
         "free_ee_err_mm_p50": float(np.median(e)) if len(e) else float("nan"),
         "free_ee_err_mm_p90": float(np.percentile(e, 90)) if len(e) else float("nan"),
@@ -164,10 +178,17 @@ def reference_episode_figures() -> dict:
     for name, r in runs.items():
         t, e = r["max_tilt_deg"], r["free_track_err_mm"]
         out[name] = {
-            "episodes": r["episodes"], "success": r["success"], "mean_length": r["mean_length"],
-            "max_tilt_deg_p50": t["p50"], "max_tilt_deg_p90": t["p90"], "max_tilt_deg_max": t["max"],
-            "frac_tilt_gt_10": t["frac_gt_10deg"], "frac_tilt_gt_30": t["frac_gt_30deg"], "frac_tilt_gt_57": t["frac_gt_57deg"],
-            "free_ee_err_mm_p50": e["p50"], "free_ee_err_mm_p90": e["p90"],
+            "episodes": r["episodes"],
+            "success": r["success"],
+            "mean_length": r["mean_length"],
+            "max_tilt_deg_p50": t["p50"],
+            "max_tilt_deg_p90": t["p90"],
+            "max_tilt_deg_max": t["max"],
+            "frac_tilt_gt_10": t["frac_gt_10deg"],
+            "frac_tilt_gt_30": t["frac_gt_30deg"],
+            "frac_tilt_gt_57": t["frac_gt_57deg"],
+            "free_ee_err_mm_p50": e["p50"],
+            "free_ee_err_mm_p90": e["p90"],
             "cube_speed_end_mean": r["cube_speed_end_mps"]["mean"],
             "cube_angspeed_end_mean": r["cube_angspeed_end_radps"]["mean"],
             "ee_speed_end_mean": r["ee_speed_end_mps"]["mean"],
@@ -199,8 +220,17 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
     env = make_env(cfg)
     t0 = time.time()
     ref = load_transitions(every)
-    result = {"env": {"task": cfg.task, "dynamics": env.dynamics.name, "backend": env.backend, "timestep": env.timestep,
-                      "n_substeps": env.n_substeps, "solver_iterations": cfg.solver_iterations, "ls_iterations": cfg.ls_iterations}}
+    result = {
+        "env": {
+            "task": cfg.task,
+            "dynamics": env.dynamics.name,
+            "backend": env.backend,
+            "timestep": env.timestep,
+            "n_substeps": env.n_substeps,
+            "solver_iterations": cfg.solver_iterations,
+            "ls_iterations": cfg.ls_iterations,
+        }
+    }
     result["transitions"] = transition_metrics(ref, replay(env, ref))
     keys = jax.random.split(jax.random.PRNGKey(seed), 3)
     result["episodes"] = {
@@ -213,9 +243,13 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
 
 TARGETS = {  # (key, bound, "<=" | ">=" | "in")
     "transitions": [
-        ("cube_disp_err_mm_p50", 3.0, "<="), ("cube_disp_err_mm_p90", 12.0, "<="),
-        ("cube_ori_err_deg_p50", 3.0, "<="), ("cube_ori_err_deg_p90", 10.0, "<="),
-        ("disp_ratio_p50", (0.9, 1.1), "in"), ("missed_push_share", 0.03, "<="), ("free_ee_err_mm_p50", 2.0, "<="),
+        ("cube_disp_err_mm_p50", 3.0, "<="),
+        ("cube_disp_err_mm_p90", 12.0, "<="),
+        ("cube_ori_err_deg_p50", 3.0, "<="),
+        ("cube_ori_err_deg_p90", 10.0, "<="),
+        ("disp_ratio_p50", (0.9, 1.1), "in"),
+        ("missed_push_share", 0.03, "<="),
+        ("free_ee_err_mm_p50", 2.0, "<="),
     ],
     "scripted_3cm": [("success", 0.97, ">="), ("frac_tilt_gt_57", 0.03, "<="), ("cube_speed_end_mean", 0.02, "<=")],
     "scripted_5cm": [("success", 0.97, ">="), ("frac_tilt_gt_57", 0.08, "<="), ("cube_speed_end_mean", 0.02, "<=")],
@@ -237,8 +271,11 @@ def report(result: dict) -> str:
         lines.append(f"| {key} | {tr[key]:.3g} {'ok' if meets(tr[key], bound, op) else 'MISSED'} | {b} |")
     lines.append(f"| contact / free steps | {tr['contact_steps']} / {tr['free_moves']} | |")
     ref = reference_episode_figures()
-    lines += ["", "| episodes | " + " | ".join(f"{n} ours / report env" for n in result["episodes"]) + " |",
-              "| --- |" + " --- |" * len(result["episodes"])]
+    lines += [
+        "",
+        "| episodes | " + " | ".join(f"{n} ours / report env" for n in result["episodes"]) + " |",
+        "| --- |" + " --- |" * len(result["episodes"]),
+    ]
     for key in next(iter(result["episodes"].values())):
         cells = [f"{result['episodes'][n][key]:.3g} / {ref[n][key]:.3g}" for n in result["episodes"]]
         lines.append(f"| {key} | " + " | ".join(cells) + " |")
@@ -246,7 +283,9 @@ def report(result: dict) -> str:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--every", type=int, default=1, help="replay every N-th reference transition")
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)

@@ -56,15 +56,27 @@ def _allowed(t, m: Mapping) -> str:
     n = lambda x: f"{x:g}" if isinstance(x, float) else str(x)  # noqa: E731
     ge, gt, le = m.get("ge"), m.get("gt"), m.get("le")
     lo = f"[{n(ge)}" if ge is not None else f"({n(gt)}" if gt is not None else None
-    within = f" in {lo}, {n(le)}]" if lo and le is not None else f" >= {n(ge)}" if ge is not None else \
-        f" > {n(gt)}" if gt is not None else ""
+    within = (
+        f" in {lo}, {n(le)}]"
+        if lo and le is not None
+        else f" >= {n(ge)}"
+        if ge is not None
+        else f" > {n(gt)}"
+        if gt is not None
+        else ""
+    )
     return f"it must be {word}{within}{null}"
 
 
 def _ok(v, m: Mapping) -> bool:
     ge, gt, le, choices = m.get("ge"), m.get("gt"), m.get("le"), m.get("choices")
-    return (v is not _BAD and (not choices or v in choices) and (ge is None or v >= ge) and (gt is None or v > gt)
-            and (le is None or v <= le))
+    return (
+        v is not _BAD
+        and (not choices or v in choices)
+        and (ge is None or v >= ge)
+        and (gt is None or v > gt)
+        and (le is None or v <= le)
+    )
 
 
 def value(key: str, t, m: Mapping, v):
@@ -73,8 +85,11 @@ def value(key: str, t, m: Mapping, v):
     if v is None and base is not t:
         return None
     many = typing.get_origin(base) is tuple
-    out = (tuple(_cast(typing.get_args(base)[0], x) for x in v) if isinstance(v, (list, tuple)) else ()) if many \
+    out = (
+        (tuple(_cast(typing.get_args(base)[0], x) for x in v) if isinstance(v, (list, tuple)) else ())
+        if many
         else (_cast(base, v),)
+    )
     if not out or not all(_ok(x, m) for x in out):
         fail(key, v, _allowed(t, m))
     return out if many else out[0]

@@ -189,7 +189,9 @@ class FrankaEnv:
     def reset(self, key: jax.Array) -> EnvState:
         """New episode: object and goal sampled into the neutral data (no physics step)."""
         key, k_obj, k_goal = jax.random.split(key, 3)
-        obj = jnp.concatenate([jax.random.uniform(k_obj, (2,), minval=XY_LOW, maxval=XY_HIGH), jnp.array([self.task.object_z])])
+        obj = jnp.concatenate(
+            [jax.random.uniform(k_obj, (2,), minval=XY_LOW, maxval=XY_HIGH), jnp.array([self.task.object_z])]
+        )
         goal = self.sample_goal(k_goal)
         d0, a = self._data0, self._obj_qadr
         unit_quat, eye = jnp.array([1.0, 0.0, 0.0, 0.0]), jnp.eye(3)

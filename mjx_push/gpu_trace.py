@@ -38,9 +38,13 @@ def kernel_stats(trace_dir: str, wall_s: float, top: int = 8):
     by_name = collections.Counter()
     for n, _, d in events:
         by_name[n] += d
-    return {"kernels": len(events), "kernel_s": sum(e[2] for e in events) * 1e-9, "busy_s": busy * 1e-9,
-            "busy_fraction": busy * 1e-9 / wall_s,
-            "top": [(n[:80], round(t * 1e-6, 3)) for n, t in by_name.most_common(top)]}
+    return {
+        "kernels": len(events),
+        "kernel_s": sum(e[2] for e in events) * 1e-9,
+        "busy_s": busy * 1e-9,
+        "busy_fraction": busy * 1e-9 / wall_s,
+        "top": [(n[:80], round(t * 1e-6, 3)) for n, t in by_name.most_common(top)],
+    }
 
 
 def traced(f, *args, top: int = 8):

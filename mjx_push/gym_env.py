@@ -157,14 +157,17 @@ def _check_num_envs(num_envs) -> None:
         raise ValueError(f"num_envs={num_envs!r} is not allowed; it must be an integer >= 1")
 
 
-def make_vec(num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
-             compiled=None, **env_cfg) -> MJXVectorEnv:
+def make_vec(
+    num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, compiled=None, **env_cfg
+) -> MJXVectorEnv:
     """``MJXVectorEnv(num_envs, EnvConfig(**env_cfg))``, the ids' vector entry (max_episode_steps: episode_length)."""
     _check_num_envs(num_envs)  # before the env is built
     if max_episode_steps is not None:
         if env_cfg.get("episode_length", max_episode_steps) != max_episode_steps:
-            raise ValueError(f"episode_length={env_cfg['episode_length']!r} and max_episode_steps={max_episode_steps!r} "
-                             "disagree; give one of them")
+            raise ValueError(
+                f"episode_length={env_cfg['episode_length']!r} and max_episode_steps={max_episode_steps!r} "
+                "disagree; give one of them"
+            )
         env_cfg["episode_length"] = max_episode_steps
     cfg = env_config(**env_cfg)
     if compiled is not None:
@@ -207,8 +210,10 @@ class MJXGoalEnv(gym.Env):
     def __init__(self, render_mode: str | None = None, compiled=None, **env_cfg):
         """``env_cfg``: ``EnvConfig`` fields; ``compiled``: a single-instance ``env``, its jitted reset and step."""
         if "episode_length" in env_cfg:
-            raise ValueError("episode_length is not a setting of the single env: its time limit is gymnasium's "
-                             "max_episode_steps (gymnasium.make(id, max_episode_steps=N))")
+            raise ValueError(
+                "episode_length is not a setting of the single env: its time limit is gymnasium's "
+                "max_episode_steps (gymnasium.make(id, max_episode_steps=N))"
+            )
         cfg = env_config(**env_cfg)
         if compiled is not None:
             _check_compiled(compiled.env.cfg, env_cfg)
@@ -216,7 +221,9 @@ class MJXGoalEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
         if render_mode is not None and cfg.task != "push":
-            raise ValueError(f"render_mode={render_mode!r} needs task='push' (the only task with a scene); got {cfg.task!r}")
+            raise ValueError(
+                f"render_mode={render_mode!r} needs task='push' (the only task with a scene); got {cfg.task!r}"
+            )
         self._fns = compiled if compiled is not None else _compiled_single(cfg)
         self.env = self._fns.env
         self.cfg = self.env.cfg
@@ -234,8 +241,15 @@ class MJXGoalEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (self.env.action_size,), np.float32)
 
     def _host(self, s):
-        h = jax.device_get({"obs": s.obs, "reward": s.reward, "terminated": s.terminated,
-                            "info": {k: s.info[k] for k in _INFO_KEYS}, "distance": s.metrics["distance"]})
+        h = jax.device_get(
+            {
+                "obs": s.obs,
+                "reward": s.reward,
+                "terminated": s.terminated,
+                "info": {k: s.info[k] for k in _INFO_KEYS},
+                "distance": s.metrics["distance"],
+            }
+        )
         obs = {k: np.asarray(v, dtype=np.float32) for k, v in h["obs"].items()}
         info = {k: bool(h["info"][k]) for k in _INFO_KEYS}
         info["distance"] = float(h["distance"])
@@ -265,7 +279,9 @@ class MJXGoalEnv(gym.Env):
 
     def compute_terminated(self, achieved_goal, desired_goal, info=None):
         """Success, where ``terminate_on_success`` (a physics fault also ends it, in ``step``); broadcasts."""
-        done = np.asarray(_is_success(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg))
+        done = np.asarray(
+            _is_success(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg)
+        )
         return done & self.cfg.terminate_on_success
 
     def compute_truncated(self, achieved_goal, desired_goal, info=None):

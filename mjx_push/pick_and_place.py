@@ -12,8 +12,16 @@ from mjx_push.franka import XY_HIGH, XY_LOW, FrankaEnv
 from mjx_push.scene import CUBE_HALF_SIZE, REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair
 
 PICK_AND_PLACE = TaskSpec(
-    "pick_and_place", "box", (CUBE_HALF_SIZE,) * 3, CUBE_HALF_SIZE, 1.0, 1.0, tuple(XY_LOW), tuple(XY_HIGH),
-    reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX,
+    "pick_and_place",
+    "box",
+    (CUBE_HALF_SIZE,) * 3,
+    CUBE_HALF_SIZE,
+    1.0,
+    1.0,
+    tuple(XY_LOW),
+    tuple(XY_HIGH),
+    reach_r_max=REACH_R_MAX,
+    reach_z_max=REACH_Z_MAX,
     weld_damping=0.8,  # less weld overshoot: 0.6's jerks shake a held cube loose (docs/ENV.md)
     dynamics="fast",
 )
@@ -39,19 +47,31 @@ def add_gripper(spec: mujoco.MjSpec) -> None:
     for side, sign in (("left", 1.0), ("right", -1.0)):
         f = hand.add_body(name=f"finger_{side}", pos=[0.0, 0.0, 0.105 - PAD_HALF[2]], gravcomp=1.0)
         f.add_joint(
-            name=f"finger_{side}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, sign, 0.0],
-            range=[0.0, FINGER_MAX], armature=FINGER_ARMATURE,
+            name=f"finger_{side}",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=[0.0, sign, 0.0],
+            range=[0.0, FINGER_MAX],
+            armature=FINGER_ARMATURE,
         )
         f.add_geom(
-            name=f"pad_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PAD_HALF), pos=[0.0, sign * PAD_HALF[1], 0.0],
-            mass=FINGER_MASS, contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1.0],
+            name=f"pad_{side}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=list(PAD_HALF),
+            pos=[0.0, sign * PAD_HALF[1], 0.0],
+            mass=FINGER_MASS,
+            contype=0,
+            conaffinity=0,
+            rgba=[0.2, 0.2, 0.2, 1.0],
         )
         a = spec.add_actuator(name=f"finger_{side}", target=f"finger_{side}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
         a.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
         a.ctrlrange = [0.0, FINGER_MAX]
         a.forcerange = [-FINGER_FORCE, FINGER_FORCE]
         spec.add_pair(
-            name=f"pad_{side}_object", geomname1=f"pad_{side}", geomname2="object", condim=3,
+            name=f"pad_{side}_object",
+            geomname1=f"pad_{side}",
+            geomname2="object",
+            condim=3,
             friction=[PAD_FRICTION, PAD_FRICTION, 0.005, 0.0001, 0.0001],
         )
 

@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 
 from mjx_push.config import EnvConfig
-from mjx_push.goals import goal_distance, compute_reward, is_success
+from mjx_push.goals import compute_reward, goal_distance, is_success
 from mjx_push.types import EnvState
 
 
@@ -37,8 +37,12 @@ class PointReach:
             step=jnp.zeros((), jnp.int32),
             key=key,
             info={"is_success": is_success(pos, goal, self.cfg), "nonfinite": jnp.zeros((), bool)},
-            metrics={"distance": goal_distance(pos, goal), "nonfinite": zero, "nonfinite_action": zero,
-                     "physics_overflow": zero},
+            metrics={
+                "distance": goal_distance(pos, goal),
+                "nonfinite": zero,
+                "nonfinite_action": zero,
+                "physics_overflow": zero,
+            },
         )
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:

@@ -7,9 +7,11 @@ import os
 import sys
 
 GL_CANDIDATES = ("egl", "osmesa")
-GL_FIX = ("install one: Debian/Ubuntu `apt-get install -y --no-install-recommends libegl1 libegl-mesa0` (EGL) "
-          "or `apt-get install -y --no-install-recommends libosmesa6` (OSMesa); on an NVIDIA host the driver's "
-          "EGL; or set MUJOCO_GL=glfw on a desktop with a display")
+GL_FIX = (
+    "install one: Debian/Ubuntu `apt-get install -y --no-install-recommends libegl1 libegl-mesa0` (EGL) "
+    "or `apt-get install -y --no-install-recommends libosmesa6` (OSMesa); on an NVIDIA host the driver's "
+    "EGL; or set MUJOCO_GL=glfw on a desktop with a display"
+)
 _PROBE = (
     "import mujoco\n"
     "r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8)\n"
@@ -77,7 +79,9 @@ def ensure_backend(candidates: tuple | None = None, probe=probe_backend) -> str:
             _CHOSEN = backend
             return backend
         tried.append(f"MUJOCO_GL={backend}: {why}")
-    where = "the MUJOCO_GL you set does not work" if user and tuple(candidates) == (user,) else "no OpenGL backend works"
+    where = (
+        "the MUJOCO_GL you set does not work" if user and tuple(candidates) == (user,) else "no OpenGL backend works"
+    )
     raise RenderBackendError(f"cannot render offscreen, {where} ({'; '.join(tried)}); {GL_FIX}")
 
 

@@ -68,8 +68,9 @@ class SB3VecEnv(VecEnv):
         return [self.venv.render()]
 
 
-def make_sb3_vec_env(env_id: str = "mjx_push/FrankaPushSparse-v0", num_envs: int = 1, monitor: bool = True,
-                     **env_cfg) -> VecEnv:
+def make_sb3_vec_env(
+    env_id: str = "mjx_push/FrankaPushSparse-v0", num_envs: int = 1, monitor: bool = True, **env_cfg
+) -> VecEnv:
     """``SB3VecEnv`` of ``gymnasium.make_vec(env_id, num_envs, ...)``, in a VecMonitor unless ``monitor`` is off."""
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_cfg)
     out = SB3VecEnv(venv)

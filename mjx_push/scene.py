@@ -91,7 +91,9 @@ def to_fast_dynamics(spec: mujoco.MjSpec, timestep: float, weld_damping: float) 
         p.solref = [max(0.02, 2.0 * timestep), 1.0]
 
 
-def build_model(cfg: EnvConfig, task: TaskSpec, edit: Optional[Callable[[mujoco.MjSpec], None]] = None) -> mujoco.MjModel:
+def build_model(
+    cfg: EnvConfig, task: TaskSpec, edit: Optional[Callable[[mujoco.MjSpec], None]] = None
+) -> mujoco.MjModel:
     """``task``'s model with ``cfg``'s dynamics, timestep and solver iterations; ``edit`` (a task's own) runs last."""
     dyn, timestep, _ = resolve_dynamics(cfg, task)
     spec = mujoco.MjSpec.from_file(XML_PATH)

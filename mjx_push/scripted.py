@@ -40,7 +40,8 @@ def scripted_push(obs: dict, push_step: float = 0.03, action_scale: float = 0.05
     go_pre = at(pre, Z_HIGH)
     high = ee[..., 2:3] > Z_HIGH - 0.01
     target = jnp.where(
-        aligned & low, push,
+        aligned & low,
+        push,
         jnp.where(over_pre, descend, jnp.where(high, go_pre, lift)),
     )
     move = target - ee

@@ -6,9 +6,18 @@ from mjx_push.franka import FrankaEnv
 from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec
 
 SLIDE = TaskSpec(
-    "slide", "cylinder", (0.03, 0.03), 0.03, floor_friction=0.04, finger_friction=1.0,
-    goal_xy_low=(0.85, -0.15), goal_xy_high=(1.15, 0.15), elliptic_cone=True,
-    reach_r_max=REACH_R_MAX, reach_z_max=REACH_Z_MAX, dynamics="fast",
+    "slide",
+    "cylinder",
+    (0.03, 0.03),
+    0.03,
+    floor_friction=0.04,
+    finger_friction=1.0,
+    goal_xy_low=(0.85, -0.15),
+    goal_xy_high=(1.15, 0.15),
+    elliptic_cone=True,
+    reach_r_max=REACH_R_MAX,
+    reach_z_max=REACH_Z_MAX,
+    dynamics="fast",
 )
 
 

@@ -18,8 +18,8 @@ import time  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
-from mujoco.mjx._src import collision_driver, constraint, forward, passive, sensor, smooth, solver  # noqa: E402
 from mujoco import mjx  # noqa: E402
+from mujoco.mjx._src import collision_driver, constraint, forward, passive, sensor, smooth, solver  # noqa: E402
 
 from mjx_push.config import EnvConfig  # noqa: E402
 
@@ -89,7 +89,10 @@ def main(argv=None) -> None:
     m = env.model
     data = pushing_data(env, args.batch, jax.random.PRNGKey(0))
     dev = jax.devices()[0]
-    print(f"device: {dev.platform} {dev.device_kind}  jax {jax.__version__}  batch {args.batch}  dynamics {env.dynamics.name}")
+    print(
+        f"device: {dev.platform} {dev.device_kind}  jax {jax.__version__}  batch {args.batch}  "
+        f"dynamics {env.dynamics.name}"
+    )
     # each stage is timed on the data the stages before it produce, as in one mjx.step
     rows, d = [], data
     for name, fn in stages(m):
@@ -108,8 +111,10 @@ def main(argv=None) -> None:
         print(f"| {name} | {1e3 * t:.3f} | {100 * t / total:.0f} % |")
     print(f"| sum of the stages | {1e3 * total:.3f} | 100 % |")
     print(f"| mjx.step jitted whole | {1e3 * whole:.3f} | {100 * whole / total:.0f} % |")
-    print(f"\n{env.n_substeps} physics steps per control step: {1e3 * whole * env.n_substeps:.1f} ms per control step "
-          f"at batch {args.batch} ({args.batch / (whole * env.n_substeps):,.0f} control steps/s)")
+    print(
+        f"\n{env.n_substeps} physics steps per control step: {1e3 * whole * env.n_substeps:.1f} ms per control step "
+        f"at batch {args.batch} ({args.batch / (whole * env.n_substeps):,.0f} control steps/s)"
+    )
 
 
 if __name__ == "__main__":

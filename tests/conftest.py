@@ -91,8 +91,15 @@ def all_finite(tree) -> bool:
 
 
 POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
-TINY_TRAIN = dict(num_envs=4, total_env_steps=80 + 3 * 40, batch_size=16, buffer_size=400, learning_starts=80,
-                  eval_every=40, eval_episodes=4)  # three 40-step chunks after an 80-step prefill
+TINY_TRAIN = dict(
+    num_envs=4,
+    total_env_steps=80 + 3 * 40,
+    batch_size=16,
+    buffer_size=400,
+    learning_starts=80,
+    eval_every=40,
+    eval_episodes=4,
+)  # three 40-step chunks after an 80-step prefill
 TMP_SUFFIX = ".orbax-checkpoint-tmp"  # a checkpoint orbax is still writing
 
 
@@ -100,8 +107,15 @@ def tiny_point_cfg(algo="sac", train=None, agent=None, **top):
     """The point task with [8] networks and TINY_TRAIN (``train``/``agent`` update them)."""
     from agents.config import build
 
-    return build({"env": POINT_ENV, "agent": {"algo": algo, "hidden_sizes": [8], **(agent or {})},
-                  "train": {**TINY_TRAIN, **(train or {})}, "tensorboard": False, **top})
+    return build(
+        {
+            "env": POINT_ENV,
+            "agent": {"algo": algo, "hidden_sizes": [8], **(agent or {})},
+            "train": {**TINY_TRAIN, **(train or {})},
+            "tensorboard": False,
+            **top,
+        }
+    )
 
 
 def checkpoint_steps(ck_dir) -> list:
@@ -128,8 +142,14 @@ def restore_step(run_dir, cfg, step):
 def train_py(*args, timeout=900):
     """``python train.py *args`` on the CPU, output captured."""
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    return subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, os.path.join(ROOT, "train.py"), *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="session")

@@ -9,12 +9,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import jit_quick
 
 from agents.algos import Spec, Transition, common, ddpg, make_agent, normalizer, sac, tqc
 from agents.algos.common import target_entropy
 from agents.algos.networks import sample_tanh_gaussian, tanh_gaussian_log_prob
 from agents.config import AgentConfig
-from conftest import jit_quick
 
 ALGOS = ("ddpg", "sac", "tqc")
 SPEC = Spec(obs_size=6, action_size=2)
@@ -35,8 +35,11 @@ def make_batch(seed: int = 0, discount=None) -> Transition:
         action=jax.random.uniform(k[1], (B, SPEC.action_size), minval=-1.0, maxval=1.0),
         reward=-jnp.asarray(jax.random.bernoulli(k[2], 0.7, (B,)), jnp.float32),
         next_obs=obs + 0.1 * jax.random.normal(k[3], (B, SPEC.obs_size)),
-        discount=(jnp.asarray(jax.random.bernoulli(k[4], 0.5, (B,)), jnp.float32)
-                  if discount is None else jnp.full((B,), discount, jnp.float32)),
+        discount=(
+            jnp.asarray(jax.random.bernoulli(k[4], 0.5, (B,)), jnp.float32)
+            if discount is None
+            else jnp.full((B,), discount, jnp.float32)
+        ),
     )
 
 
@@ -94,8 +97,7 @@ def test_sac_losses_hand_worked():
 
 
 def test_tqc_truncation_sorts_pools_and_drops_top_per_critic():
-    q = jnp.array([[[3.0, 1.0, 2.0], [6.0, 4.0, 5.0]],
-                   [[0.0, 10.0, 5.0], [7.0, -1.0, 2.0]]])  # (B=2, N=2, M=3)
+    q = jnp.array([[[3.0, 1.0, 2.0], [6.0, 4.0, 5.0]], [[0.0, 10.0, 5.0], [7.0, -1.0, 2.0]]])  # (B=2, N=2, M=3)
     atoms = tqc.truncated_target_atoms(q, 1)  # drop 1 per critic -> 2 atoms of 6
     np.testing.assert_array_equal(atoms, [[1, 2, 3, 4], [-1, 0, 2, 5]])
     np.testing.assert_array_equal(tqc.truncated_target_atoms(q, 0), [[1, 2, 3, 4, 5, 6], [-1, 0, 2, 5, 7, 10]])
@@ -130,8 +132,11 @@ def test_quantile_huber_loss_hand_worked_and_numpy_reference():
     rng = np.random.default_rng(0)
     p, t = rng.normal(size=(3, 2, 4)) * 2, rng.normal(size=(3, 6)) * 2
     for kappa in (1.0, 0.7):
-        np.testing.assert_allclose(tqc.quantile_huber_loss(jnp.asarray(p, jnp.float32), jnp.asarray(t, jnp.float32),
-                                                           kappa), _np_quantile_huber(p, t, kappa), rtol=1e-5)
+        np.testing.assert_allclose(
+            tqc.quantile_huber_loss(jnp.asarray(p, jnp.float32), jnp.asarray(t, jnp.float32), kappa),
+            _np_quantile_huber(p, t, kappa),
+            rtol=1e-5,
+        )
     # all |u| > kappa: d loss / d pred = -(1/K) sum_i |tau - 1{u_i < 0}| sign(u_i) = -(0.5 * (-1 + 1 + 1)) / 3
     g = jax.grad(lambda x: tqc.quantile_huber_loss(x, jnp.array([[-5.0, 5.0, 6.0]]), 1.0))(p1)
     np.testing.assert_allclose(g, [[[-(0.5 * 2 - 0.5 * 1) / 3]]], rtol=1e-6)
@@ -147,8 +152,9 @@ def test_tanh_gaussian_log_prob_matches_numpy_and_is_stable():
     u, mean = rng.normal(size=(5, 3)) * 2, rng.normal(size=(5, 3))
     log_std = rng.uniform(-1.5, 0.5, size=(5, 3))
     std = np.exp(log_std)
-    ref = np.sum(-0.5 * ((u - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)
-                 - np.log(1 - np.tanh(u) ** 2), axis=-1)
+    ref = np.sum(
+        -0.5 * ((u - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi) - np.log(1 - np.tanh(u) ** 2), axis=-1
+    )
     got = tanh_gaussian_log_prob(*(jnp.asarray(a, jnp.float32) for a in (u, mean, log_std)))
     np.testing.assert_allclose(got, ref, rtol=1e-5, atol=1e-5)
     # |u| = 30: 1 - tanh^2 underflows in float32; the stable form gives log 4 - 2|u|
@@ -323,12 +329,27 @@ def test_policy_delay_and_no_normalization():
 # ----------------------------------------------------------------------------- config
 
 
-@pytest.mark.parametrize("field,value", [
-    ("algo", "ppo"), ("hidden_sizes", ()), ("hidden_sizes", (8, 0)), ("gamma", 1.5), ("tau", 0.0),
-    ("actor_lr", -1e-3), ("alpha_lr", 0.0), ("n_critics", 0), ("top_quantiles_to_drop", 25),
-    ("policy_delay", 0), ("log_std_max", -30.0), ("max_grad_norm", 0.0), ("normalize_obs", "yes"),
-    ("target_entropy", float("nan")), ("exploration_noise", -0.1), ("norm_eps", 0.0),
-])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("algo", "ppo"),
+        ("hidden_sizes", ()),
+        ("hidden_sizes", (8, 0)),
+        ("gamma", 1.5),
+        ("tau", 0.0),
+        ("actor_lr", -1e-3),
+        ("alpha_lr", 0.0),
+        ("n_critics", 0),
+        ("top_quantiles_to_drop", 25),
+        ("policy_delay", 0),
+        ("log_std_max", -30.0),
+        ("max_grad_norm", 0.0),
+        ("normalize_obs", "yes"),
+        ("target_entropy", float("nan")),
+        ("exploration_noise", -0.1),
+        ("norm_eps", 0.0),
+    ],
+)
 def test_bad_config_raises_naming_field(field, value):
     with pytest.raises(ValueError, match=f"agent.{field}="):
         AgentConfig(**{field: value})

@@ -6,13 +6,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import mjx_push.brax_env  # noqa: F401  (registers the names)
 from brax import envs
 from brax.envs.wrappers import training as brax_wrappers
 from brax.training.agents.sac import networks as sac_networks
 from brax.training.agents.sac import train as sac
 
+import mjx_push.brax_env  # noqa: F401  (registers the names)
 from mjx_push.brax_env import BRAX_NAMES, BraxPushEnv
 
 POINT = dict(distance_threshold=0.1, episode_length=20, action_scale=0.15)
@@ -22,10 +21,20 @@ def _tiny_sac(env, episode_length: int, num_timesteps: int):
     """A few hundred env steps of Brax SAC with [16, 16] networks; returns (metrics per evaluation, params)."""
     seen = []
     make_inference, params, metrics = sac.train(
-        environment=env, num_timesteps=num_timesteps, episode_length=episode_length, num_envs=4, num_eval_envs=4,
-        batch_size=16, min_replay_size=64, max_replay_size=1024, num_evals=2, grad_updates_per_step=1,
+        environment=env,
+        num_timesteps=num_timesteps,
+        episode_length=episode_length,
+        num_envs=4,
+        num_eval_envs=4,
+        batch_size=16,
+        min_replay_size=64,
+        max_replay_size=1024,
+        num_evals=2,
+        grad_updates_per_step=1,
         network_factory=functools.partial(sac_networks.make_sac_networks, hidden_layer_sizes=(16, 16)),
-        progress_fn=lambda step, m: seen.append((step, dict(m))), seed=0)
+        progress_fn=lambda step, m: seen.append((step, dict(m))),
+        seed=0,
+    )
     return seen, params
 
 

@@ -15,8 +15,11 @@ T = 5
 def _obs(ep, t, n):
     # achieved goal encodes (episode id, time index) so every relabeled goal names its source
     ag = np.stack([ep, t, np.zeros(n)], -1).astype(np.float32)
-    return {"observation": (ep * 100 + t)[:, None].astype(np.float32), "achieved_goal": ag,
-            "desired_goal": np.stack([ep, -np.ones(n), np.ones(n)], -1).astype(np.float32)}
+    return {
+        "observation": (ep * 100 + t)[:, None].astype(np.float32),
+        "achieved_goal": ag,
+        "desired_goal": np.stack([ep, -np.ones(n), np.ones(n)], -1).astype(np.float32),
+    }
 
 
 def _fill(lengths_per_slot, n=2, capacity=2 * 2 * T, partial=None):
@@ -30,7 +33,7 @@ def _fill(lengths_per_slot, n=2, capacity=2 * 2 * T, partial=None):
     steps = max(sum(l) for l in lengths_per_slot) + (partial or 0)
     for _ in range(steps):
         cur_len = np.array([q[0] if q else T for q in queues])
-        done = (t + 1 >= cur_len)
+        done = t + 1 >= cur_len
         o, o2 = _obs(ep_ids, t, n), _obs(ep_ids, t + 1, n)
         buf = add(buf, o, jnp.asarray(t[:, None], jnp.float32), o2, jnp.asarray(done), jnp.zeros(n, bool))
         for i in range(n):

@@ -75,7 +75,9 @@ def test_scripted_pushes_succeed(c_env):
 
 
 def test_bad_backend_is_named():
-    with pytest.raises(ValueError, match=r"env.backend='bullet' is not allowed; choose one of \('auto', 'mjx', 'warp', 'mujoco'\)"):
+    with pytest.raises(
+        ValueError, match=r"env.backend='bullet' is not allowed; choose one of \('auto', 'mjx', 'warp', 'mujoco'\)"
+    ):
         mjx_push.EnvConfig(backend="bullet")
 
 

@@ -9,17 +9,25 @@ import numpy as np
 import pytest
 from conftest import POINT_ENV, checkpoint_steps
 
+from agents.config import build as build_config
 from agents.host.checkpoint import Checkpointer
 from agents.host.metrics import read_metrics
-from agents.config import build as build_config
 from agents.host.run_config import load_run_config
 from agents.host.runner import run
 
 CFG = {
     "env": POINT_ENV,
     "agent": dict(algo="tqc", hidden_sizes=[16], n_quantiles=5, top_quantiles_to_drop=1),
-    "train": dict(num_envs=4, num_seeds=2, total_env_steps=80 + 3 * 40, batch_size=16, buffer_size=400,
-                  learning_starts=80, eval_every=40, eval_episodes=4),
+    "train": dict(
+        num_envs=4,
+        num_seeds=2,
+        total_env_steps=80 + 3 * 40,
+        batch_size=16,
+        buffer_size=400,
+        learning_starts=80,
+        eval_every=40,
+        eval_episodes=4,
+    ),
     "checkpoint": dict(every_chunks=1, keep=2),
     "tensorboard": False,
 }
@@ -38,8 +46,10 @@ def test_resume_is_exact(tmp_path, save_buffer):
     assert part["chunks"] == 1 and not part["complete"]
     # a crash after chunk 1's checkpoint may have logged more, the last line cut off by the crash
     # (or a full disk): resume must drop it all
-    for name, text in (("metrics.jsonl", json.dumps({"chunk": 2, "bogus": True}) + '\n{"chunk": 3, "bo'),
-                       ("metrics.csv", "2,0.5\n3,0.")):
+    for name, text in (
+        ("metrics.jsonl", json.dumps({"chunk": 2, "bogus": True}) + '\n{"chunk": 3, "bo'),
+        ("metrics.csv", "2,0.5\n3,0."),
+    ):
         with open(os.path.join(b, name), "a") as f:
             f.write(text)
     from agents.config import run_dict
@@ -59,6 +69,7 @@ def test_resume_is_exact(tmp_path, save_buffer):
     tb = Checkpointer(b, cfg.checkpoint)
     assert ta.latest() == tb.latest() == 3
     import jax
+
     from agents.host.program import build_program
 
     program = build_program(cfg)
@@ -66,8 +77,10 @@ def test_resume_is_exact(tmp_path, save_buffer):
     sa, _ = ta.restore(template)
     sb, _ = tb.restore(jax.tree.map(np.asarray, template))
     agent_only, env_steps = ta.restore_agent(template)  # what evaluate/export/video read
-    assert all(np.array_equal(np.asarray(x), np.asarray(y))
-               for x, y in zip(jax.tree.leaves(agent_only), jax.tree.leaves(sa.agent)))
+    assert all(
+        np.array_equal(np.asarray(x), np.asarray(y))
+        for x, y in zip(jax.tree.leaves(agent_only), jax.tree.leaves(sa.agent))
+    )
     assert np.array_equal(np.asarray(env_steps), np.asarray(sa.env_steps))
     ta.close(), tb.close()
     la, lb = jax.tree.leaves(sa.agent), jax.tree.leaves(sb.agent)
@@ -85,6 +98,7 @@ def test_restore_into_another_state_layout_says_so(tmp_path):
     """A checkpoint written by a version whose TrainState had other fields gets a message that says
     so (and what to do), not only orbax's tree diff."""
     import jax.numpy as jnp
+
     from agents.config import CheckpointConfig
     from agents.host.checkpoint import Checkpointer
 
@@ -106,6 +120,7 @@ def test_restore_agent_reads_only_the_agent(tmp_path, save_buffer):
     """restore_agent gives the saved agent and env steps, whatever else the checkpoint holds."""
     import jax.numpy as jnp
     from flax import struct
+
     from agents.config import CheckpointConfig
 
     @struct.dataclass
@@ -116,8 +131,13 @@ def test_restore_agent_reads_only_the_agent(tmp_path, save_buffer):
         env_steps: jnp.ndarray
         grad_steps: jnp.ndarray
 
-    saved = State({"w": jnp.arange(3.0), "b": {"c": jnp.full((2,), 7.0)}}, jnp.ones((50, 4)),
-                  jnp.zeros((2,), jnp.uint32), jnp.array([40, 40]), jnp.array([5, 5]))
+    saved = State(
+        {"w": jnp.arange(3.0), "b": {"c": jnp.full((2,), 7.0)}},
+        jnp.ones((50, 4)),
+        jnp.zeros((2,), jnp.uint32),
+        jnp.array([40, 40]),
+        jnp.array([5, 5]),
+    )
     cc = CheckpointConfig(every_chunks=1, keep=1, save_buffer=save_buffer)
     ck = Checkpointer(str(tmp_path), cc)
     ck.save(1, saved, {"chunk": 1})
@@ -167,5 +187,6 @@ def test_state_template_is_the_state_after_prefill_and_chunks():
     template = state_template(cfg)
     for other in (after, after_chunk):
         assert jax.tree.structure(template) == jax.tree.structure(other)
-        assert [(t.shape, t.dtype) for t in jax.tree.leaves(template)] == \
-            [(o.shape, o.dtype) for o in jax.tree.leaves(other)]
+        assert [(t.shape, t.dtype) for t in jax.tree.leaves(template)] == [
+            (o.shape, o.dtype) for o in jax.tree.leaves(other)
+        ]

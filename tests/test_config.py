@@ -14,9 +14,20 @@ from agents.host.settings import compose, compose_config, from_hydra
 from mjx_push import EnvConfig
 
 POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
-BASE = {"env": dict(POINT_ENV), "agent": {"algo": "sac"},
-        "train": dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
-                      updates_per_env_step=0.25, eval_every=800, eval_episodes=64)}
+BASE = {
+    "env": dict(POINT_ENV),
+    "agent": {"algo": "sac"},
+    "train": dict(
+        num_envs=8,
+        total_env_steps=6000,
+        batch_size=128,
+        buffer_size=20000,
+        learning_starts=400,
+        updates_per_env_step=0.25,
+        eval_every=800,
+        eval_episodes=64,
+    ),
+}
 
 # (override, key named, value shown, what is allowed)
 BAD = [
@@ -80,13 +91,16 @@ def test_bad_config_names_key_value_and_what_is_allowed(override, key, shown, al
     assert allowed in msg, msg
 
 
-@pytest.mark.parametrize("override, message", [
-    ({"train": {"bogus": 1}}, "train.bogus is not a setting (the train.* keys are ["),
-    ({"train": {"num_env": 4}}, "train.num_env is not a setting; did you mean train.num_envs"),
-    ({"agent": {"wings": 2}}, "agent.wings is not a setting (the agent.* keys are ["),
-    ({"sede": 3}, "sede is not a setting; did you mean seed"),
-    ({"agent": {"n_quantiles": 10}}, "agent.n_quantiles is read only by algo=tqc, not by algo=sac"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ({"train": {"bogus": 1}}, "train.bogus is not a setting (the train.* keys are ["),
+        ({"train": {"num_env": 4}}, "train.num_env is not a setting; did you mean train.num_envs"),
+        ({"agent": {"wings": 2}}, "agent.wings is not a setting (the agent.* keys are ["),
+        ({"sede": 3}, "sede is not a setting; did you mean seed"),
+        ({"agent": {"n_quantiles": 10}}, "agent.n_quantiles is read only by algo=tqc, not by algo=sac"),
+    ],
+)
 def test_unknown_or_unread_key_names_the_nearest_or_its_readers(override, message):
     with pytest.raises(ValueError) as e:
         build(_with(override))
@@ -94,26 +108,37 @@ def test_unknown_or_unread_key_names_the_nearest_or_its_readers(override, messag
 
 
 def test_base_config_is_valid_and_values_are_typed_as_declared():
-    cfg = build({**BASE, "train": {**BASE["train"], "buffer_size": 1e6}, "agent": {"algo": "sac", "gamma": 1,
-                                                                                    "hidden_sizes": [4, 4]}})
+    cfg = build(
+        {
+            **BASE,
+            "train": {**BASE["train"], "buffer_size": 1e6},
+            "agent": {"algo": "sac", "gamma": 1, "hidden_sizes": [4, 4]},
+        }
+    )
     assert cfg.train.buffer_size == 1_000_000 and isinstance(cfg.train.buffer_size, int)  # YAML's 1e6 is a float
     assert cfg.agent.gamma == 1.0 and isinstance(cfg.agent.gamma, float) and cfg.agent.hidden_sizes == (4, 4)
     with pytest.raises(ValueError, match=r"agent\.hidden_sizes=\[4, 0\] is not allowed"):  # as the user wrote it
         AgentConfig(hidden_sizes=[4, 0])
 
 
-@pytest.mark.parametrize("args,message", [
-    (["train.num_env=4"], "train.num_env is not a setting; did you mean train.num_envs"),
-    (["agent.actorlr=1"], "did you mean agent.actor_lr"),
-    (["agent.n_quantiles=10"], "agent.n_quantiles is read only by algo=tqc, not by algo=sac"),
-    (["algo=ppo"], "algo='ppo' is not allowed; choose one of ['ddpg', 'sac', 'tqc']"),
-    (["env=foo"], "env='foo' is not allowed; choose one of ['pick_and_place', 'point', 'push', 'slide']"),
-    (["seeds=3"], "seeds is not a setting; did you mean seed"),
-    (["train.batch_size=abc"], "train.batch_size='abc' is not allowed; it must be an integer >= 1"),
-    (["train.batch_size=1.5"], "train.batch_size=1.5 is not allowed; it must be an integer >= 1"),
-    (["env.timestep=fast"], "env.timestep='fast' is not allowed; it must be a finite number"),
-    (["agent.hidden_sizes=256,256"], "agent.hidden_sizes=256,256'; 1. To use it as a list, use key=[value1,value2]"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train.num_env=4"], "train.num_env is not a setting; did you mean train.num_envs"),
+        (["agent.actorlr=1"], "did you mean agent.actor_lr"),
+        (["agent.n_quantiles=10"], "agent.n_quantiles is read only by algo=tqc, not by algo=sac"),
+        (["algo=ppo"], "algo='ppo' is not allowed; choose one of ['ddpg', 'sac', 'tqc']"),
+        (["env=foo"], "env='foo' is not allowed; choose one of ['pick_and_place', 'point', 'push', 'slide']"),
+        (["seeds=3"], "seeds is not a setting; did you mean seed"),
+        (["train.batch_size=abc"], "train.batch_size='abc' is not allowed; it must be an integer >= 1"),
+        (["train.batch_size=1.5"], "train.batch_size=1.5 is not allowed; it must be an integer >= 1"),
+        (["env.timestep=fast"], "env.timestep='fast' is not allowed; it must be a finite number"),
+        (
+            ["agent.hidden_sizes=256,256"],
+            "agent.hidden_sizes=256,256'; 1. To use it as a list, use key=[value1,value2]",
+        ),
+    ],
+)
 def test_a_bad_command_line_is_one_line(args, message):
     with pytest.raises(UsageError) as e:
         compose_config(args)
@@ -121,8 +146,16 @@ def test_a_bad_command_line_is_one_line(args, message):
 
 
 def test_command_lines_compose_with_integral_floats_as_integers():
-    cfg = compose_config(["train.buffer_size=1e6", "train.total_env_steps=2.5e5", "env.n_substeps=2e1",
-                          "agent.actor_lr=1e-3", "seed=3", "preset=gpu_fast"])
+    cfg = compose_config(
+        [
+            "train.buffer_size=1e6",
+            "train.total_env_steps=2.5e5",
+            "env.n_substeps=2e1",
+            "agent.actor_lr=1e-3",
+            "seed=3",
+            "preset=gpu_fast",
+        ]
+    )
     assert (cfg.train.buffer_size, cfg.train.total_env_steps, cfg.env.n_substeps) == (1_000_000, 250_000, 20)
     assert cfg.agent.actor_lr == 1e-3 and cfg.seed == 3 and cfg.train.num_envs == 1024
     cfg = compose_config(["algo=tqc", "agent.n_quantiles=10", "train.num_envs=8"])
@@ -149,12 +182,18 @@ def test_every_setting_is_a_key_with_its_declared_default_and_unread_ones_are_re
     assert len(unread) == {"ddpg": 9, "sac": 3, "tqc": 0}[algo]
 
 
-@pytest.mark.parametrize("args, shown", [
-    (["train.buffer_size=100", "train.batch_size=512"], "train.buffer_size=100 is not allowed"),
-    (["agent.gamma=1.5"], "agent.gamma=1.5 is not allowed"),
-    (["train.num_env=4"], "did you mean train.num_envs"),
-    (["-m", "algo=tqc,ddpg", "agent.alpha_lr=0.1"], "agent.alpha_lr is read only by algo=sac|tqc, not by algo=ddpg"),
-])
+@pytest.mark.parametrize(
+    "args, shown",
+    [
+        (["train.buffer_size=100", "train.batch_size=512"], "train.buffer_size=100 is not allowed"),
+        (["agent.gamma=1.5"], "agent.gamma=1.5 is not allowed"),
+        (["train.num_env=4"], "did you mean train.num_envs"),
+        (
+            ["-m", "algo=tqc,ddpg", "agent.alpha_lr=0.1"],
+            "agent.alpha_lr is read only by algo=sac|tqc, not by algo=ddpg",
+        ),
+    ],
+)
 def test_train_py_refuses_a_bad_config_before_anything_starts(args, shown, tmp_path):
     """exit code 2 and one line, before JAX starts and before Hydra makes a directory for any job (a
     multirun's jobs are all checked first)."""

@@ -19,9 +19,21 @@ from agents.host.metrics import RunLogger, RunWriteError, read_metrics, tee
 from agents.host.run_config import load_run_config
 
 N_CHUNKS = 10
-ARGS = ["algo=sac", "env=point", "agent.hidden_sizes=[8]", "train.num_envs=4", f"train.total_env_steps={80 + 40 * N_CHUNKS}",
-        "train.batch_size=16", "train.buffer_size=400", "train.learning_starts=80", "train.eval_every=40",
-        "train.eval_episodes=4", "checkpoint.every_chunks=1", "checkpoint.keep=3", "resume=auto"]
+ARGS = [
+    "algo=sac",
+    "env=point",
+    "agent.hidden_sizes=[8]",
+    "train.num_envs=4",
+    f"train.total_env_steps={80 + 40 * N_CHUNKS}",
+    "train.batch_size=16",
+    "train.buffer_size=400",
+    "train.learning_starts=80",
+    "train.eval_every=40",
+    "train.eval_episodes=4",
+    "checkpoint.every_chunks=1",
+    "checkpoint.keep=3",
+    "resume=auto",
+]
 FULL = "/dev/full"
 needs_dev_full = pytest.mark.skipif(not os.path.exists(FULL), reason="no /dev/full (Linux's always-full device)")
 
@@ -51,9 +63,16 @@ STARTED = []  # the test's train.py processes, killed at its end (before its fil
 
 
 def _start(run_dir, log):
-    STARTED.append(subprocess.Popen([sys.executable, os.path.join(ROOT, "train.py"), *ARGS, f"hydra.run.dir={run_dir}"],
-                                    cwd=ROOT, env={**os.environ, "JAX_PLATFORMS": "cpu"}, stdout=open(log, "w"),
-                                    stderr=subprocess.PIPE, text=True))
+    STARTED.append(
+        subprocess.Popen(
+            [sys.executable, os.path.join(ROOT, "train.py"), *ARGS, f"hydra.run.dir={run_dir}"],
+            cwd=ROOT,
+            env={**os.environ, "JAX_PLATFORMS": "cpu"},
+            stdout=open(log, "w"),
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+    )
     return STARTED[-1]
 
 
@@ -87,9 +106,12 @@ def _check_stopped(p, stderr, run_dir, path_pattern, reason):
     checkpoint restores, finite. Returns its step."""
     ck_dir = os.path.join(run_dir, "checkpoints")
     assert p.returncode == 2, stderr
-    m = re.fullmatch(rf"error: cannot write ({path_pattern}): {reason}; the run stops here; its last complete "
-                     rf"checkpoint, after chunk (\d+) \({re.escape(ck_dir)}/\d+\), is kept, and resume={re.escape(run_dir)} "
-                     rf"continues from it once the directory can be written again\n", stderr)
+    m = re.fullmatch(
+        rf"error: cannot write ({path_pattern}): {reason}; the run stops here; its last complete "
+        rf"checkpoint, after chunk (\d+) \({re.escape(ck_dir)}/\d+\), is kept, and resume={re.escape(run_dir)} "
+        rf"continues from it once the directory can be written again\n",
+        stderr,
+    )
     assert m, stderr
     step = int(m.group(2))
     assert step == last_complete(ck_dir) and 2 <= step < N_CHUNKS, (step, os.listdir(ck_dir))
@@ -226,6 +248,7 @@ def test_a_small_filesystem_that_fills_up_then_a_read_only_checkpoint_directory(
 
         p = _start(run_dir, tmp_path / "b.log")
         with contextlib.ExitStack() as stack:
+
             def read_only():
                 stack.enter_context(_mounted(ck_dir, "--bind", ck_dir))
                 _mount(ck_dir, "-o", "remount,bind,ro")

@@ -1,7 +1,5 @@
 """FrankaPush env: shapes, sampling, reward, mocap tracking, scripted pushing, batching, guards."""
 
-import os
-
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -11,8 +9,8 @@ from conftest import all_finite, jit_quick
 
 import mjx_push
 from mjx_push.config import EnvConfig
-from mjx_push.wrappers import VecEnv
 from mjx_push.scripted import scripted_push
+from mjx_push.wrappers import VecEnv
 
 
 def _keys(n, seed=0):

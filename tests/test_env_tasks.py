@@ -8,17 +8,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _scripted import goal_line_frame
+from conftest import jit_quick
 
 import mjx_push
 from mjx_push import pick_and_place as pnp_mod
+from mjx_push.config import EnvConfig
 from mjx_push.pick_and_place import PICK_AND_PLACE, PickAndPlaceEnv, add_gripper
 from mjx_push.push import PUSH
 from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, build_model
 from mjx_push.slide import SLIDE
-from mjx_push.config import EnvConfig
 from mjx_push.wrappers import VecEnv
-from _scripted import goal_line_frame
-from conftest import jit_quick
 
 N_SLOTS = 4
 
@@ -73,7 +73,10 @@ def _play(c, policy, episodes_per_slot, seed):
 
 # ---------------------------------------------------------------- config / dispatch / models
 def test_make_env_dispatch_and_bad_task():
-    with pytest.raises(ValueError, match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'pick_and_place', 'point'\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"env.task='lift' is not allowed; choose one of \('push', 'slide', 'pick_and_place', 'point'\)",
+    ):
         EnvConfig(task="lift")
     env = mjx_push.make_env(EnvConfig(task="pick_and_place"))
     assert isinstance(env, PickAndPlaceEnv) and env.task is PICK_AND_PLACE
@@ -100,7 +103,12 @@ def test_task_models_share_push_scene():
     assert slide.nu == 0 and slide.nq == push.nq
     # gripper: two slide fingers with position actuators, pads paired with the cube, no locked finger
     assert pnp.nu == 2 and pnp.nq == push.nq + 2
-    assert {pnp.geom(pnp.pair_geom1[i]).name for i in range(pnp.npair)} == {"pad_left", "pad_right", "floor", "hand_col"}
+    assert {pnp.geom(pnp.pair_geom1[i]).name for i in range(pnp.npair)} == {
+        "pad_left",
+        "pad_right",
+        "floor",
+        "hand_col",
+    }
     for side in ("left", "right"):
         j = pnp.joint(f"finger_{side}").id
         np.testing.assert_allclose(pnp.jnt_range[j], [0.0, pnp_mod.FINGER_MAX])
@@ -110,7 +118,9 @@ def test_task_models_share_push_scene():
     assert np.isclose(pnp.body("object").mass[0], 1.0)  # the same 1 kg cube as push
     # weld damping ratio: 0.8 for pick-and-place, 0.6 for slide (fast dynamics); push: the report weld (0.02, 1)
     assert np.allclose(pnp.eq_solref[0], [0.02, 0.8])
-    assert np.allclose(push.eq_solref[0], [0.02, 1.0]) and np.allclose(slide.eq_solref[0], [0.02, 0.6])  # report weld; fast 0.6
+    assert np.allclose(push.eq_solref[0], [0.02, 1.0]) and np.allclose(
+        slide.eq_solref[0], [0.02, 0.6]
+    )  # report weld; fast 0.6
 
 
 # ---------------------------------------------------------------- shapes / sampling
@@ -200,7 +210,9 @@ def test_slide_reward_via_compute_reward(slide):
     assert np.asarray(out.info["is_success"]).tolist() == [True, False, False, False]
     dense = EnvConfig(task="slide", reward_type="dense")
     d = np.linalg.norm(np.asarray(fin["achieved_goal"] - fin["desired_goal"]), axis=-1)
-    np.testing.assert_allclose(np.asarray(mjx_push.compute_reward(fin["achieved_goal"], fin["desired_goal"], dense)), -d, rtol=1e-5)
+    np.testing.assert_allclose(
+        np.asarray(mjx_push.compute_reward(fin["achieved_goal"], fin["desired_goal"], dense)), -d, rtol=1e-5
+    )
     # 3-D distance: an air goal 6 cm straight above the resting cube is not reached
     cube = jnp.array([0.6, 0.0, 0.02])
     assert float(mjx_push.compute_reward(cube, cube + jnp.array([0.0, 0.0, 0.06]), slide.env.cfg)) == -1.0
@@ -252,7 +264,8 @@ def scripted_slide(obs):
     lift = at(ee[..., :2], z_hi)
     go_pre = at(pre, jnp.where(to_pre > 0.03, z_hi, z_lo))
     target = jnp.where(
-        aligned & low, strike,
+        aligned & low,
+        strike,
         jnp.where(to_pre < 0.005, descend, jnp.where((ee[..., 2:3] < z_hi - 0.01) & ~aligned & close, lift, go_pre)),
     )
     target = jnp.where(moving, ee, target)

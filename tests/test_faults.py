@@ -27,12 +27,20 @@ def test_buffer_estimate_equals_allocated_bytes():
     trainer = build_program(cfg).trainer
     est = estimate_bytes(cfg, trainer.venv, trainer.spec)
     env = make_env(cfg.env)
-    buf = rb.init(cfg.train.buffer_size, cfg.train.num_envs, env.episode_length, env.observation_size,
-                  env.goal_size, env.action_size)
+    buf = rb.init(
+        cfg.train.buffer_size,
+        cfg.train.num_envs,
+        env.episode_length,
+        env.observation_size,
+        env.goal_size,
+        env.action_size,
+    )
     assert est["buffer"] == sum(x.nbytes for x in jax.tree.leaves(buf))
     ts = jit_quick(trainer.init)(jax.random.PRNGKey(0))
     assert est["agent_state"] == sum(x.nbytes for x in jax.tree.leaves(ts.agent))
-    assert est["env_state"] == sum(x.nbytes for x in jax.tree.leaves(jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 4))))
+    assert est["env_state"] == sum(
+        x.nbytes for x in jax.tree.leaves(jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 4)))
+    )
     assert est["total"] == 2 * est["per_seed"] and est["per_seed"] > est["buffer"] + est["agent_state"]
 
 
@@ -69,8 +77,9 @@ def test_too_many_seeds_names_num_seeds_and_a_count_that_fits():
     with pytest.raises(MemoryBudgetError, match=r"train\.num_seeds=10 fits") as e:
         check_fits(cfg, trainer.venv, trainer.spec, limit_bytes=limit)
     assert "train.buffer_size=" in str(e.value)
-    check_fits(tiny_point_cfg(train={"num_seeds": 10, "buffer_size": 40_000}), trainer.venv, trainer.spec,
-               limit_bytes=limit)
+    check_fits(
+        tiny_point_cfg(train={"num_seeds": 10, "buffer_size": 40_000}), trainer.venv, trainer.spec, limit_bytes=limit
+    )
 
 
 # --------------------------------------------------------------------------- numerical faults

@@ -8,8 +8,7 @@ the full benchmark's targets (docs/ENV.md) but fail for the fast dynamics, whose
 import numpy as np
 import pytest
 
-from mjx_push import EnvConfig, make_env
-from mjx_push import fidelity
+from mjx_push import EnvConfig, fidelity, make_env
 
 
 @pytest.fixture(scope="module")
@@ -46,13 +45,17 @@ def test_fast_dynamics_fails_the_same_bounds():
 def test_metrics_on_hand_made_arrays():
     """Contact / free classification, missed pushes and errors on three synthetic transitions."""
     ref = {
-        "cube_pos": np.zeros((3, 3)), "next_cube_pos": np.array([[0.01, 0, 0], [0.0001, 0, 0], [0.02, 0, 0]]),
-        "next_cube_quat": np.tile([1.0, 0, 0, 0], (3, 1)), "next_ee_pos": np.array([[0, 0, 0.1]] * 3),
+        "cube_pos": np.zeros((3, 3)),
+        "next_cube_pos": np.array([[0.01, 0, 0], [0.0001, 0, 0], [0.02, 0, 0]]),
+        "next_cube_quat": np.tile([1.0, 0, 0, 0], (3, 1)),
+        "next_ee_pos": np.array([[0, 0, 0.1]] * 3),
         "target": np.array([[0, 0, 0.1]] * 3),
     }
     ours = {
-        "cube_pos": np.array([[0.012, 0, 0], [0, 0, 0], [0.004, 0, 0]]), "cube_quat": np.tile([1.0, 0, 0, 0], (3, 1)),
-        "ee": np.array([[0, 0, 0.1], [0, 0, 0.103], [0, 0, 0.1]]), "cube_speed": np.array([0.1, 0.0, 0.3]),
+        "cube_pos": np.array([[0.012, 0, 0], [0, 0, 0], [0.004, 0, 0]]),
+        "cube_quat": np.tile([1.0, 0, 0, 0], (3, 1)),
+        "ee": np.array([[0, 0, 0.1], [0, 0, 0.103], [0, 0, 0.1]]),
+        "cube_speed": np.array([0.1, 0.0, 0.3]),
     }
     m = fidelity.transition_metrics(ref, ours)
     assert m["contact_steps"] == 2 and m["free_moves"] == 1

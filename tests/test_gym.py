@@ -82,9 +82,9 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 import warnings  # noqa: E402
 
+from conftest import Compiled  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from conftest import Compiled  # noqa: E402
 from mjx_push.gym_env import MJXGoalEnv  # noqa: E402
 from mjx_push.registration import ENV_IDS  # noqa: E402
 
@@ -100,13 +100,24 @@ def push_single(push_env, push_reset, push_step):
 
 
 def test_import_registers_the_report_ids_without_jax():
-    r = subprocess.run([sys.executable, "-c", "import sys, mjx_push, gymnasium as g; "
-                        "print(sorted(k for k in g.registry if k.startswith('mjx_push/'))); print('jax' in sys.modules)"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, mjx_push, gymnasium as g; "
+            "print(sorted(k for k in g.registry if k.startswith('mjx_push/'))); print('jax' in sys.modules)",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     ids, jax_loaded = r.stdout.splitlines()
-    assert eval(ids) == sorted(ENV_IDS) == sorted(
-        f"mjx_push/Franka{t}{w}-v0" for t in ("Push", "Slide", "PickAndPlace") for w in ("Sparse", "Dense"))
+    assert (
+        eval(ids)
+        == sorted(ENV_IDS)
+        == sorted(f"mjx_push/Franka{t}{w}-v0" for t in ("Push", "Slide", "PickAndPlace") for w in ("Sparse", "Dense"))
+    )
     assert jax_loaded == "False"
     for i in ENV_IDS:
         spec = gym.spec(i)
@@ -154,8 +165,9 @@ def test_seeded_reset_repeats_and_unseeded_resets_differ(push_single):
 
 
 def test_make_vec_gives_the_batched_mjx_env(push_vec):
-    envs = gym.make_vec(PUSH_ID, num_envs=push_vec.env.num_envs, vectorization_mode="vector_entry_point",
-                        compiled=push_vec)
+    envs = gym.make_vec(
+        PUSH_ID, num_envs=push_vec.env.num_envs, vectorization_mode="vector_entry_point", compiled=push_vec
+    )
     assert isinstance(envs, MJXVectorEnv) and envs.num_envs == push_vec.env.num_envs
     assert envs.cfg.episode_length == 50 and envs.spec.id == PUSH_ID
     obs, _ = envs.reset(seed=0)
@@ -168,16 +180,25 @@ def test_pick_and_place_id_has_the_gripper_action():
     assert env.unwrapped.cfg.reward_type == "dense" and env.unwrapped.cfg.task == "pick_and_place"
 
 
-@pytest.mark.parametrize("make,error,message", [
-    (lambda: gym.make("mjx_push/FrankaPushSprase-v0"), gym.error.NameNotFound, "FrankaPushSprase"),
-    (lambda: gym.make(PUSH_ID, reward_typ="dense"), ValueError, "did you mean 'reward_type'"),
-    (lambda: gym.make(PUSH_ID, dynamics="slow"), ValueError, "env.dynamics='slow' is not allowed"),
-    (lambda: gym.make(PUSH_ID, episode_length=10), ValueError, "max_episode_steps"),
-    (lambda: gym.make_vec(PUSH_ID, num_envs=0, vectorization_mode="vector_entry_point"), ValueError,
-     "num_envs=0 is not allowed; it must be an integer >= 1"),
-    (lambda: gym.make_vec(PUSH_ID, num_envs=2.5, vectorization_mode="vector_entry_point"), ValueError,
-     "num_envs=2.5 is not allowed"),
-])
+@pytest.mark.parametrize(
+    "make,error,message",
+    [
+        (lambda: gym.make("mjx_push/FrankaPushSprase-v0"), gym.error.NameNotFound, "FrankaPushSprase"),
+        (lambda: gym.make(PUSH_ID, reward_typ="dense"), ValueError, "did you mean 'reward_type'"),
+        (lambda: gym.make(PUSH_ID, dynamics="slow"), ValueError, "env.dynamics='slow' is not allowed"),
+        (lambda: gym.make(PUSH_ID, episode_length=10), ValueError, "max_episode_steps"),
+        (
+            lambda: gym.make_vec(PUSH_ID, num_envs=0, vectorization_mode="vector_entry_point"),
+            ValueError,
+            "num_envs=0 is not allowed; it must be an integer >= 1",
+        ),
+        (
+            lambda: gym.make_vec(PUSH_ID, num_envs=2.5, vectorization_mode="vector_entry_point"),
+            ValueError,
+            "num_envs=2.5 is not allowed",
+        ),
+    ],
+)
 def test_bad_ids_and_settings_are_refused_before_anything_is_built(make, error, message):
     with pytest.raises(error, match=message):
         make()
@@ -205,8 +226,12 @@ def test_single_env_renders_its_state(push_env, push_reset, push_step):
 
 def test_compiled_programs_of_other_settings_are_refused(push_vec, push_env, push_reset, push_step):
     with pytest.raises(ValueError, match="asked for {'reward_type': 'dense'}"):
-        gym.make_vec("mjx_push/FrankaPushDense-v0", num_envs=push_vec.env.num_envs,
-                     vectorization_mode="vector_entry_point", compiled=push_vec)
+        gym.make_vec(
+            "mjx_push/FrankaPushDense-v0",
+            num_envs=push_vec.env.num_envs,
+            vectorization_mode="vector_entry_point",
+            compiled=push_vec,
+        )
     with pytest.raises(ValueError, match="slots; asked for 2"):
         gym.make_vec(PUSH_ID, num_envs=2, vectorization_mode="vector_entry_point", compiled=push_vec)
     with pytest.raises(ValueError, match="asked for {'task': 'slide'}"):

@@ -16,7 +16,9 @@ pytestmark = pytest.mark.skipif(not mjx_push.xla_flags.supported(), reason="this
 def _run(code: str, **extra_env) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     env.update(JAX_PLATFORMS="cpu", **extra_env)
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, env=env, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, env=env, timeout=300
+    )
 
 
 def test_import_alone_sets_the_flag():
@@ -44,7 +46,8 @@ def test_import_after_jax_started_warns_once():
 def test_readme_gym_snippet_runs_at_full_speed():
     """The README's Gymnasium snippet, as written (no configure call), steps 4 envs 20 times quickly. Its
     step is the session's push_vec step, so it is read from the session's compilation cache when that ran."""
-    r = _run("""
+    r = _run(
+        """
         import time
         from mjx_push import EnvConfig
         from mjx_push.gym_env import MJXVectorEnv
@@ -55,7 +58,9 @@ def test_readme_gym_snippet_runs_at_full_speed():
         for _ in range(20):
             env.step(env.action_space.sample())
         print("SECONDS", time.perf_counter() - t)
-    """, JAX_COMPILATION_CACHE_DIR=os.environ["MJX_PUSH_COMPILE_CACHE"])
+    """,
+        JAX_COMPILATION_CACHE_DIR=os.environ["MJX_PUSH_COMPILE_CACHE"],
+    )
     assert r.returncode == 0, r.stderr
     seconds = float(r.stdout.split("SECONDS")[1])
     assert seconds < 10.0, seconds  # fast dynamics: 19 s without the flag, 0.08 s with it (2-core CPU)

@@ -11,17 +11,27 @@ import time
 
 import numpy as np
 import pytest
-from conftest import (ROOT, all_finite, checkpoint_steps, restore_step, tiny_point_cfg, train_py,
-                      unfinished_checkpoints)
+from conftest import ROOT, all_finite, checkpoint_steps, restore_step, tiny_point_cfg, train_py, unfinished_checkpoints
 
 from agents.host.metrics import read_metrics
-from agents.host.runner import run
 from agents.host.run_config import load_run_config
+from agents.host.runner import run
 
-KILL_ARGS = ["algo=sac", "env=point", "agent.hidden_sizes=[8]", "train.num_envs=4",
-             f"train.total_env_steps={80 + 40 * 40}", "train.batch_size=16", "train.buffer_size=400",
-             "train.learning_starts=80", "train.eval_every=40", "train.eval_episodes=4",
-             "checkpoint.every_chunks=1", "checkpoint.keep=3", "tensorboard=false"]
+KILL_ARGS = [
+    "algo=sac",
+    "env=point",
+    "agent.hidden_sizes=[8]",
+    "train.num_envs=4",
+    f"train.total_env_steps={80 + 40 * 40}",
+    "train.batch_size=16",
+    "train.buffer_size=400",
+    "train.learning_starts=80",
+    "train.eval_every=40",
+    "train.eval_episodes=4",
+    "checkpoint.every_chunks=1",
+    "checkpoint.keep=3",
+    "tensorboard=false",
+]
 N_KILL_CHUNKS = 40
 
 # A child that runs train.py with orbax's final rename of a checkpoint (tmp dir -> step dir)
@@ -102,7 +112,9 @@ def test_sigkill_anywhere_and_mid_checkpoint_then_resume(tmp_path):
     p.wait()
     assert _resumed_from(tmp_path / "2.log") == max(after_1), "did not resume from the last complete checkpoint"
     after_2 = checkpoint_steps(ck)
-    assert stalled_step not in after_2 and unfinished_checkpoints(ck), "the half-written checkpoint should be left as a tmp dir"
+    assert stalled_step not in after_2 and unfinished_checkpoints(ck), (
+        "the half-written checkpoint should be left as a tmp dir"
+    )
     n_logged = len(read_metrics(run_dir))
     assert n_logged >= stalled_step  # chunks past the last complete checkpoint were logged and must go
 
@@ -202,8 +214,16 @@ def test_ctrl_c_while_compiling_exits_cleanly(tmp_path):
     """Ctrl-C before the first chunk (compile, prefill) has nothing to checkpoint: one line that says
     so and how to start again, exit code 130, no traceback."""
     log = tmp_path / "int.log"
-    p = _popen(["env=point", "preset=cpu_smoke", "tensorboard=false", f"hydra.run.dir={tmp_path / 'run'}",
-                "compile_cache=null"], log)  # a cold compile: still compiling when the signal comes
+    p = _popen(
+        [
+            "env=point",
+            "preset=cpu_smoke",
+            "tensorboard=false",
+            f"hydra.run.dir={tmp_path / 'run'}",
+            "compile_cache=null",
+        ],
+        log,
+    )  # a cold compile: still compiling when the signal comes
     _wait_for(lambda: "compiling and prefilling" in open(log).read(), p, 300, "the compile message")
     p.send_signal(signal.SIGINT)
     p.wait(timeout=120)
@@ -216,8 +236,17 @@ def test_a_second_ctrl_c_stops_at_once_with_one_line(tmp_path):
     """The first Ctrl-C asks for a checkpoint after the chunk in progress; a second one, more than 2 s later,
     ends the process at once: one line that says so, exit code 130, the log lines whole."""
     log = tmp_path / "int2.log"
-    p = _popen(["env=point", "preset=cpu_smoke", "tensorboard=false", f"hydra.run.dir={tmp_path / 'run'}",
-                "train.eval_every=400000", "train.total_env_steps=800000"], log)  # one chunk: tens of seconds
+    p = _popen(
+        [
+            "env=point",
+            "preset=cpu_smoke",
+            "tensorboard=false",
+            f"hydra.run.dir={tmp_path / 'run'}",
+            "train.eval_every=400000",
+            "train.total_env_steps=800000",
+        ],
+        log,
+    )  # one chunk: tens of seconds
     _wait_for(lambda: "compile+prefill" in open(log).read(), p, 300, "the start of training")
     p.send_signal(signal.SIGINT)
     time.sleep(2.5)

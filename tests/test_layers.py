@@ -54,12 +54,17 @@ def _rank(module: str):
 
 def test_imports_only_go_down_the_layers():
     deps = _imports(_modules())
-    up = [(m, d) for m, ds in deps.items() for d in ds
-          if _rank(m) is not None and _rank(d) is not None and _rank(d) > _rank(m)]
+    up = [
+        (m, d)
+        for m, ds in deps.items()
+        for d in ds
+        if _rank(m) is not None and _rank(d) is not None and _rank(d) > _rank(m)
+    ]
     assert not up, up
     assert not [(m, d) for m, ds in deps.items() if m.startswith("mjx_push") for d in ds if d.startswith("agents")]
-    tools = [(m, d) for m, ds in deps.items() if m.startswith("agents.tools.") for d in ds
-             if d.startswith("agents.tools.")]
+    tools = [
+        (m, d) for m, ds in deps.items() if m.startswith("agents.tools.") for d in ds if d.startswith("agents.tools.")
+    ]
     assert not tools, tools  # a tool imports no sibling tool
 
 
@@ -70,7 +75,7 @@ def test_the_import_graph_has_no_cycle_and_is_at_most_nine_deep():
     def layer(m):
         if m in depth:
             return depth[m]
-        assert m not in active, f"import cycle: {' -> '.join(active[active.index(m):] + [m])}"
+        assert m not in active, f"import cycle: {' -> '.join(active[active.index(m) :] + [m])}"
         active.append(m)
         depth[m] = 1 + max((layer(d) for d in deps[m]), default=0)
         active.pop()

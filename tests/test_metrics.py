@@ -14,9 +14,9 @@ def _events(path):
     out, data = [], open(path, "rb").read()
     i = 0
     while i < len(data):
-        (n,) = struct.unpack("<Q", data[i:i + 8])
+        (n,) = struct.unpack("<Q", data[i : i + 8])
         ev = event_pb2.Event()
-        ev.ParseFromString(data[i + 12:i + 12 + n])
+        ev.ParseFromString(data[i + 12 : i + 12 + n])
         out.append(ev)
         i += 12 + n + 4
     return out

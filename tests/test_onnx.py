@@ -14,20 +14,38 @@ from agents.algos import normalizer as norm  # noqa: E402
 from agents.config import AgentConfig  # noqa: E402
 from agents.config import build as build_config  # noqa: E402
 from agents.errors import UsageError  # noqa: E402
-from agents.host.policy import (check_policy_env, checkpoint_policy, deterministic_policy,  # noqa: E402
-                                export_onnx_policy, export_policy, load_policy, read_policy)
+from agents.host.policy import (  # noqa: E402
+    check_policy_env,
+    checkpoint_policy,
+    deterministic_policy,
+    export_onnx_policy,
+    export_policy,
+    load_policy,
+    read_policy,
+)
 from agents.host.run_config import write_run_config  # noqa: E402
 from agents.host.runner import run  # noqa: E402
-from agents.tools import cli  # noqa: E402
-from agents.tools import evaluate, export  # noqa: E402
+from agents.tools import (  # noqa: E402
+    cli,  # noqa: E402
+    evaluate,
+    export,
+)
 from mjx_push import EnvConfig, make_env  # noqa: E402
 
 # The point-task run of tests/test_tools.py, so that its programs come from the session's compilation cache.
 POINT_RUN = {
     "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
     "agent": dict(algo="sac", hidden_sizes=[16]),
-    "train": dict(num_envs=4, num_seeds=2, total_env_steps=160, batch_size=16, buffer_size=400,
-                  learning_starts=80, eval_every=40, eval_episodes=4),
+    "train": dict(
+        num_envs=4,
+        num_seeds=2,
+        total_env_steps=160,
+        batch_size=16,
+        buffer_size=400,
+        learning_starts=80,
+        eval_every=40,
+        eval_episodes=4,
+    ),
     "tensorboard": False,
 }
 PUSH = EnvConfig(task="push")
@@ -40,13 +58,18 @@ def _agent_state(algo: str, spec: Spec, seed: int = 0, hidden=(256, 256, 256)):
     cfg = AgentConfig(algo=algo, hidden_sizes=hidden)
     template = jax.eval_shape(lambda k: make_agent(cfg).init(k, spec), jax.random.PRNGKey(seed))
     rng = np.random.default_rng(seed)
-    weight = lambda s: (rng.normal(size=s.shape) / np.sqrt(s.shape[0]) if len(s.shape) == 2  # noqa: E731
-                        else 0.1 * rng.normal(size=s.shape)).astype(np.float32)
+    weight = lambda s: (
+        rng.normal(size=s.shape) / np.sqrt(s.shape[0])
+        if len(s.shape) == 2  # noqa: E731
+        else 0.1 * rng.normal(size=s.shape)
+    ).astype(np.float32)
     return cfg, template.replace(
         actor_params=jax.tree.map(weight, template.actor_params),
-        normalizer=norm.NormalizerState(mean=rng.uniform(0.2, 0.8, spec.obs_size).astype(np.float32),
-                                        var=rng.uniform(0.05, 0.2, spec.obs_size).astype(np.float32),
-                                        count=np.float32(256)),
+        normalizer=norm.NormalizerState(
+            mean=rng.uniform(0.2, 0.8, spec.obs_size).astype(np.float32),
+            var=rng.uniform(0.05, 0.2, spec.obs_size).astype(np.float32),
+            count=np.float32(256),
+        ),
         hparams=jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), template.hparams),
     )
 
@@ -135,16 +158,23 @@ def test_a_truncated_or_foreign_file_is_one_clear_error(files, capsys):
         read_policy(str(d / "cut_point.msgpack"))
     import onnx
 
-    other = onnx.helper.make_model(onnx.helper.make_graph(
-        [onnx.helper.make_node("Relu", ["x"], ["y"])], "g",
-        [onnx.helper.make_tensor_value_info("x", onnx.TensorProto.FLOAT, [1])],
-        [onnx.helper.make_tensor_value_info("y", onnx.TensorProto.FLOAT, [1])]),
-        opset_imports=[onnx.helper.make_opsetid("", 17)], ir_version=8)  # any runtime since 1.14 loads these
+    other = onnx.helper.make_model(
+        onnx.helper.make_graph(
+            [onnx.helper.make_node("Relu", ["x"], ["y"])],
+            "g",
+            [onnx.helper.make_tensor_value_info("x", onnx.TensorProto.FLOAT, [1])],
+            [onnx.helper.make_tensor_value_info("y", onnx.TensorProto.FLOAT, [1])],
+        ),
+        opset_imports=[onnx.helper.make_opsetid("", 17)],
+        ir_version=8,
+    )  # any runtime since 1.14 loads these
     onnx.save(other, str(d / "other.onnx"))
     with pytest.raises(UsageError, match="is not an exported mjx-push ONNX policy"):
         read_policy(str(d / "other.onnx"))
-    for args, message in [(["--policy", str(d / "cut_point.onnx")], "is not a readable ONNX file"),
-                          (["--policy", str(d / "missing.onnx")], "must be a policy file")]:
+    for args, message in [
+        (["--policy", str(d / "cut_point.onnx")], "is not a readable ONNX file"),
+        (["--policy", str(d / "missing.onnx")], "must be a policy file"),
+    ]:
         assert cli.run(evaluate.main, args) == 2
         err = capsys.readouterr().err
         assert err.startswith("error: ") and message in err and len(err.strip().splitlines()) == 1
@@ -209,6 +239,7 @@ def test_video_reads_either_format_and_its_task(files, tmp_path, capsys):
 def test_video_of_an_onnx_policy(files, tmp_path):
     from agents.tools import video
 
-    written = video.make_video(None, str(tmp_path / "v.gif"), episodes=2, policy_path=str(files["dir"] / "sac.onnx"),
-                               width=64, height=48)
+    written = video.make_video(
+        None, str(tmp_path / "v.gif"), episodes=2, policy_path=str(files["dir"] / "sac.onnx"), width=64, height=48
+    )
     assert written == [str(tmp_path / "v.gif")] and os.path.getsize(written[0]) > 1000

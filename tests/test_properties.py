@@ -14,14 +14,16 @@ from hypothesis import strategies as st
 import mjx_push
 from agents.replay import buffer as rb
 from agents.replay import her
-from mjx_push.goals import compute_reward
 from mjx_push.franka import TARGET_Z_MIN, XY_HIGH, XY_LOW
+from mjx_push.goals import compute_reward
 from mjx_push.push import OBJECT_Z
 
 SETTINGS = dict(deadline=None, database=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 # ---------------------------------------------------------------- point env
-POINT = mjx_push.make_env(mjx_push.EnvConfig(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15))
+POINT = mjx_push.make_env(
+    mjx_push.EnvConfig(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
+)
 ROLLOUT = 24  # steps per example (past one episode: exercises truncation too)
 
 
@@ -55,7 +57,10 @@ def test_point_steps_stay_finite_and_in_the_square(seed, actions):
 
 
 @settings(max_examples=15, **SETTINGS)
-@given(seed=st.integers(0, 2**31 - 1), actions=st.lists(st.tuples(any_float, any_float), min_size=ROLLOUT, max_size=ROLLOUT))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    actions=st.lists(st.tuples(any_float, any_float), min_size=ROLLOUT, max_size=ROLLOUT),
+)
 def test_point_any_action_even_nan_keeps_state_finite(seed, actions):
     data, obs, _, _ = _point_rollout(jax.random.PRNGKey(seed), jnp.asarray(actions, jnp.float32))
     assert np.all(np.isfinite(np.asarray(data))) and np.all(np.abs(np.asarray(data)) <= 1.0)
@@ -66,8 +71,10 @@ PUSH_STEPS = 4
 
 
 @settings(max_examples=4, **SETTINGS)
-@given(seed=st.integers(0, 2**31 - 1),
-       actions=st.lists(st.tuples(unit, unit, unit), min_size=PUSH_STEPS, max_size=PUSH_STEPS))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    actions=st.lists(st.tuples(unit, unit, unit), min_size=PUSH_STEPS, max_size=PUSH_STEPS),
+)
 def test_push_steps_stay_finite_and_in_the_workspace(push_env, push_reset, push_step, seed, actions):
     s = push_reset(jax.random.PRNGKey(seed))
     ee0 = np.asarray(s.obs["observation"][:3])
@@ -108,9 +115,11 @@ def _fill(dones, rng):
     t = [0] * N
     eps = [0] * N
     for d in dones:
-        obs = {"observation": rng.normal(size=(N, O)).astype(np.float32),
-               "achieved_goal": rng.uniform(-1, 1, size=(N, G)).astype(np.float32),
-               "desired_goal": rng.uniform(-1, 1, size=(N, G)).astype(np.float32)}
+        obs = {
+            "observation": rng.normal(size=(N, O)).astype(np.float32),
+            "achieved_goal": rng.uniform(-1, 1, size=(N, G)).astype(np.float32),
+            "desired_goal": rng.uniform(-1, 1, size=(N, G)).astype(np.float32),
+        }
         nxt = {k: rng.uniform(-1, 1, size=v.shape).astype(np.float32) for k, v in obs.items()}
         action = rng.uniform(-1, 1, size=(N, A)).astype(np.float32)
         done = np.asarray(d, bool)

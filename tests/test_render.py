@@ -2,12 +2,11 @@
 
 import os
 
+import mujoco
 import numpy as np
 import pytest
 
 from mjx_push import render
-
-import mujoco
 
 W, H = 160, 120
 
@@ -92,8 +91,13 @@ def test_video_refuses_before_compiling_without_a_backend(tmp_path):
     import sys
 
     env = {**os.environ, **_NO_EGL, "MUJOCO_GL": "egl"}
-    p = subprocess.run([sys.executable, "-m", "agents", "video", str(tmp_path), "--out", str(tmp_path / "v.mp4")],
-                       env=env, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "agents", "video", str(tmp_path), "--out", str(tmp_path / "v.mp4")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: cannot render offscreen, the MUJOCO_GL you set"), p.stderr

@@ -9,18 +9,28 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 pytestmark = pytest.mark.slow  # SB3 is not in the dev extra; with it, these take 1-4 min on the 2-core CPU
 
+from conftest import Compiled  # noqa: E402
 from sb3_contrib import TQC  # noqa: E402
 from stable_baselines3 import HerReplayBuffer  # noqa: E402
 from stable_baselines3.common.env_checker import check_env as sb3_check_env  # noqa: E402
 
-from conftest import Compiled  # noqa: E402
 from mjx_push.gym_env import MJXVectorEnv  # noqa: E402
 from mjx_push.sb3 import SB3VecEnv  # noqa: E402
 
 PUSH_ID = "mjx_push/FrankaPushSparse-v0"
-TINY = dict(batch_size=64, buffer_size=2_000, learning_rate=1e-3, tau=0.05, gamma=0.95, device="cpu", seed=0,
-            policy_kwargs=dict(net_arch=[32, 32], n_quantiles=5), top_quantiles_to_drop_per_net=1,
-            replay_buffer_class=HerReplayBuffer, replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"))
+TINY = dict(
+    batch_size=64,
+    buffer_size=2_000,
+    learning_rate=1e-3,
+    tau=0.05,
+    gamma=0.95,
+    device="cpu",
+    seed=0,
+    policy_kwargs=dict(net_arch=[32, 32], n_quantiles=5),
+    top_quantiles_to_drop_per_net=1,
+    replay_buffer_class=HerReplayBuffer,
+    replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+)
 
 
 @pytest.fixture()
@@ -83,4 +93,6 @@ def test_tqc_her_learns_300_steps_on_the_vec_adapter(vec):
     model.learn(300)
     assert model.num_timesteps == 300 and model.replay_buffer.size() == 300 // n
     _relabelled_rewards_are_the_envs(model, vec.venv.compute_reward)
-    assert model._n_updates == n * sum(n * t > 51 * n for t in range(1, 300 // n + 1))  # n per vector step after the start
+    assert model._n_updates == n * sum(
+        n * t > 51 * n for t in range(1, 300 // n + 1)
+    )  # n per vector step after the start

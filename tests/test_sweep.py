@@ -5,36 +5,56 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import POINT_ENV, jit_quick
 
 from agents.algos import Spec, Transition, make_agent
 from agents.algos.common import HPARAMS, get_hparams, set_hparams
-from agents.replay import her
-from agents.replay import buffer as rb
-from agents.config import AgentConfig, build as build_config, sweep_groups, swept
-from agents.host.runner import run
+from agents.config import AgentConfig, sweep_groups, swept
+from agents.config import build as build_config
 from agents.host.run_config import load_run_config
-from conftest import POINT_ENV, jit_quick
-POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
-                   updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
+from agents.host.runner import run
+from agents.replay import buffer as rb
+from agents.replay import her
+
+POINT_TRAIN = dict(
+    num_envs=8,
+    total_env_steps=6000,
+    batch_size=128,
+    buffer_size=20000,
+    learning_starts=400,
+    updates_per_env_step=0.25,
+    eval_every=800,
+    eval_episodes=64,
+)
 
 
 def _cfg(algo="sac", num_seeds=2, sweep=None, **train):
-    return build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[64, 64]),
-                         "train": {**POINT_TRAIN, "num_seeds": num_seeds, **train}, "sweep": sweep, "tensorboard": False})
+    return build_config(
+        {
+            "env": POINT_ENV,
+            "agent": dict(algo=algo, hidden_sizes=[64, 64]),
+            "train": {**POINT_TRAIN, "num_seeds": num_seeds, **train},
+            "sweep": sweep,
+            "tensorboard": False,
+        }
+    )
 
 
-@pytest.mark.parametrize("sweep, key", [
-    ({"critic_lr": [1e-3]}, "sweep.critic_lr"),  # one value for two seeds
-    ({"critic_lr": [1e-3, -1.0]}, r"sweep.critic_lr\[1\]=-1.0 is not allowed; it must be a finite number > 0"),
-    ({"critic_lr": "1e-3"}, "sweep.critic_lr"),
-    ({"tau": [0.05, 1.5]}, r"sweep.tau\[1\]=1.5 is not allowed; it must be a finite number in \(0, 1\]"),
-    ({"gamma": [0.95, float("nan")]}, r"sweep.gamma=\[0.95, nan\] is not allowed; it must be a non-empty list of"),
-    ({"n_sampled_goal": [4, 1.5]}, r"sweep.n_sampled_goal\[1\]"),
-    ({"n_sampled_goal": [4, -1]}, r"sweep.n_sampled_goal\[1\]"),
-    ({"alpha_lr": [1e-3, 3e-4]}, r"sweep.alpha_lr is read only by algo=sac\|tqc"),  # algo=ddpg below
-    ({"batch_size": [64, 128]}, "sweep.batch_size is not a setting"),  # changes a shape: multirun
-    ([1, 2], "sweep"),
-])
+@pytest.mark.parametrize(
+    "sweep, key",
+    [
+        ({"critic_lr": [1e-3]}, "sweep.critic_lr"),  # one value for two seeds
+        ({"critic_lr": [1e-3, -1.0]}, r"sweep.critic_lr\[1\]=-1.0 is not allowed; it must be a finite number > 0"),
+        ({"critic_lr": "1e-3"}, "sweep.critic_lr"),
+        ({"tau": [0.05, 1.5]}, r"sweep.tau\[1\]=1.5 is not allowed; it must be a finite number in \(0, 1\]"),
+        ({"gamma": [0.95, float("nan")]}, r"sweep.gamma=\[0.95, nan\] is not allowed; it must be a non-empty list of"),
+        ({"n_sampled_goal": [4, 1.5]}, r"sweep.n_sampled_goal\[1\]"),
+        ({"n_sampled_goal": [4, -1]}, r"sweep.n_sampled_goal\[1\]"),
+        ({"alpha_lr": [1e-3, 3e-4]}, r"sweep.alpha_lr is read only by algo=sac\|tqc"),  # algo=ddpg below
+        ({"batch_size": [64, 128]}, "sweep.batch_size is not a setting"),  # changes a shape: multirun
+        ([1, 2], "sweep"),
+    ],
+)
 def test_bad_sweep_names_the_key(sweep, key):
     with pytest.raises(ValueError, match=key):
         _cfg(algo="ddpg" if "alpha_lr" in sweep else "sac", sweep=sweep)
@@ -48,8 +68,10 @@ def test_sweep_of_n_sampled_goal_needs_her():
 def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
     cfg = _cfg(sweep={"critic_lr": [3e-4, 1e-3], "tau": None, "n_sampled_goal": [4, 0]})
     assert swept(cfg.sweep) == (("critic_lr", (3e-4, 1e-3)), ("n_sampled_goal", (4.0, 0.0)))
-    assert sweep_groups(cfg.sweep, 2) == [("critic_lr=0.0003,n_sampled_goal=4", [0]),
-                                       ("critic_lr=0.001,n_sampled_goal=0", [1])]
+    assert sweep_groups(cfg.sweep, 2) == [
+        ("critic_lr=0.0003,n_sampled_goal=4", [0]),
+        ("critic_lr=0.001,n_sampled_goal=0", [1]),
+    ]
     from agents.config import run_dict
     from agents.host.run_config import write_run_config
 
@@ -69,12 +91,23 @@ def test_traced_learning_rate_is_used_per_seed(algo):
     states = set_hparams(states, {"critic_lr": jnp.array([1e-3, 0.0, 1e-3]), "tau": jnp.array([0.05, 0.05, 0.0])})
     np.testing.assert_array_equal(get_hparams(states)["critic_lr"], np.float32([1e-3, 0.0, 1e-3]))
     k = jax.random.split(jax.random.PRNGKey(1), 4)
-    batch = Transition(obs=jax.random.normal(k[0], (32, 6)), action=jax.random.uniform(k[1], (32, 2), minval=-1),
-                       reward=-jnp.ones((32,)), next_obs=jax.random.normal(k[2], (32, 6)), discount=jnp.ones((32,)))
+    batch = Transition(
+        obs=jax.random.normal(k[0], (32, 6)),
+        action=jax.random.uniform(k[1], (32, 2), minval=-1),
+        reward=-jnp.ones((32,)),
+        next_obs=jax.random.normal(k[2], (32, 6)),
+        discount=jnp.ones((32,)),
+    )
     new, _ = jit_quick(jax.vmap(agent.update, in_axes=(0, None, None)))(states, batch, k[3])
+
     def moved(new_tree, old_tree):
-        return [max(float(jnp.max(jnp.abs(a[i] - b[i]))) for a, b in
-                    zip(jax.tree.leaves(new_tree), jax.tree.leaves(old_tree))) for i in range(3)]
+        return [
+            max(
+                float(jnp.max(jnp.abs(a[i] - b[i])))
+                for a, b in zip(jax.tree.leaves(new_tree), jax.tree.leaves(old_tree))
+            )
+            for i in range(3)
+        ]
 
     critic = moved(new.critic_params, states.critic_params)
     assert critic[0] > 1e-5 and critic[1] == 0.0 and critic[2] > 1e-5, critic
@@ -115,8 +148,9 @@ def test_sac_tqc_action_noise_is_traced_off_by_default_and_clipped(algo):
     agent = make_agent(cfg)
     state = agent.init(jax.random.PRNGKey(0), Spec(6, 2))
     assert float(state.hparams["exploration_noise"]) == 0.0  # SAC/TQC default
-    assert float(make_agent(AgentConfig(algo="ddpg")).init(jax.random.PRNGKey(0), Spec(6, 2))
-                 .hparams["exploration_noise"]) == pytest.approx(0.2)  # DDPG default (Table 1)
+    assert float(
+        make_agent(AgentConfig(algo="ddpg")).init(jax.random.PRNGKey(0), Spec(6, 2)).hparams["exploration_noise"]
+    ) == pytest.approx(0.2)  # DDPG default (Table 1)
     obs, key = jax.random.normal(jax.random.PRNGKey(1), (256, 6)), jax.random.PRNGKey(2)
     noisy = state.replace(hparams={**state.hparams, "exploration_noise": jnp.float32(0.5)})
     act = jit_quick(agent.act)

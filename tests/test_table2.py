@@ -22,8 +22,13 @@ def test_run_args_set_table1_and_let_the_user_replace_a_default():
 
 
 def test_table2_refuses_a_bad_override_once_before_starting_anything(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "agents", "table2", "--out", str(tmp_path / "t2"), "train.num_env=4"],
-                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "agents", "table2", "--out", str(tmp_path / "t2"), "train.num_env=4"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2 and p.stderr.startswith("error: train.num_env is not a setting"), p.stderr
     assert not (tmp_path / "t2").exists()
 
@@ -38,10 +43,17 @@ def _training(run_dir) -> bool:
         return False
 
 
-@pytest.mark.parametrize("algos,overrides,message", [
-    (["ddpg", "sac", "tqc"], ["train.batch_size=-1"], "algo=ddpg: train.batch_size=-1 is not allowed"),
-    (["tqc", "sac"], ["agent.n_quantiles=10"], "agent.n_quantiles is read only by algo=tqc"),  # tqc's key, not sac's
-])
+@pytest.mark.parametrize(
+    "algos,overrides,message",
+    [
+        (["ddpg", "sac", "tqc"], ["train.batch_size=-1"], "algo=ddpg: train.batch_size=-1 is not allowed"),
+        (
+            ["tqc", "sac"],
+            ["agent.n_quantiles=10"],
+            "agent.n_quantiles is read only by algo=tqc",
+        ),  # tqc's key, not sac's
+    ],
+)
 def test_check_runs_refuses_what_any_run_would_refuse(algos, overrides, message, tmp_path):
     import re
 
@@ -56,8 +68,8 @@ def test_check_runs_refuses_what_any_run_would_refuse(algos, overrides, message,
 def test_check_runs_refuses_other_settings_for_a_table_already_there(tmp_path):
     import dataclasses
 
-    from agents.host.settings import compose_config
     from agents.errors import UsageError
+    from agents.host.settings import compose_config
     from agents.tools.table2 import check_runs, run_args
 
     stored = compose_config(run_args("ddpg", str(tmp_path), 5, [])[:-2])  # as train.py composes it
@@ -68,15 +80,34 @@ def test_check_runs_refuses_other_settings_for_a_table_already_there(tmp_path):
         check_runs(["ddpg"], str(tmp_path), 5, ["train.num_envs=8"])
 
 
-def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command_finishes_them(tmp_path,
-                                                                                                point_smoke_sweep):
+def test_table2_stops_both_runs_with_a_checkpoint_on_ctrl_c_and_the_same_command_finishes_them(
+    tmp_path, point_smoke_sweep
+):
     """Stopped by SIGHUP (the terminal closed), which the launcher handles as Ctrl-C and SIGTERM. The runs have the
     smoke sweep's programs (point_smoke_sweep puts them in the session's compilation cache), so both start
     training within seconds of each other and a short run is still in training in both when the signal comes."""
     out = tmp_path / "t2"
-    cmd = [sys.executable, "-m", "agents", "table2", "--out", str(out), "--algos", "ddpg", "sac", "--seeds", "1",
-           "--poll", "1", "env=point", "preset=cpu_smoke", "train.num_envs=4", "train.update_unroll=1",
-           f"train.total_env_steps={TABLE2_STEPS}", "tensorboard=false"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents",
+        "table2",
+        "--out",
+        str(out),
+        "--algos",
+        "ddpg",
+        "sac",
+        "--seeds",
+        "1",
+        "--poll",
+        "1",
+        "env=point",
+        "preset=cpu_smoke",
+        "train.num_envs=4",
+        "train.update_unroll=1",
+        f"train.total_env_steps={TABLE2_STEPS}",
+        "tensorboard=false",
+    ]
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
     p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 400

@@ -17,8 +17,16 @@ from agents.tools.plot import main as plot_main
 CFG = {
     "env": dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15),
     "agent": dict(algo="sac", hidden_sizes=[16]),
-    "train": dict(num_envs=4, num_seeds=2, total_env_steps=160, batch_size=16, buffer_size=400,
-                  learning_starts=80, eval_every=40, eval_episodes=4),
+    "train": dict(
+        num_envs=4,
+        num_seeds=2,
+        total_env_steps=160,
+        batch_size=16,
+        buffer_size=400,
+        learning_starts=80,
+        eval_every=40,
+        eval_episodes=4,
+    ),
     "tensorboard": False,
 }
 
@@ -55,6 +63,7 @@ def test_exported_policy_gives_the_same_actions(run_dir, tmp_path):
 def test_load_policy_rejects_other_files(tmp_path):
     p = tmp_path / "x.msgpack"
     from flax import serialization
+
     p.write_bytes(serialization.msgpack_serialize({"format": "other"}))
     with pytest.raises(ValueError, match="not an exported"):
         load_policy(str(p))
@@ -70,27 +79,40 @@ def test_plot_writes_png_and_table(run_dir, tmp_path, capsys):
     assert "| mine | 2 |" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("stored", [
-    {"n_sampled_goal": [4, 1, 0, 4], "tau": [0.05, 0.05, 0.05, 0.05], "gamma": None},  # config.json's sweep
-    [["n_sampled_goal", [4, 1, 0, 4]], ["tau", [0.05, 0.05, 0.05, 0.05]]],  # the pairs layout of some docs/results/*/config.json
-])
+@pytest.mark.parametrize(
+    "stored",
+    [
+        {"n_sampled_goal": [4, 1, 0, 4], "tau": [0.05, 0.05, 0.05, 0.05], "gamma": None},  # config.json's sweep
+        [
+            ["n_sampled_goal", [4, 1, 0, 4]],
+            ["tau", [0.05, 0.05, 0.05, 0.05]],
+        ],  # the pairs layout of some docs/results/*/config.json
+    ],
+)
 def test_plot_groups_a_sweep_by_its_values(tmp_path, stored):
     import json
 
     from agents.tools.plot import read_run_groups
 
-    (tmp_path / "config.json").write_text(json.dumps({
-        "agent": {"algo": "sac"}, "train": {"her_strategy": "future"}, "sweep": stored}))
+    (tmp_path / "config.json").write_text(
+        json.dumps({"agent": {"algo": "sac"}, "train": {"her_strategy": "future"}, "sweep": stored})
+    )
     (tmp_path / "metrics.jsonl").write_text(
-        json.dumps({"env_steps": 10, "wall_s": 1.0, "eval_success": [0.5, 0.25, 0.0, 0.75]}) + "\n")
+        json.dumps({"env_steps": 10, "wall_s": 1.0, "eval_success": [0.5, 0.25, 0.0, 0.75]}) + "\n"
+    )
     groups = {label: succ[0].tolist() for label, _, succ, _ in read_run_groups(str(tmp_path))}
     assert groups == {"SAC n_sampled_goal=4": [0.5, 0.75], "SAC n_sampled_goal=1": [0.25], "SAC (no HER)": [0.0]}
 
 
 def test_wandb_offline_logging(tmp_path, monkeypatch):
     monkeypatch.setenv("WANDB_SILENT", "true")
-    cfg = build_config({**CFG, "train": {**CFG["train"], "total_env_steps": 120},  # run_dir's programs, cached
-                        "wandb": {"enabled": True, "mode": "offline", "project": "t"}})
+    cfg = build_config(
+        {
+            **CFG,
+            "train": {**CFG["train"], "total_env_steps": 120},  # run_dir's programs, cached
+            "wandb": {"enabled": True, "mode": "offline", "project": "t"},
+        }
+    )
     d = str(tmp_path / "w")
     run(cfg, d)
     (offline,) = [x for x in os.listdir(os.path.join(d, "wandb")) if x.startswith("offline-run-")]
@@ -109,8 +131,8 @@ def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     (a TQC run once had them three evaluations apart: 153,984 vs 159,936 steps)."""
     import numpy as np
 
-    from agents.tools.plot import _reach
     from agents.host.report import mark_first
+    from agents.tools.plot import _reach
 
     # as the run's metrics.jsonl stores them (float32 means of 100 episodes, written as float64)
     rates = [0.47999998927116394, 0.5, 0.4599999785423279, 0.44999998807907104, 0.6100000143051147]
@@ -125,13 +147,20 @@ def test_summary_and_table_agree_on_a_threshold_at_float32_rounding():
     assert _reach(steps, wall, np.asarray([0.474, 0.499]), 0.5) == "not reached"  # a real miss stays a miss
 
 
-@pytest.mark.parametrize("tool,args,message", [
-    ("evaluate", ["{missing}"], "run_dir='{missing}' is not allowed; it must be a run directory holding config.json"),
-    ("export", ["{run}", "--seed-index", "2"], "--seed-index=2 is not allowed; the run has 2 seed(s) (0..1)"),
-    ("plot", ["{missing}"], "holds no metrics.jsonl(.gz): it is not a run directory"),
-    ("export", ["{damaged}"], "config.json: Expecting property name enclosed in double quotes"),
-    ("evaluate", ["{not_a_config}"], "config.json: it is not a run's config (no env, agent, train section)"),
-])
+@pytest.mark.parametrize(
+    "tool,args,message",
+    [
+        (
+            "evaluate",
+            ["{missing}"],
+            "run_dir='{missing}' is not allowed; it must be a run directory holding config.json",
+        ),
+        ("export", ["{run}", "--seed-index", "2"], "--seed-index=2 is not allowed; the run has 2 seed(s) (0..1)"),
+        ("plot", ["{missing}"], "holds no metrics.jsonl(.gz): it is not a run directory"),
+        ("export", ["{damaged}"], "config.json: Expecting property name enclosed in double quotes"),
+        ("evaluate", ["{not_a_config}"], "config.json: it is not a run's config (no env, agent, train section)"),
+    ],
+)
 def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args, message, run_dir, tmp_path, capsys):
     import importlib
 
@@ -143,8 +172,9 @@ def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args,
     not_a_config = tmp_path / "not_a_config"
     not_a_config.mkdir()
     (not_a_config / "config.json").write_text("[1, 2]")
-    fill = lambda s: s.format(missing=str(tmp_path / "nothing"), run=run_dir, damaged=str(damaged),
-                              not_a_config=str(not_a_config))
+    fill = lambda s: s.format(
+        missing=str(tmp_path / "nothing"), run=run_dir, damaged=str(damaged), not_a_config=str(not_a_config)
+    )
     main = importlib.import_module(f"agents.tools.{tool}").main
     assert cli.run(main, [fill(a) for a in args]) == 2
     err = capsys.readouterr().err
@@ -154,8 +184,8 @@ def test_tools_answer_a_wrong_path_or_index_with_one_line_and_exit_2(tool, args,
 def test_a_value_error_that_is_not_the_users_keeps_its_traceback(capsys):
     """cli.run shortens only the tools' input errors: a ValueError from a bug (here raised the way JAX
     raises one for mismatched pytrees) must not turn into an 'error:' line that hides where it came from."""
-    from agents.tools import cli
     from agents.errors import UsageError
+    from agents.tools import cli
 
     def buggy(argv):
         return jax.tree.map(lambda a, b: a, {"actor": 1}, {"critic": 1})
@@ -187,7 +217,10 @@ def test_plot_title_and_labels_name_the_task(run_dir, tmp_path, monkeypatch):
     plot.main([other, "--out", str(tmp_path / "a.png")])
     assert seen["title"] == "FrankaSlide, sparse reward + HER"
     plot.main([run_dir, other, "--out", str(tmp_path / "b.png")])
-    assert seen["title"].startswith("PointReach, FrankaSlide") and seen["labels"] == ["PointReach SAC", "FrankaSlide SAC"]
+    assert seen["title"].startswith("PointReach, FrankaSlide") and seen["labels"] == [
+        "PointReach SAC",
+        "FrankaSlide SAC",
+    ]
 
 
 def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_path):
@@ -196,8 +229,18 @@ def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_pat
     from agents.tools.benchmark import main as bench_main
 
     path = tmp_path / "bench.jsonl"
-    bench_main(["env=point", "preset=cpu_smoke", "agent.hidden_sizes=[8]", "train.num_seeds=2",
-                "--chunks", "1", "--json", str(path)])
+    bench_main(
+        [
+            "env=point",
+            "preset=cpu_smoke",
+            "agent.hidden_sizes=[8]",
+            "train.num_seeds=2",
+            "--chunks",
+            "1",
+            "--json",
+            str(path),
+        ]
+    )
     (r,) = [json.loads(l) for l in open(path)]
     pieces = ("rollout", "update", "evaluate", "chunk")
     assert all(r[f"{p}_s"] > 0 and r[f"{p}_compile_s"] > 0 for p in pieces), r

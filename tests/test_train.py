@@ -10,26 +10,39 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import POINT_ENV, jit_quick, tiny_point_cfg, train_py
 
 from agents.algos import make_agent
 from agents.config import build as build_config
-from agents.host.program import seed_keys
 from agents.host.metrics import read_metrics
+from agents.host.program import seed_keys
 from agents.host.runner import run
 from agents.replay.loop import make_train
 from mjx_push import make_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-POINT_TRAIN = dict(num_envs=8, total_env_steps=6000, batch_size=128, buffer_size=20000, learning_starts=400,
-                   updates_per_env_step=0.25, eval_every=800, eval_episodes=64)
+POINT_TRAIN = dict(
+    num_envs=8,
+    total_env_steps=6000,
+    batch_size=128,
+    buffer_size=20000,
+    learning_starts=400,
+    updates_per_env_step=0.25,
+    eval_every=800,
+    eval_episodes=64,
+)
 
 
 def _point_cfg(algo, her_strategy="future", **train):
-    return build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[64, 64]),
-                         "train": {**POINT_TRAIN, "her_strategy": her_strategy, **train}, "tensorboard": False})
+    return build_config(
+        {
+            "env": POINT_ENV,
+            "agent": dict(algo=algo, hidden_sizes=[64, 64]),
+            "train": {**POINT_TRAIN, "her_strategy": her_strategy, **train},
+            "tensorboard": False,
+        }
+    )
 
 
 @pytest.mark.parametrize("algo", ["sac", "tqc"])
@@ -50,7 +63,9 @@ def test_stop_at_success_ends_a_learned_run(tmp_path):
     assert os.path.isdir(tmp_path / "checkpoints" / str(summary["chunks"]))
     # the stop was confirmed on train.stop_confirm_episodes (200) other episodes than the chunk's 64
     confirmation = summary["stop_confirmation"]
-    assert confirmation["held"] and confirmation["episodes"] == 200 and confirmation["env_steps"] == recs[-1]["env_steps"]
+    assert (
+        confirmation["held"] and confirmation["episodes"] == 200 and confirmation["env_steps"] == recs[-1]["env_steps"]
+    )
     assert np.mean(confirmation["success"]) >= 0.9
 
 
@@ -65,16 +80,22 @@ def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monk
         return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.zeros(keys.shape[0])})
 
     monkeypatch.setattr(runner, "build_program", failing_confirm)
-    summary = run(_point_cfg("sac", total_env_steps=8000, stop_at_success=0.01, stop_patience=1), str(tmp_path),
-                  stream=sys.stdout)
+    summary = run(
+        _point_cfg("sac", total_env_steps=8000, stop_at_success=0.01, stop_patience=1), str(tmp_path), stream=sys.stdout
+    )
     assert summary["complete"] and summary["stopped_by"] is None, summary
     assert summary["stop_confirmation"]["held"] is False
     assert "over 200 episodes per seed, below train.stop_at_success=0.01; training on" in capsys.readouterr().out
 
 
 def _tiny_trainer(algo="sac", **train):
-    cfg = build_config({"env": POINT_ENV, "agent": dict(algo=algo, hidden_sizes=[8]),
-                        "train": {**POINT_TRAIN, "eval_every": 16, "batch_size": 16, **train}})
+    cfg = build_config(
+        {
+            "env": POINT_ENV,
+            "agent": dict(algo=algo, hidden_sizes=[8]),
+            "train": {**POINT_TRAIN, "eval_every": 16, "batch_size": 16, **train},
+        }
+    )
     return make_train(cfg.train, make_env(cfg.env), make_agent(cfg.agent)), cfg
 
 
@@ -185,15 +206,20 @@ def test_cpu_programs_compile_at_their_optimisation_levels(monkeypatch):
     """On the CPU, init compiles at LLVM level 0 and the chunk at level 1 (agents.host.compile_options),
     prefill and evaluate at XLA's default; other platforms, and a level the user put into XLA_FLAGS, keep
     XLA's own. The program's jits carry the options into the runner's lower().compile()."""
-    from agents.host.compile_options import OPTION as level, compiler_options
+    from agents.host.compile_options import OPTION as level
+    from agents.host.compile_options import compiler_options
     from agents.host.program import build_program
 
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
     cfg = _point_cfg("ddpg", num_envs=4, eval_every=16, batch_size=16, buffer_size=800, learning_starts=16)
     p = build_program(cfg)
     shapes = p.state_shapes()
-    lowered = {"init": p.init.lower(p.seed_keys()), "prefill": p.prefill.lower(shapes),
-               "train_chunk": p.train_chunk.lower(shapes), "evaluate": p.evaluate.lower(shapes.agent, p.eval_keys(0))}
+    lowered = {
+        "init": p.init.lower(p.seed_keys()),
+        "prefill": p.prefill.lower(shapes),
+        "train_chunk": p.train_chunk.lower(shapes),
+        "evaluate": p.evaluate.lower(shapes.agent, p.eval_keys(0)),
+    }
     kvs = {name: dict(low._lowering._compiler_options_kvs or ()) for name, low in lowered.items()}
     assert kvs == {"init": {level: 0}, "prefill": {}, "train_chunk": {level: 1}, "evaluate": {}}
     assert compiler_options("gpu", "train_chunk") is None and compiler_options("cuda", "init") is None
@@ -243,8 +269,16 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
 def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
     """The cluster path of README: `-m hydra/launcher=submitit_slurm resume=auto ...`, here through
     submitit's local launcher (the same plugin and job pickling, without a SLURM scheduler)."""
-    p = train_py("-m", "hydra/launcher=submitit_local", "env=point", "preset=cpu_smoke", "seed=0,1",
-                  "resume=auto", "tensorboard=false", f"out_dir={tmp_path}")
+    p = train_py(
+        "-m",
+        "hydra/launcher=submitit_local",
+        "env=point",
+        "preset=cpu_smoke",
+        "seed=0,1",
+        "resume=auto",
+        "tensorboard=false",
+        f"out_dir={tmp_path}",
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     (sweep,) = os.listdir(os.path.join(tmp_path, "multirun"))
     sweep = os.path.join(tmp_path, "multirun", sweep)
@@ -259,8 +293,14 @@ def test_train_py_sweep_through_the_submitit_launcher(tmp_path):
 def test_importing_the_env_prints_nothing():
     """mujoco.mjx prints "Failed to import warp" on every start where the optional Warp backend is
     missing; the package imports it quietly so a run's output starts with the run."""
-    p = subprocess.run([sys.executable, "-c", "import mjx_push.push"], cwd=ROOT, capture_output=True, text=True,
-                       env={**os.environ, "JAX_PLATFORMS": "cpu"}, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-c", "import mjx_push.push"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "JAX_PLATFORMS": "cpu"},
+        timeout=120,
+    )
     assert p.returncode == 0 and p.stdout == "", p.stdout + p.stderr
 
 

@@ -17,12 +17,27 @@ from agents.algos.types import AgentState, Spec, Transition
 from agents.config import ALGOS, AgentConfig, SweepConfig
 
 # every update returns exactly these f32 scalars (unused ones 0): the loop scans and logs any algorithm alike
-METRIC_KEYS = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean", "target_mean",
-               "log_prob", "critic_grad_norm", "actor_grad_norm")
+METRIC_KEYS = (
+    "critic_loss",
+    "actor_loss",
+    "alpha_loss",
+    "alpha",
+    "q_mean",
+    "target_mean",
+    "log_prob",
+    "critic_grad_norm",
+    "actor_grad_norm",
+)
 
 
-HPARAMS = {a: tuple(f.name for f in dataclasses.fields(SweepConfig)  # read from the agent state: traced per seed
-                    if f.name != "n_sampled_goal" and a in (f.metadata["algos"] or ALGOS)) for a in ALGOS}
+HPARAMS = {
+    a: tuple(
+        f.name
+        for f in dataclasses.fields(SweepConfig)  # read from the agent state: traced per seed
+        if f.name != "n_sampled_goal" and a in (f.metadata["algos"] or ALGOS)
+    )
+    for a in ALGOS
+}
 
 
 def exploration_noise(c: AgentConfig) -> float:
@@ -47,7 +62,8 @@ class Algorithm(NamedTuple):
     act: Callable  # (state, obs (..., obs_size), key, deterministic, cfg) -> action (..., A) in [-1, 1]
     td_target: Callable  # (state, next_obs, reward, discount, key, cfg) -> target (B,) or (B, K)
     critic_loss: Callable  # (critic values, target) -> scalar
-    # (actor, actor_params, critic values of (obs, a) as a function of a, obs, key, alpha) -> (loss, log_prob (B,) or None)
+    # (actor, actor_params, critic values of (obs, a) as a function of a, obs, key, alpha)
+    #   -> (loss, log_prob (B,) or None)
     actor_loss: Callable
     critic_values: Callable = lambda out: out  # critic output -> what critic_loss takes (DDPG: its one member)
     entropy: bool = True  # an auto-tuned entropy coefficient alpha (SAC, TQC)
@@ -63,7 +79,8 @@ def make_optimizer(lr: float, max_grad_norm: Optional[float] = None) -> optax.Gr
     """Adam (after a global-norm clip where max_grad_norm is set) whose learning rate, starting at ``lr``, is traced
     in ``opt_state.hyperparams["learning_rate"]`` (optax.inject_hyperparams): vmapped seeds can differ in it."""
     return optax.inject_hyperparams(_adam, static_args="max_grad_norm")(
-        learning_rate=jnp.asarray(lr, jnp.float32), max_grad_norm=max_grad_norm)
+        learning_rate=jnp.asarray(lr, jnp.float32), max_grad_norm=max_grad_norm
+    )
 
 
 def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):
@@ -91,8 +108,9 @@ def normalize_input(stats: normalizer.NormalizerState, obs: jax.Array, cfg: Agen
     return normalizer.normalize(stats, obs, cfg.norm_clip, eps=cfg.norm_eps, obs_clip=cfg.obs_clip)
 
 
-def preprocess(state: AgentState, batch: Transition, cfg: AgentConfig, axis_name: Optional[str] = None
-               ) -> Tuple[normalizer.NormalizerState, jax.Array, jax.Array]:
+def preprocess(
+    state: AgentState, batch: Transition, cfg: AgentConfig, axis_name: Optional[str] = None
+) -> Tuple[normalizer.NormalizerState, jax.Array, jax.Array]:
     """(stats, obs, next_obs): batch.obs (clipped) merged into the statistics, then both normalised with them."""
     if not cfg.normalize_obs:
         return state.normalizer, batch.obs, batch.next_obs
@@ -128,7 +146,8 @@ def set_hparams(state: AgentState, values: Dict[str, jax.Array]) -> AgentState:
             opt = opts.get(LR_STATES[name], getattr(state, LR_STATES[name]))
             lr = opt.hyperparams["learning_rate"]
             opts[LR_STATES[name]] = opt._replace(
-                hyperparams={**opt.hyperparams, "learning_rate": jnp.broadcast_to(jnp.asarray(v, lr.dtype), lr.shape)})
+                hyperparams={**opt.hyperparams, "learning_rate": jnp.broadcast_to(jnp.asarray(v, lr.dtype), lr.shape)}
+            )
         else:
             hparams[name] = jnp.broadcast_to(jnp.asarray(v, jnp.float32), hparams[name].shape)
     return state.replace(hparams=hparams, **opts)
@@ -136,8 +155,11 @@ def set_hparams(state: AgentState, values: Dict[str, jax.Array]) -> AgentState:
 
 def get_hparams(state: AgentState) -> Dict[str, jax.Array]:
     """Every traced hyperparameter of the state by name (learning rates read from the optimizers)."""
-    lrs = {name: getattr(state, attr).hyperparams["learning_rate"] for name, attr in LR_STATES.items()
-           if getattr(state, attr) is not None}
+    lrs = {
+        name: getattr(state, attr).hyperparams["learning_rate"]
+        for name, attr in LR_STATES.items()
+        if getattr(state, attr) is not None
+    }
     return {**lrs, **state.hparams}
 
 
@@ -198,8 +220,14 @@ def alpha_loss(log_alpha: jax.Array, log_prob: jax.Array, target_entropy: float)
     return -jnp.mean(log_alpha * jax.lax.stop_gradient(log_prob + target_entropy))
 
 
-def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array, cfg: AgentConfig,
-           axis_name: Optional[str] = None) -> Tuple[AgentState, Dict[str, jax.Array]]:
+def update(
+    alg: Algorithm,
+    state: AgentState,
+    batch: Transition,
+    key: jax.Array,
+    cfg: AgentConfig,
+    axis_name: Optional[str] = None,
+) -> Tuple[AgentState, Dict[str, jax.Array]]:
     """Normaliser merge, critic step, actor and alpha steps (every policy_delay updates) against the updated
     critic, Polyak averaging of the targets."""
     target_key, actor_key = jax.random.split(key)
@@ -216,16 +244,20 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
 
     (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
     critic_params, critic_opt_state = apply_gradients(
-        make_optimizer(cfg.critic_lr, cfg.max_grad_norm), state.critic_params, state.critic_opt_state, c_grads,
-        axis_name)
+        make_optimizer(cfg.critic_lr, cfg.max_grad_norm),
+        state.critic_params,
+        state.critic_opt_state,
+        c_grads,
+        axis_name,
+    )
 
     def a_loss_fn(params):
         return alg.actor_loss(actor, params, lambda a: critic.apply(critic_params, obs, a), obs, actor_key, alpha)
 
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
     actor_params, actor_opt_state = apply_gradients(
-        make_optimizer(cfg.actor_lr, cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads,
-        axis_name)
+        make_optimizer(cfg.actor_lr, cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads, axis_name
+    )
     new = {"actor_params": actor_params, "actor_opt_state": actor_opt_state}
     old = {"actor_params": state.actor_params, "actor_opt_state": state.actor_opt_state}
 
@@ -234,7 +266,8 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
         ent_target = target_entropy(cfg, state.spec.action_size)
         al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
         new["log_alpha"], new["alpha_opt_state"] = apply_gradients(
-            make_optimizer(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, axis_name)
+            make_optimizer(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, axis_name
+        )
         old["log_alpha"], old["alpha_opt_state"] = state.log_alpha, state.alpha_opt_state
         extra = {"alpha_loss": al_loss, "alpha": alpha, "log_prob": jnp.mean(log_prob)}
 
@@ -252,6 +285,12 @@ def update(alg: Algorithm, state: AgentState, batch: Transition, key: jax.Array,
         step=state.step + 1,
     )
     metrics = metrics_dict(
-        critic_loss=c_loss, actor_loss=a_loss, q_mean=jnp.mean(q), target_mean=jnp.mean(target),
-        critic_grad_norm=optax.tree.norm(c_grads), actor_grad_norm=optax.tree.norm(a_grads), **extra)
+        critic_loss=c_loss,
+        actor_loss=a_loss,
+        q_mean=jnp.mean(q),
+        target_mean=jnp.mean(target),
+        critic_grad_norm=optax.tree.norm(c_grads),
+        actor_grad_norm=optax.tree.norm(a_grads),
+        **extra,
+    )
     return new_state, metrics

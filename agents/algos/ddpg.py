@@ -40,8 +40,9 @@ def act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: A
     return jnp.where(deterministic, mu, jnp.clip(mu + noise, -1.0, 1.0))
 
 
-def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
-              key: jax.Array, cfg: AgentConfig) -> jax.Array:
+def td_target(
+    state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array, key: jax.Array, cfg: AgentConfig
+) -> jax.Array:
     """Eq. (6) from the target networks; next_obs already normalised; ``key`` unused. (B,)."""
     del key
     actor, critic = networks(cfg, state.spec)
@@ -59,6 +60,13 @@ def _actor_step_loss(actor, params, critic_of, obs, key, alpha):
 def algorithm(cfg: AgentConfig) -> common.Algorithm:
     """DDPG's target and losses on its one critic."""
     del cfg
-    return common.Algorithm(networks=networks, act=act, td_target=td_target, critic_loss=critic_loss,
-                            actor_loss=_actor_step_loss, critic_values=lambda out: out[0], entropy=False,
-                            target_actor=True)
+    return common.Algorithm(
+        networks=networks,
+        act=act,
+        td_target=td_target,
+        critic_loss=critic_loss,
+        actor_loss=_actor_step_loss,
+        critic_values=lambda out: out[0],
+        entropy=False,
+        target_actor=True,
+    )

@@ -12,8 +12,9 @@ from agents.algos.types import AgentState
 from agents.config import AgentConfig
 
 
-def critic_target(reward: jax.Array, discount: jax.Array, next_q: jax.Array, next_log_prob: jax.Array,
-                  alpha: jax.Array, gamma: float) -> jax.Array:
+def critic_target(
+    reward: jax.Array, discount: jax.Array, next_q: jax.Array, next_log_prob: jax.Array, alpha: jax.Array, gamma: float
+) -> jax.Array:
     """Eq. (10): y = r + gamma (1 - d) (min_j Q_targ_j(s', a') - alpha log pi(a'|s')).
     next_q (N, B); reward, discount (= 1 - d), next_log_prob (B,); alpha scalar -> (B,)."""
     return reward + gamma * discount * (jnp.min(next_q, axis=0) - alpha * next_log_prob)
@@ -35,8 +36,9 @@ def networks(cfg: AgentConfig, spec):
     return common.gaussian_networks(cfg, spec, None)
 
 
-def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
-              key: jax.Array, cfg: AgentConfig) -> jax.Array:
+def td_target(
+    state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array, key: jax.Array, cfg: AgentConfig
+) -> jax.Array:
     """Eq. (10) with a' ~ pi(.|s') from the current actor; next_obs already normalised. (B,)."""
     actor, critic = networks(cfg, state.spec)
     mean, log_std = actor.apply(state.actor_params, next_obs)
@@ -47,5 +49,10 @@ def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discoun
 
 def algorithm(cfg: AgentConfig) -> common.Algorithm:
     """SAC's target and losses."""
-    return common.Algorithm(networks=networks, act=common.gaussian_act, td_target=td_target, critic_loss=critic_loss,
-                            actor_loss=common.reparameterised_actor_loss(actor_loss))
+    return common.Algorithm(
+        networks=networks,
+        act=common.gaussian_act,
+        td_target=td_target,
+        critic_loss=critic_loss,
+        actor_loss=common.reparameterised_actor_loss(actor_loss),
+    )

@@ -24,8 +24,9 @@ def truncated_target_atoms(next_quantiles: jax.Array, drop_per_critic: int) -> j
     return atoms[:, : n * m - drop_per_critic * n]
 
 
-def critic_target(reward: jax.Array, discount: jax.Array, atoms: jax.Array, next_log_prob: jax.Array,
-                  alpha: jax.Array, gamma: float) -> jax.Array:
+def critic_target(
+    reward: jax.Array, discount: jax.Array, atoms: jax.Array, next_log_prob: jax.Array, alpha: jax.Array, gamma: float
+) -> jax.Array:
     """Eq. (13): y_i = r + gamma (1 - d) (z_i - alpha log pi(a'|s')). atoms (B, K); others (B,) -> (B, K)."""
     return reward[:, None] + gamma * discount[:, None] * (atoms - alpha * next_log_prob[:, None])
 
@@ -51,8 +52,9 @@ def networks(cfg: AgentConfig, spec):
     return common.gaussian_networks(cfg, spec, cfg.n_quantiles)
 
 
-def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array,
-              key: jax.Array, cfg: AgentConfig) -> jax.Array:
+def td_target(
+    state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array, key: jax.Array, cfg: AgentConfig
+) -> jax.Array:
     """Eq. (13) with a' ~ pi(.|s') from the current actor and the target critics. (B, K)."""
     actor, critic = networks(cfg, state.spec)
     mean, log_std = actor.apply(state.actor_params, next_obs)
@@ -65,6 +67,11 @@ def td_target(state: AgentState, next_obs: jax.Array, reward: jax.Array, discoun
 def algorithm(cfg: AgentConfig) -> common.Algorithm:
     """TQC's target and losses on the (N, B, M) critic output (the Huber threshold from cfg)."""
     return common.Algorithm(
-        networks=networks, act=common.gaussian_act, td_target=td_target,
+        networks=networks,
+        act=common.gaussian_act,
+        td_target=td_target,
         critic_loss=lambda q, y: quantile_huber_loss(jnp.moveaxis(q, 0, 1), y, cfg.huber_kappa),
-        actor_loss=common.reparameterised_actor_loss(lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha)))
+        actor_loss=common.reparameterised_actor_loss(
+            lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha)
+        ),
+    )

@@ -9,6 +9,7 @@ from flax import struct
 
 from agents.algos.normalizer import NormalizerState
 
+
 class Spec(NamedTuple):
     """Sizes the networks are built for."""
 

@@ -46,7 +46,11 @@ def _first_line(e: Exception) -> str:
 
 
 def _saved_part(ts, save_buffer: bool):
-    return ts if save_buffer else {"agent": ts.agent, "key": ts.key, "env_steps": ts.env_steps, "grad_steps": ts.grad_steps}
+    return (
+        ts
+        if save_buffer
+        else {"agent": ts.agent, "key": ts.key, "env_steps": ts.env_steps, "grad_steps": ts.grad_steps}
+    )
 
 
 def _flat(tree) -> Dict[str, Any]:
@@ -57,7 +61,10 @@ def _flat(tree) -> Dict[str, Any]:
 
 def _unflat(template, flat: Dict[str, Any]):
     leaves, treedef = jax.tree_util.tree_flatten_with_path(template)
-    out = [flat[jax.tree_util.keystr(p)] if jax.tree_util.keystr(p) in flat else np.zeros(x.shape, x.dtype) for p, x in leaves]
+    out = [
+        flat[jax.tree_util.keystr(p)] if jax.tree_util.keystr(p) in flat else np.zeros(x.shape, x.dtype)
+        for p, x in leaves
+    ]
     return jax.tree_util.tree_unflatten(treedef, out)
 
 
@@ -65,7 +72,7 @@ def _as_dict_path(key: str) -> str:
     """'.agent.x' (a TrainState's path) -> "['agent'].x" (the same leaf's path in a dict)."""
     for name in ("agent", "env_steps"):
         if key.startswith("." + name):
-            return f"['{name}']" + key[len(name) + 1:]
+            return f"['{name}']" + key[len(name) + 1 :]
     return key
 
 
@@ -89,7 +96,8 @@ class Checkpointer:
         self._writing = None  # the step whose asynchronous write may not have ended
         self.failed = False
         self.mgr = ocp.CheckpointManager(
-            self.dir, options=ocp.CheckpointManagerOptions(
+            self.dir,
+            options=ocp.CheckpointManagerOptions(
                 max_to_keep=cfg.keep,
                 create=True,
                 # what a run killed mid-save leaves (<step>.orbax-checkpoint-tmp*) goes at the resume
@@ -108,8 +116,9 @@ class Checkpointer:
         self.wait()
         part = _flat(_saved_part(ts, self.cfg.save_buffer))
         with self._writes(chunk):
-            self.mgr.save(chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part),
-                                                         meta=ocp.args.JsonSave(meta)))
+            self.mgr.save(
+                chunk, args=ocp.args.Composite(state=ocp.args.StandardSave(part), meta=ocp.args.JsonSave(meta))
+            )
         self._writing = chunk
 
     @contextlib.contextmanager
@@ -134,12 +143,17 @@ class Checkpointer:
         skipped = []
         for step in steps:
             try:
-                out = self.mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract),
-                                                                      meta=ocp.args.JsonRestore()))
+                out = self.mgr.restore(
+                    step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract), meta=ocp.args.JsonRestore())
+                )
             except ValueError as e:
                 if "structures do not match" in str(e):
-                    raise self._layout_error(step, "resume: the checkpoint {} holds a training state with other fields",
-                                             "Resume it with the code it was written with, or start a new run. ", e) from e
+                    raise self._layout_error(
+                        step,
+                        "resume: the checkpoint {} holds a training state with other fields",
+                        "Resume it with the code it was written with, or start a new run. ",
+                        e,
+                    ) from e
                 skipped.append((step, e))
                 continue
             except Exception as e:  # noqa: BLE001 - orbax / TensorStore raise many kinds for a damaged file
@@ -149,27 +163,42 @@ class Checkpointer:
                 for bad, _ in skipped:
                     self.mgr.delete(bad)
                 names = ", ".join(f"chunk {b}" for b, _ in skipped)
-                (warn or print)(f"warning: the checkpoint(s) after {names} could not be read ({_first_line(skipped[0][1])}) "
-                                f"and were removed; continuing from the one after chunk {step}")
+                (warn or print)(
+                    f"warning: the checkpoint(s) after {names} could not be read ({_first_line(skipped[0][1])}) "
+                    f"and were removed; continuing from the one after chunk {step}"
+                )
             state, meta = _unflat(part, dict(out.state)), out.meta
             if not self.cfg.save_buffer:
                 state = ts_template.replace(**state)
             return state, meta
-        raise UsageError(f"resume: no checkpoint in {self.dir} can be read (tried chunks {', '.join(map(str, steps))}; "
-                         f"{_first_line(skipped[-1][1]) if skipped else 'none saved'}); start the run again in a new "
-                         f"directory")
+        raise UsageError(
+            f"resume: no checkpoint in {self.dir} can be read (tried chunks {', '.join(map(str, steps))}; "
+            f"{_first_line(skipped[-1][1]) if skipped else 'none saved'}); start the run again in a new "
+            f"directory"
+        )
 
     def restore_agent(self, ts_template) -> Tuple[Any, Any]:
         """(agent state, env_steps) of the latest checkpoint, read without buffer and env states."""
         part = {"agent": ts_template.agent, "env_steps": ts_template.env_steps}
-        want = {k: v for k, v in _flat(_saved_part(ts_template, self.cfg.save_buffer)).items()
-                if k.startswith(("['agent']", ".agent", "['env_steps']", ".env_steps"))}
+        want = {
+            k: v
+            for k, v in _flat(_saved_part(ts_template, self.cfg.save_buffer)).items()
+            if k.startswith(("['agent']", ".agent", "['env_steps']", ".env_steps"))
+        }
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, want)
         step = self.latest()
         reader = ocp.CheckpointManager(self.dir)  # its own: self.mgr's "state" item is bound to StandardRestore
         try:
-            out = reader.restore(step, args=ocp.args.Composite(state=ocp.args.PyTreeRestore(
-                abstract, restore_args=ocp.checkpoint_utils.construct_restore_args(abstract), partial_restore=True)))
+            out = reader.restore(
+                step,
+                args=ocp.args.Composite(
+                    state=ocp.args.PyTreeRestore(
+                        abstract,
+                        restore_args=ocp.checkpoint_utils.construct_restore_args(abstract),
+                        partial_restore=True,
+                    )
+                ),
+            )
         except (ValueError, KeyError) as e:
             raise self._layout_error(step, "the checkpoint {} has an agent state of another layout", "", e) from e
         finally:
@@ -184,7 +213,8 @@ class Checkpointer:
         return ValueError(
             f"{what.format(os.path.join(self.dir, str(step)))} than this version of the code builds (it was "
             f"written by an older or newer version, or with other settings). {todo}"
-            f"orbax says: {lines[0]} {' '.join(lines[1:4])}".rstrip())
+            f"orbax says: {lines[0]} {' '.join(lines[1:4])}".rstrip()
+        )
 
     def wait(self) -> None:
         """Until the asynchronous write of the last save is complete; RunWriteError where it failed."""

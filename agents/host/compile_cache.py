@@ -22,9 +22,12 @@ def enable(path: str | None, *, min_compile_secs: float = 1.0, stream=None) -> s
         if not os.access(directory, os.W_OK | os.X_OK):
             raise PermissionError(f"no write permission for {directory}")
     except OSError as e:
-        print(f"warning: compile_cache={path} is not usable ({e}); compiling without the cache "
-              f"(set compile_cache=null to silence this, or to a writable directory)",
-              file=stream or sys.stderr, flush=True)
+        print(
+            f"warning: compile_cache={path} is not usable ({e}); compiling without the cache "
+            f"(set compile_cache=null to silence this, or to a writable directory)",
+            file=stream or sys.stderr,
+            flush=True,
+        )
         return None
     jax.config.update("jax_compilation_cache_dir", directory)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", float(min_compile_secs))

@@ -127,11 +127,15 @@ def check_fits(cfg, env, spec, limit_bytes: Optional[int] = None) -> Dict[str, A
         f"{_gib(limit)} is {_gib(budget)}."
     ]
     if fit_buffer >= min_buffer:
-        lines.append(f"train.buffer_size={tc.buffer_size} is too large: train.buffer_size={fit_buffer} or less fits "
-                     f"with train.num_seeds={n}")
+        lines.append(
+            f"train.buffer_size={tc.buffer_size} is too large: train.buffer_size={fit_buffer} or less fits "
+            f"with train.num_seeds={n}"
+        )
     else:
-        lines.append(f"train.buffer_size={tc.buffer_size} cannot shrink enough with train.num_seeds={n} "
-                     f"(its minimum here is {min_buffer})")
+        lines.append(
+            f"train.buffer_size={tc.buffer_size} cannot shrink enough with train.num_seeds={n} "
+            f"(its minimum here is {min_buffer})"
+        )
     if n > 1 or seeds_fit < 1:
         if seeds_fit >= 1:
             lines.append(f"or train.num_seeds={n} is too many: train.num_seeds={seeds_fit} fits with this buffer")

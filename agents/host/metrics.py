@@ -155,7 +155,7 @@ def _append(path: str, text: str) -> None:
         fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
             while data:
-                data = data[os.write(fd, data):]
+                data = data[os.write(fd, data) :]
         finally:
             os.close(fd)
     except OSError as e:
@@ -174,8 +174,9 @@ def _csv_text(fields: List[str], rows, header: bool = False) -> str:
 class RunLogger:
     """One record per evaluation (per-seed lists and ``*_mean`` scalars) to metrics.jsonl, .csv and TensorBoard."""
 
-    def __init__(self, run_dir: str, tensorboard: bool = True, stream=None, wandb: dict | None = None,
-                 config: dict | None = None):
+    def __init__(
+        self, run_dir: str, tensorboard: bool = True, stream=None, wandb: dict | None = None, config: dict | None = None
+    ):
         self.run_dir = run_dir
         os.makedirs(run_dir, exist_ok=True)
         self.jsonl_path = os.path.join(run_dir, "metrics.jsonl")
@@ -201,8 +202,10 @@ class RunLogger:
                 rows = list(csv.DictReader(complete_lines(f)))
             if rows:
                 self._csv_fields = list(rows[0].keys())
-                write_file(self.csv_path, _csv_text(self._csv_fields, (r for r in rows if int(r.get("chunk", 0)) <= chunk),
-                                                    True))
+                write_file(
+                    self.csv_path,
+                    _csv_text(self._csv_fields, (r for r in rows if int(r.get("chunk", 0)) <= chunk), True),
+                )
 
     def write(self, record: Dict[str, Any]) -> None:
         rec = {k: _plain(v) for k, v in record.items()}
@@ -252,9 +255,13 @@ class RunLogger:
             from tensorboardX import SummaryWriter
 
             # flushed per record here, where a failed write is told; a deep queue, so a dead writer cannot block
-            self._tb = SummaryWriter(os.path.join(self.run_dir, "tb"), purge_step=self._purge_step,
-                                     filename_suffix=f".{os.getpid()}.{time.time_ns()}", flush_secs=86400,
-                                     max_queue=1000)
+            self._tb = SummaryWriter(
+                os.path.join(self.run_dir, "tb"),
+                purge_step=self._purge_step,
+                filename_suffix=f".{os.getpid()}.{time.time_ns()}",
+                flush_secs=86400,
+                max_queue=1000,
+            )
         worker = getattr(getattr(self._tb.file_writer, "event_writer", None), "_worker", None)
         if worker is not None and not worker.is_alive():  # its write failed: the events would wait forever
             raise OSError("TensorBoard's event writer stopped at a failed write")
@@ -286,8 +293,15 @@ def _start_wandb(run_dir: str, opts: dict, config: dict | None):
     else:
         run_id = uuid.uuid4().hex[:8]
         write_file(id_path, run_id)
-    return wandb.init(project=opts.get("project", "mjx-push"), dir=run_dir, mode=mode, id=run_id,
-                      resume="allow", name=os.path.basename(os.path.normpath(run_dir)), config=config or {})
+    return wandb.init(
+        project=opts.get("project", "mjx-push"),
+        dir=run_dir,
+        mode=mode,
+        id=run_id,
+        resume="allow",
+        name=os.path.basename(os.path.normpath(run_dir)),
+        config=config or {},
+    )
 
 
 def _fmt(seconds: float) -> str:

@@ -24,8 +24,9 @@ def onnx_bytes(fn, obs_size: int, metadata: dict) -> bytes:
     level = plugin_log.level
     plugin_log.setLevel(logging.ERROR)
     try:
-        model = jax2onnx.to_onnx(fn, [("B", obs_size)], model_name="mjx_push_policy",
-                                 input_names=[INPUT], output_names=[OUTPUT])
+        model = jax2onnx.to_onnx(
+            fn, [("B", obs_size)], model_name="mjx_push_policy", input_names=[INPUT], output_names=[OUTPUT]
+        )
     finally:
         plugin_log.setLevel(level)
     for k, v in {"format": FORMAT, **metadata}.items():

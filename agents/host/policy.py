@@ -25,14 +25,18 @@ FORMAT = "mjx-push-policy-v1"  # files written before the env config was stored 
 
 def check_seed_index(seed_index: int, num_seeds: int) -> None:
     if not 0 <= seed_index < num_seeds:
-        raise UsageError(f"--seed-index={seed_index} is not allowed; the run has {num_seeds} seed(s) (0..{num_seeds - 1})")
+        raise UsageError(
+            f"--seed-index={seed_index} is not allowed; the run has {num_seeds} seed(s) (0..{num_seeds - 1})"
+        )
 
 
 def restore_agent(run_dir: str, cfg):
     """(agent state (S, ...), env steps (S,) summed over devices) of the latest checkpoint, on the first device."""
     if cfg.train.num_devices == 0:
-        raise UsageError("train.num_devices=0 in the run's config.json: the run did not store the device count it "
-                         "trained with; set it there to that count")
+        raise UsageError(
+            "train.num_devices=0 in the run's config.json: the run did not store the device count it "
+            "trained with; set it there to that count"
+        )
     ck = Checkpointer(run_dir, cfg.checkpoint)
     try:
         if ck.latest() is None:
@@ -68,14 +72,17 @@ def deterministic_policy(agent_cfg: AgentConfig, state):
         actor, _ = ddpg.networks(agent_cfg, state.spec)
         return lambda obs: actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))
     actor, _ = common.gaussian_networks(agent_cfg, state.spec)
-    return lambda obs: jnp.tanh(actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))[0])
+    return lambda obs: jnp.tanh(
+        actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))[0]
+    )
 
 
 def pick_seed(agent_state, seed_index: int | None):
     """The agent state of vmapped seed ``seed_index`` (all if None), as numpy leaves."""
     pick = (lambda x: np.asarray(x)[seed_index]) if seed_index is not None else np.asarray
-    return agent_state.replace(actor_params=jax.tree.map(pick, agent_state.actor_params),
-                               normalizer=jax.tree.map(pick, agent_state.normalizer))
+    return agent_state.replace(
+        actor_params=jax.tree.map(pick, agent_state.actor_params), normalizer=jax.tree.map(pick, agent_state.normalizer)
+    )
 
 
 def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
@@ -93,7 +100,9 @@ def export_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: in
     write_atomically(path, serialization.msgpack_serialize(payload))
 
 
-def export_onnx_policy(agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None) -> None:
+def export_onnx_policy(
+    agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None
+) -> None:
     """``export_policy``'s policy as an ONNX file (``pip install -e '.[onnx]'``)."""
     from agents.host.onnx_policy import onnx_bytes
 
@@ -122,8 +131,9 @@ def _read_msgpack(path: str) -> dict:
     try:
         payload = serialization.msgpack_restore(raw)
     except Exception as e:  # msgpack's errors for a file cut short or of another kind share no base class
-        raise UsageError(f"{path} is not a readable mjx-push policy file (cut short or of another format: "
-                         f"{type(e).__name__}: {e})") from None
+        raise UsageError(
+            f"{path} is not a readable mjx-push policy file (cut short or of another format: {type(e).__name__}: {e})"
+        ) from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         fmt = payload.get("format") if isinstance(payload, dict) else None
         raise UsageError(f"{path} is not an exported mjx-push policy (format {fmt!r})")
@@ -137,7 +147,9 @@ def _state_from_payload(payload: dict):
     spec = Spec(*json.loads(payload["spec"]))
     template = jax.eval_shape(lambda key: make_agent(cfg).init(key, spec), jax.random.PRNGKey(0))
     return cfg, template.replace(
-        actor_params=jax.tree.map(jnp.asarray, serialization.from_state_dict(template.actor_params, payload["actor_params"])),
+        actor_params=jax.tree.map(
+            jnp.asarray, serialization.from_state_dict(template.actor_params, payload["actor_params"])
+        ),
         normalizer=jax.tree.map(jnp.asarray, serialization.from_state_dict(template.normalizer, payload["normalizer"])),
     )
 
@@ -195,13 +207,16 @@ def env_config_from_json(text: str):
 def check_policy_env(loaded: LoadedPolicy, env_cfg, path: str, env) -> None:
     """UsageError unless the policy in ``path`` fits ``env``: the task it was exported with, the env's sizes."""
     if loaded.env_cfg is not None and loaded.env_cfg.task != env_cfg.task:
-        raise UsageError(f"{path} is a policy for env.task={loaded.env_cfg.task!r}; the env here is "
-                         f"env.task={env_cfg.task!r}")
+        raise UsageError(
+            f"{path} is a policy for env.task={loaded.env_cfg.task!r}; the env here is env.task={env_cfg.task!r}"
+        )
     want = Spec(env.observation_size + env.goal_size, env.action_size)
     if tuple(loaded.spec) != tuple(want):
-        raise UsageError(f"{path} is a policy for inputs of {loaded.spec.obs_size} and actions of "
-                         f"{loaded.spec.action_size}; env.task={env_cfg.task!r} has {want.obs_size} and "
-                         f"{want.action_size}: it is a policy of another task")
+        raise UsageError(
+            f"{path} is a policy for inputs of {loaded.spec.obs_size} and actions of "
+            f"{loaded.spec.action_size}; env.task={env_cfg.task!r} has {want.obs_size} and "
+            f"{want.action_size}: it is a policy of another task"
+        )
 
 
 def resolve_policy(path: str, run_dir: str | None = None, backend: str | None = None):

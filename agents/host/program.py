@@ -40,8 +40,10 @@ class Program(NamedTuple):
 
     def state_shapes(self):
         """ShapeDtypeStructs, shardings included, of ``init(seed_keys())``: what the other programs take."""
-        return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=self.state_sharding),
-                            jax.eval_shape(self.init, self.seed_keys()))
+        return jax.tree.map(
+            lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=self.state_sharding),
+            jax.eval_shape(self.init, self.seed_keys()),
+        )
 
     def seed_keys(self) -> jax.Array:
         return seed_keys(self.cfg.seed, self.cfg.train.num_seeds)
@@ -96,8 +98,10 @@ def resolve_devices(cfg: Config) -> list:
     available = jax.devices()
     n = len(available) if cfg.train.num_devices == 0 else cfg.train.num_devices
     if n > len(available):
-        raise ValueError(f"train.num_devices={cfg.train.num_devices!r} is not allowed; only {len(available)} "
-                         f"device(s) are visible: use 0 (all) or 1..{len(available)}")
+        raise ValueError(
+            f"train.num_devices={cfg.train.num_devices!r} is not allowed; only {len(available)} "
+            f"device(s) are visible: use 0 (all) or 1..{len(available)}"
+        )
     if n > 1:
         per_device(cfg.train, n)
     return available[:n]
@@ -120,8 +124,10 @@ def state_template(cfg: Config, trainer: Trainer | None = None):
     """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on the first device (init's, kept by all)."""
     d = cfg.train.num_devices
     if d == 0:
-        raise ValueError("train.num_devices=0 is not allowed here: the state's layout needs the device count the "
-                         "run trained with (runs store it in config.json)")
+        raise ValueError(
+            "train.num_devices=0 is not allowed here: the state's layout needs the device count the "
+            "run trained with (runs store it in config.json)"
+        )
     if trainer is None or d != 1:
         trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent, AXIS if d > 1 else None))
     keys = seed_keys(cfg.seed, cfg.train.num_seeds)
@@ -143,13 +149,19 @@ def build_program(cfg: Config, env=None) -> Program:
         agent = make_agent(cfg.agent)
         trainer = make_train(local_train(cfg), env, agent)
         return Program(
-            cfg, devices, env, agent, trainer, trainer.spec,
+            cfg,
+            devices,
+            env,
+            agent,
+            trainer,
+            trainer.spec,
             init=jit("init", lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg)),
             prefill=jit("prefill", jax.vmap(trainer.prefill), donate_argnums=0),
             train_chunk=jit("train_chunk", jax.vmap(trainer.train_chunk), donate_argnums=0),
             evaluate=jit("evaluate", jax.vmap(trainer.evaluate)),
             confirm=jit("evaluate", jax.vmap(trainer.confirm)),
-            state_sharding=jax.sharding.SingleDeviceSharding(devices[0]))
+            state_sharding=jax.sharding.SingleDeviceSharding(devices[0]),
+        )
     agent = make_agent(cfg.agent, axis_name=AXIS)
     pt = make_parallel_train(cfg.train, env, agent, devices)
 
@@ -158,10 +170,16 @@ def build_program(cfg: Config, env=None) -> Program:
         return ts, combine_metrics(m)
 
     return Program(
-        cfg, devices, env, agent, pt.trainer, pt.trainer.spec,
+        cfg,
+        devices,
+        env,
+        agent,
+        pt.trainer,
+        pt.trainer.spec,
         init=jit("init", lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh)),
         prefill=jit("prefill", pt.prefill, donate_argnums=0),
         train_chunk=jit("train_chunk", chunk, donate_argnums=0),
         evaluate=jit("evaluate", lambda a, k: combine_metrics(pt.evaluate(a, k))),
         confirm=jit("evaluate", lambda a, k: combine_metrics(pt.confirm(a, k))),
-        state_sharding=NamedSharding(pt.mesh, PartitionSpec(AXIS)))
+        state_sharding=NamedSharding(pt.mesh, PartitionSpec(AXIS)),
+    )

@@ -49,8 +49,10 @@ def by_group(success, cfg: Config) -> Dict[str, Any]:
     if success is None:
         return {}
     s = np.atleast_1d(np.asarray(success, float))
-    return {label: {"mean": float(s[idx].mean()), "std": float(s[idx].std()), "seeds": idx}
-            for label, idx in sweep_groups(cfg.sweep, cfg.train.num_seeds)}
+    return {
+        label: {"mean": float(s[idx].mean()), "std": float(s[idx].std()), "seeds": idx}
+        for label, idx in sweep_groups(cfg.sweep, cfg.train.num_seeds)
+    }
 
 
 def mark_first(first: Dict[str, Any], success_mean: float, rec: Dict[str, Any]) -> None:
@@ -119,12 +121,17 @@ def engine_name(env_cfg) -> str:
 
 def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -> str:
     tc = cfg.train
-    rounded = "" if per_chunk == tc.eval_every else \
-        f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"
+    rounded = (
+        ""
+        if per_chunk == tc.eval_every
+        else f" (train.eval_every={tc.eval_every} rounded to whole vector steps of {tc.num_envs} envs)"
+    )
     engine = engine_name(cfg.env)
     engine = f" ({engine})" if engine else ""
-    return (f"[{cfg.agent.algo}] {cfg.env.task}{engine}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
-            f"{per_chunk} env steps{rounded}; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}")
+    return (
+        f"[{cfg.agent.algo}] {cfg.env.task}{engine}: {tc.num_seeds} seed(s) x {tc.num_envs} envs, {n_chunks} chunks of "
+        f"{per_chunk} env steps{rounded}; compile+prefill {compile_s:.1f}s on {jax.devices()[0].platform}"
+    )
 
 
 def closing_lines(s: Dict[str, Any], cfg: Config, run_dir: str, ckpt_dir: str, n_chunks: int) -> List[str]:
@@ -133,16 +140,24 @@ def closing_lines(s: Dict[str, Any], cfg: Config, run_dir: str, ckpt_dir: str, n
     if stopped == "stop_at_success":
         confirmed = s.get("stop_confirmation")
         also = f" and over {confirmed['episodes']} more episodes per seed" if confirmed else ""
-        lines.append(f"learned: eval success >= {tc.stop_at_success:g} in {tc.stop_patience} evaluations in a row{also}; "
-                     f"stopped after chunk {s['chunks']} of {n_chunks} ({s['env_steps']} env steps per seed). Its "
-                     f"checkpoint is in {ckpt_dir}; mjx-push train resume={run_dir} trains on.")
+        lines.append(
+            f"learned: eval success >= {tc.stop_at_success:g} in {tc.stop_patience} evaluations in a row{also}; "
+            f"stopped after chunk {s['chunks']} of {n_chunks} ({s['env_steps']} env steps per seed). Its "
+            f"checkpoint is in {ckpt_dir}; mjx-push train resume={run_dir} trains on."
+        )
     elif stopped:
-        lines.append(f"{stopped}: stopped after chunk {s['chunks']} of {n_chunks}; its checkpoint is in {ckpt_dir}. "
-                     f"Continue with: mjx-push train resume={run_dir}")
+        lines.append(
+            f"{stopped}: stopped after chunk {s['chunks']} of {n_chunks}; its checkpoint is in {ckpt_dir}. "
+            f"Continue with: mjx-push train resume={run_dir}"
+        )
     if s["final_eval_success_mean"] is None:
         return lines + [f"done: nothing to train; summary in {run_dir}/summary.json"]
-    lines.append(f"{'stopped' if stopped in ('SIGTERM', 'SIGINT') else 'done'}: final eval success "
-                 f"{s['final_eval_success_mean']:.3f} (+- {s['final_eval_success_std']:.3f} over {s['num_seeds']} "
-                 f"seed(s)) after {s['env_steps']:,} env steps in {s['wall_s']:.0f}s; summary in {run_dir}/summary.json")
-    return lines + [f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}"
-                    for label, g in (s["final_eval_success_by_group"] if s["sweep"] else {}).items()]
+    lines.append(
+        f"{'stopped' if stopped in ('SIGTERM', 'SIGINT') else 'done'}: final eval success "
+        f"{s['final_eval_success_mean']:.3f} (+- {s['final_eval_success_std']:.3f} over {s['num_seeds']} "
+        f"seed(s)) after {s['env_steps']:,} env steps in {s['wall_s']:.0f}s; summary in {run_dir}/summary.json"
+    )
+    return lines + [
+        f"  {label}: final eval success {g['mean']:.3f} (+- {g['std']:.3f}) over seeds {g['seeds']}"
+        for label, g in (s["final_eval_success_by_group"] if s["sweep"] else {}).items()
+    ]

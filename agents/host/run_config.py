@@ -64,18 +64,24 @@ def choose_run(given: Config, job_dir: str, named: set):
     run_dir = job_dir if resume in (None, "auto") else resume
     if resume is None or (resume == "auto" and not holds_run(run_dir)):
         if holds_run(run_dir):
-            raise ValueError(f"{run_dir} already holds a run (its config.json): a new run there would overwrite "
-                             f"its files. Continue it with resume={run_dir} (its own stored settings) or resume=auto "
-                             f"(only with the same settings), or start the new run elsewhere (hydra.run.dir=...)")
+            raise ValueError(
+                f"{run_dir} already holds a run (its config.json): a new run there would overwrite "
+                f"its files. Continue it with resume={run_dir} (its own stored settings) or resume=auto "
+                f"(only with the same settings), or start the new run elsewhere (hydra.run.dir=...)"
+            )
         return given, run_dir, False
     stored = dataclasses.replace(load_run_config(run_dir, key="resume"), **{k: getattr(given, k) for k in HOST_KEYS})
     diff = config_differences(given, stored, only=named if resume != "auto" else None)
     if diff and resume == "auto":
-        raise ValueError(f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
-                         f"pass the same overrides, or continue that run as it was with resume={run_dir}")
+        raise ValueError(
+            f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
+            f"pass the same overrides, or continue that run as it was with resume={run_dir}"
+        )
     if diff:
-        raise ValueError(f"resume={resume} continues that run with its stored settings, but the command line also "
-                         f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them elsewhere")
+        raise ValueError(
+            f"resume={resume} continues that run with its stored settings, but the command line also "
+            f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them elsewhere"
+        )
     return stored, run_dir, True
 
 

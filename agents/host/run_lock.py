@@ -28,8 +28,10 @@ def held(run_dir: str):
         except OSError:
             f.seek(0)
             holder = f.read().strip() or "unknown"
-            raise UsageError(f"{run_dir} is in use: another process (pid {holder}) is training that run. Wait for it "
-                             f"to end or stop it (kill -INT {holder}: it saves a checkpoint), then run again")
+            raise UsageError(
+                f"{run_dir} is in use: another process (pid {holder}) is training that run. Wait for it "
+                f"to end or stop it (kill -INT {holder}: it saves a checkpoint), then run again"
+            )
         f.seek(0)
         f.truncate()
         f.write(str(os.getpid()))

@@ -37,19 +37,24 @@ class _Loop:
     confirmation: Dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
-def run(cfg: Config, run_dir: str, resume: bool = False, stream=None,
-        stop_after_chunks: Optional[int] = None) -> Dict[str, Any]:
+def run(
+    cfg: Config, run_dir: str, resume: bool = False, stream=None, stop_after_chunks: Optional[int] = None
+) -> Dict[str, Any]:
     """The run's summary (``resume``: from its newest intact checkpoint). SIGTERM, SIGINT or ``stop_after_chunks``
     stop it after a chunk with a checkpoint; an unwritable file with RunWriteError naming the last checkpoint."""
     try:
         return _run(cfg, run_dir, resume, stream, stop_after_chunks)
     except RunWriteError as e:
         step = last_complete(os.path.join(run_dir, "checkpoints"))
-        kept = (f"no checkpoint was written, and resume={run_dir} starts the run again" if step is None else
-                f"its last complete checkpoint, after chunk {step} ({os.path.join(run_dir, 'checkpoints', str(step))}), "
-                f"is kept, and resume={run_dir} continues from it")
-        raise RunWriteError(e.path, e.reason, f"the run stops here; {kept} once the directory can be written "
-                                              f"again") from None
+        kept = (
+            f"no checkpoint was written, and resume={run_dir} starts the run again"
+            if step is None
+            else f"its last complete checkpoint, after chunk {step} "
+            f"({os.path.join(run_dir, 'checkpoints', str(step))}), is kept, and resume={run_dir} continues from it"
+        )
+        raise RunWriteError(
+            e.path, e.reason, f"the run stops here; {kept} once the directory can be written again"
+        ) from None
 
 
 def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Optional[int]) -> Dict[str, Any]:
@@ -60,8 +65,13 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         os.makedirs(run_dir, exist_ok=True)
         if not (resume and holds_run(run_dir)):
             write_run_config(cfg, run_dir)
-        log = RunLogger(run_dir, tensorboard=cfg.tensorboard, stream=stream, wandb=dataclasses.asdict(cfg.wandb),
-                        config=run_dict(cfg))
+        log = RunLogger(
+            run_dir,
+            tensorboard=cfg.tensorboard,
+            stream=stream,
+            wandb=dataclasses.asdict(cfg.wandb),
+            config=run_dict(cfg),
+        )
         ckpt = Checkpointer(run_dir, cfg.checkpoint)
         t0 = time.time()
         with CompileInterrupts() as interrupt:
@@ -70,10 +80,15 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         start, offset = (int(meta["chunk"]), float(meta["wall_s"])) if meta else (0, 0.0)
         if meta or resume:
             log.truncate(start)
-            log.say(f"resumed {run_dir} from the checkpoint after chunk {start}" if meta else
-                    f"no checkpoint in {run_dir}: starting from scratch")
+            log.say(
+                f"resumed {run_dir} from the checkpoint after chunk {start}"
+                if meta
+                else f"no checkpoint in {run_dir}: starting from scratch"
+            )
         compile_s = time.time() - t0
-        loop = _Loop(program, compiled, ckpt, log, dict(meta["first"]) if meta else {}, lambda: offset + time.time() - t0)
+        loop = _Loop(
+            program, compiled, ckpt, log, dict(meta["first"]) if meta else {}, lambda: offset + time.time() - t0
+        )
         with StopRequest(log.stream).installed() as stop:  # also over the wait for the last checkpoint write
             try:
                 log.say(opening_line(cfg, program.n_chunks(), program.chunk_env_steps(), compile_s))
@@ -90,8 +105,15 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
     if start >= n:  # a finished run, resumed
         rec = (read_metrics(run_dir) or [{}])[-1]
     stopped_by = (stop.name or ("stop_at_success" if learned else None)) if last < n else None
-    out = summary(cfg, rec, last, last >= n, stopped_by, loop.first,
-                  {"compile_s": compile_s, "train_s": train_s, "wall_s": loop.wall_s()})
+    out = summary(
+        cfg,
+        rec,
+        last,
+        last >= n,
+        stopped_by,
+        loop.first,
+        {"compile_s": compile_s, "train_s": train_s, "wall_s": loop.wall_s()},
+    )
     out["stop_confirmation"] = loop.confirmation or None  # the last stop check (train.stop_confirm_episodes)
     write_file(os.path.join(run_dir, "summary.json"), json.dumps(out, indent=2))
     for line in closing_lines(out, cfg, run_dir, ckpt.dir, n):
@@ -125,11 +147,19 @@ def _confirmed(loop: _Loop, ts, i: int, rec: Dict[str, Any]) -> bool:
     ev = jax.device_get(loop.program.confirm(ts.agent, loop.program.confirm_keys(i)))
     success = float(np.mean(ev["eval_success"]))
     held = success >= tc.stop_at_success
-    loop.confirmation.update({"env_steps": rec["env_steps"], "episodes": tc.stop_confirm_episodes,
-                                       "success": np.asarray(ev["eval_success"]).tolist(), "held": held})
-    loop.log.say(f"stop check at {rec['env_steps']:,} env steps: success {success:.3f} over {tc.stop_confirm_episodes} "
-                 f"episodes per seed, {'at or above' if held else 'below'} train.stop_at_success="
-                 f"{tc.stop_at_success:g}; {'stopping' if held else 'training on'}")
+    loop.confirmation.update(
+        {
+            "env_steps": rec["env_steps"],
+            "episodes": tc.stop_confirm_episodes,
+            "success": np.asarray(ev["eval_success"]).tolist(),
+            "held": held,
+        }
+    )
+    loop.log.say(
+        f"stop check at {rec['env_steps']:,} env steps: success {success:.3f} over {tc.stop_confirm_episodes} "
+        f"episodes per seed, {'at or above' if held else 'below'} train.stop_at_success="
+        f"{tc.stop_at_success:g}; {'stopping' if held else 'training on'}"
+    )
     return held
 
 
@@ -168,21 +198,27 @@ def _chunk(loop: _Loop, ts, i: int):
     if nonfinite(m):
         loop.log.write(rec)
         loop.ckpt.wait()  # an earlier chunk's save completes first
-        raise FloatingPointError(f"non-finite training metrics or parameters {nonfinite(m)} {where} and this chunk is "
-                                 f"not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
-                                 f"{loop.ckpt.latest()}). {todo} from it with resume=<run dir>.")
+        raise FloatingPointError(
+            f"non-finite training metrics or parameters {nonfinite(m)} {where} and this chunk is "
+            f"not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
+            f"{loop.ckpt.latest()}). {todo} from it with resume=<run dir>."
+        )
     overflows = int(np.sum(m.get("physics_overflows", 0)))
     if overflows:
         loop.log.write(rec)
         loop.ckpt.wait()
-        raise RuntimeError(f"the physics engine ({cfg.env.backend}) could not hold the contacts or constraint rows of "
-                           f"{overflows} env steps {where}; those steps were not the model's physics, so this chunk "
-                           f"is not saved (last good checkpoint: chunk {loop.ckpt.latest()} in {loop.ckpt.dir}). "
-                           f"Train it with env.backend=mjx, and report the scene: mjx_push.warp_physics.capacity "
-                           f"is meant to hold every contact it can make.")
+        raise RuntimeError(
+            f"the physics engine ({cfg.env.backend}) could not hold the contacts or constraint rows of "
+            f"{overflows} env steps {where}; those steps were not the model's physics, so this chunk "
+            f"is not saved (last good checkpoint: chunk {loop.ckpt.latest()} in {loop.ckpt.dir}). "
+            f"Train it with env.backend=mjx, and report the scene: mjx_push.warp_physics.capacity "
+            f"is meant to hold every contact it can make."
+        )
     mark_reached(loop.first, rec, cfg)
     loop.log.write(rec)
     if nonfinite(ev):
-        raise FloatingPointError(f"non-finite evaluation metrics {nonfinite(ev)} {where}. {todo} from its last "
-                                 f"checkpoint with resume=<run dir>.")
+        raise FloatingPointError(
+            f"non-finite evaluation metrics {nonfinite(ev)} {where}. {todo} from its last "
+            f"checkpoint with resume=<run dir>."
+        )
     return ts, rec

@@ -29,8 +29,13 @@ def from_hydra(cfg) -> Config:
     """The validated Config of a composed Hydra config."""
     from omegaconf import OmegaConf
 
-    return build({k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
-                  for k in cfg if k != "hydra"})
+    return build(
+        {
+            k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+            for k in cfg
+            if k != "hydra"
+        }
+    )
 
 
 def hydra_error(e: BaseException) -> Optional[str]:
@@ -42,8 +47,11 @@ def hydra_error(e: BaseException) -> Optional[str]:
     if isinstance(e, MissingConfigException) and e.options and e.missing_cfg_file:
         group, _, choice = e.missing_cfg_file.rpartition("/")
         return f"{group}={choice!r} is not allowed; choose one of {sorted(e.options)}"
-    if isinstance(cause, (ConfigAttributeError, ConfigKeyError)) and cause.full_key \
-            and not cause.full_key.startswith("hydra."):
+    if (
+        isinstance(cause, (ConfigAttributeError, ConfigKeyError))
+        and cause.full_key
+        and not cause.full_key.startswith("hydra.")
+    ):
         return unknown(cause.full_key)
     if isinstance(e, (HydraException, OmegaConfBaseException)):
         lines = str(e).splitlines() + (str(cause).splitlines()[:1] if isinstance(cause, OmegaConfBaseException) else [])
@@ -88,7 +96,8 @@ class CheckJobs(Callback):
 
 def compose(overrides, config_dir: str = CONFIG_DIR):
     """The Hydra config ``mjx-push train <overrides>`` composes (for the tools); UsageError where it cannot."""
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 

@@ -30,13 +30,20 @@ class StopRequest:
     def __call__(self, signum, frame):
         if self.signum is None:
             self.signum, self.t = signum, time.monotonic()
-            print(f"{self.name} received: finishing the chunk in progress, then saving a checkpoint and stopping "
-                  f"(the same signal again, more than {self.REPEAT_S:g} s later, stops at once without that "
-                  f"checkpoint)", file=self.stream, flush=True)
+            print(
+                f"{self.name} received: finishing the chunk in progress, then saving a checkpoint and stopping "
+                f"(the same signal again, more than {self.REPEAT_S:g} s later, stops at once without that "
+                f"checkpoint)",
+                file=self.stream,
+                flush=True,
+            )
         elif time.monotonic() - self.t >= self.REPEAT_S:
-            print(f"\n{signal.Signals(signum).name} again: stopping at once, without a checkpoint of the chunk in "
-                  f"progress; mjx-push train resume=<run dir> continues from the last checkpoint", file=self.stream,
-                  flush=True)
+            print(
+                f"\n{signal.Signals(signum).name} again: stopping at once, without a checkpoint of the chunk in "
+                f"progress; mjx-push train resume=<run dir> continues from the last checkpoint",
+                file=self.stream,
+                flush=True,
+            )
             os._exit(128 + signum)
 
     @property

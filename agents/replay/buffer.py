@@ -54,7 +54,9 @@ def rows_for(capacity: int, episode_length: int, num_envs: int) -> int:
     return per_slot * num_envs
 
 
-def init(capacity: int, num_envs: int, episode_length: int, obs_size: int, goal_size: int, action_size: int) -> ReplayBuffer:
+def init(
+    capacity: int, num_envs: int, episode_length: int, obs_size: int, goal_size: int, action_size: int
+) -> ReplayBuffer:
     """Empty buffer holding ``capacity`` transitions (rounded down to whole episodes per slot)."""
     e, t = rows_for(capacity, episode_length, num_envs), episode_length
     return ReplayBuffer(
@@ -70,7 +72,9 @@ def init(capacity: int, num_envs: int, episode_length: int, obs_size: int, goal_
     )
 
 
-def add(buf: ReplayBuffer, obs: dict, action: jax.Array, next_obs: dict, done: jax.Array, fault: jax.Array) -> ReplayBuffer:
+def add(
+    buf: ReplayBuffer, obs: dict, action: jax.Array, next_obs: dict, done: jax.Array, fault: jax.Array
+) -> ReplayBuffer:
     """Append one transition per env slot: obs, next_obs (the pre-reset one) dicts with leading (N,); action
     (N, A); done (N,) terminated or truncated; fault (N,) physics fault."""
     n, t_max = buf.num_slots, buf.episode_length
@@ -112,8 +116,9 @@ def row_cdf(buf: ReplayBuffer) -> jax.Array:
     return jnp.cumsum(buf.length)
 
 
-def sample_indices(buf: ReplayBuffer, key: jax.Array, shape, cdf: jax.Array | None = None
-                   ) -> tuple[jax.Array, jax.Array]:
+def sample_indices(
+    buf: ReplayBuffer, key: jax.Array, shape, cdf: jax.Array | None = None
+) -> tuple[jax.Array, jax.Array]:
     """(row, t) of transitions drawn uniformly from finished episodes (size(buf) > 0), rows by ``cdf``."""
     k_row, k_t = jax.random.split(key)
     cdf = row_cdf(buf) if cdf is None else cdf

@@ -40,8 +40,16 @@ def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: st
     raise ValueError(f"her.strategy={strategy!r} has no goal index; choose one of {STRATEGIES}")
 
 
-def sample(buf: rb.ReplayBuffer, key: jax.Array, batch_size: int, env_cfg, strategy: str, relabel_prob,
-           cdf: jax.Array | None = None, terminal_rule: str = "relabeled"):
+def sample(
+    buf: rb.ReplayBuffer,
+    key: jax.Array,
+    batch_size: int,
+    env_cfg,
+    strategy: str,
+    relabel_prob,
+    cdf: jax.Array | None = None,
+    terminal_rule: str = "relabeled",
+):
     """(Transition (B,), info) of ``batch_size`` relabeled transitions. relabel_prob: float or traced f32;
     cdf: ``rb.row_cdf(buf)`` if already computed; terminal_rule: relabeled | stored."""
     if strategy not in STRATEGIES:

@@ -61,8 +61,12 @@ def policy_input(obs: dict) -> jax.Array:
 
 def param_health(agent_state) -> dict:
     """End-of-chunk checks the runner reads before saving: param_norm (all networks), nonfinite_params (any leaf)."""
-    nets = [agent_state.actor_params, agent_state.critic_params, agent_state.target_actor_params,
-            agent_state.target_critic_params]
+    nets = [
+        agent_state.actor_params,
+        agent_state.critic_params,
+        agent_state.target_actor_params,
+        agent_state.target_critic_params,
+    ]
     sq = [jnp.sum(jnp.square(x.astype(jnp.float32))) for x in jax.tree.leaves(nets)]
     floats = [x for x in jax.tree.leaves(agent_state) if jnp.issubdtype(x.dtype, jnp.floating)]
     bad = sum(jnp.sum(~jnp.isfinite(x)).astype(jnp.float32) for x in floats)
@@ -75,16 +79,21 @@ def make_update(cfg: TrainConfig, env_cfg, agent, n_updates: int) -> Callable:
 
     def step(a, k, buf, relabel_prob, cdf):
         k_batch, k_upd = jax.random.split(k)
-        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf,
-                              cfg.her_terminal)
+        batch, _ = her.sample(
+            buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal
+        )
         a, m = agent.update(a, batch, k_upd)
         return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
     def update(agent_state, buf, key, relabel_prob):
         cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
         keys = jax.random.split(key, n_updates)
-        agent_state, m = jax.lax.scan(lambda a, k: step(a, k, buf, relabel_prob, cdf), agent_state, keys,
-                                      unroll=max(1, min(cfg.update_unroll, n_updates)))
+        agent_state, m = jax.lax.scan(
+            lambda a, k: step(a, k, buf, relabel_prob, cdf),
+            agent_state,
+            keys,
+            unroll=max(1, min(cfg.update_unroll, n_updates)),
+        )
         return agent_state, jax.tree.map(jnp.mean, m)
 
     return update
@@ -98,7 +107,9 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
 
     def init(key):
         k_env, k_agent, k_loop = jax.random.split(key, 3)
-        buf = rb.init(cfg.buffer_size, cfg.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size)
+        buf = rb.init(
+            cfg.buffer_size, cfg.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size
+        )
         zero = jnp.zeros((), jnp.int32)
         p = jnp.asarray(her.relabel_prob(cfg.n_sampled_goal), jnp.float32)
         return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, p)
@@ -137,7 +148,9 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         return ts, {**m, **stats}
 
     def chunk_metrics(ts: TrainState, m):
-        sums = {k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions", "physics_overflows")}
+        sums = {
+            k: jnp.sum(m[k]) for k in ("episodes", "successes", "nonfinite", "nonfinite_actions", "physics_overflows")
+        }
         means = {k: jnp.mean(v) for k, v in m.items() if k not in sums}
         return {
             **means,
@@ -181,8 +194,9 @@ def make_evaluate(env, agent, episodes: int) -> Callable:
         return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
 
     def evaluate(agent_state, key):
-        ev = jax.lax.scan(lambda ev, _: (step(agent_state, ev, key), None), start(key), None,
-                          length=env.episode_length)[0]
+        ev = jax.lax.scan(
+            lambda ev, _: (step(agent_state, ev, key), None), start(key), None, length=env.episode_length
+        )[0]
         return metrics(ev)
 
     return evaluate

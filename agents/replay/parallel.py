@@ -10,14 +10,23 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
-from jax.sharding import Mesh, PartitionSpec as P
+from jax.sharding import Mesh
+from jax.sharding import PartitionSpec as P
 
 from agents.config import TrainConfig
 from agents.replay.loop import make_train
 from mjx_push.fields import fail
 
 AXIS = "dp"
-SUMMED = ("train_episodes", "nonfinite_episodes", "nonfinite_actions", "physics_overflows", "nonfinite_params", "env_steps", "buffer_size")
+SUMMED = (
+    "train_episodes",
+    "nonfinite_episodes",
+    "nonfinite_actions",
+    "physics_overflows",
+    "nonfinite_params",
+    "env_steps",
+    "buffer_size",
+)
 
 
 def per_device(c: TrainConfig, n: int) -> TrainConfig:
@@ -27,10 +36,17 @@ def per_device(c: TrainConfig, n: int) -> TrainConfig:
         if getattr(c, key) % n:
             fail(f"train.{key}", getattr(c, key), f"with {n} devices it must be divisible by {n}")
     return dataclasses.replace(
-        c, num_envs=c.num_envs // n, batch_size=c.batch_size // n, buffer_size=c.buffer_size // n,
-        eval_episodes=c.eval_episodes // n, stop_confirm_episodes=c.stop_confirm_episodes // n,
+        c,
+        num_envs=c.num_envs // n,
+        batch_size=c.batch_size // n,
+        buffer_size=c.buffer_size // n,
+        eval_episodes=c.eval_episodes // n,
+        stop_confirm_episodes=c.stop_confirm_episodes // n,
         learning_starts=math.ceil(c.learning_starts / n),
-        eval_every=max(1, c.eval_every // n), num_devices=1, updates_per_env_step=c.updates_per_env_step * n)
+        eval_every=max(1, c.eval_every // n),
+        num_devices=1,
+        updates_per_env_step=c.updates_per_env_step * n,
+    )
 
 
 class ParallelTrainer(NamedTuple):
@@ -64,8 +80,13 @@ def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | N
     mesh = Mesh(devices, (AXIS,))
 
     def sharded(f, nargs=1):
-        return jax.shard_map(lambda *a: _expand(f(*_squeeze(a))), mesh=mesh,
-                             in_specs=(P(AXIS),) * nargs, out_specs=P(AXIS), check_vma=False)
+        return jax.shard_map(
+            lambda *a: _expand(f(*_squeeze(a))),
+            mesh=mesh,
+            in_specs=(P(AXIS),) * nargs,
+            out_specs=P(AXIS),
+            check_vma=False,
+        )
 
     def init_one(key):
         ts = trainer.init(key)  # agent parameters: the same key, so the same on every device
@@ -86,11 +107,14 @@ def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | N
         def run(agent_state, keys):
             def one(a, k):
                 return evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
+
             return sharded(jax.vmap(one), nargs=2)(agent_state, jnp.broadcast_to(keys, (n,) + keys.shape))
+
         return run
 
-    return ParallelTrainer(init, prefill, train_chunk, on_devices(trainer.evaluate), on_devices(trainer.confirm),
-                           mesh, trainer)
+    return ParallelTrainer(
+        init, prefill, train_chunk, on_devices(trainer.evaluate), on_devices(trainer.confirm), mesh, trainer
+    )
 
 
 def combine_metrics(m: dict) -> dict:

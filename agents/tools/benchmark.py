@@ -25,6 +25,7 @@ from agents.host.settings import compose_config  # noqa: E402
 from agents.replay.loop import chunk_steps, make_update, policy_input, updates_per_step  # noqa: E402
 from mjx_push.gpu_trace import traced  # noqa: E402
 
+
 def _time(f, *args, reps):
     out = f(*args)
     jax.block_until_ready(out)
@@ -76,8 +77,15 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     env, agent, trainer = program.env, program.agent, program.trainer
     S, N = tc.num_seeds, tc.num_envs
     n_chunk, n_upd = chunk_steps(tc), updates_per_step(tc)
-    res = {"algo": cfg.agent.algo, "task": cfg.env.task, "num_seeds": S, "num_envs": N,
-           "batch_size": tc.batch_size, "updates_per_vector_step": n_upd, "chunk_vector_steps": n_chunk}
+    res = {
+        "algo": cfg.agent.algo,
+        "task": cfg.env.task,
+        "num_seeds": S,
+        "num_envs": N,
+        "batch_size": tc.batch_size,
+        "updates_per_vector_step": n_upd,
+        "chunk_vector_steps": n_chunk,
+    }
 
     t = time.perf_counter()
     ts = program.prefill(program.init(seed_keys(0, S)))
@@ -90,6 +98,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
             a = agent.act(ts.agent, policy_input(ts.env.obs), k, False)
             nxt = trainer.venv.step(ts.env, a)
             return ts.replace(env=nxt, key=key), None
+
         return jax.lax.scan(body, ts, None, length=n_chunk)[0]
 
     update = make_update(tc, env.cfg, agent, n_chunk * n_upd)
@@ -127,8 +136,9 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
 
     res["device"] = str(jax.devices()[0])
     res["jax"] = jax.__version__
-    res["compiler_options"] = {p: compiler_options(jax.devices()[0].platform, p)
-                               for p in ("init", "prefill", "train_chunk", "evaluate")}
+    res["compiler_options"] = {
+        p: compiler_options(jax.devices()[0].platform, p) for p in ("init", "prefill", "train_chunk", "evaluate")
+    }
     return res
 
 
@@ -137,10 +147,16 @@ def main(argv=None):
     p.add_argument("overrides", nargs="*", help="Hydra-style overrides, as for mjx-push train")
     p.add_argument("--chunks", type=int, default=3, help="timed repetitions")
     p.add_argument("--json", default=None, help="append the result as one JSON line to this file")
-    p.add_argument("--trace", action="store_true",
-                   help="also profile one call of each piece: GPU kernels, kernel time and busy fraction (GPU only)")
-    p.add_argument("--no-pure", action="store_true",
-                   help="leave out the pure rollout and pure update pieces (time only what a run does per chunk)")
+    p.add_argument(
+        "--trace",
+        action="store_true",
+        help="also profile one call of each piece: GPU kernels, kernel time and busy fraction (GPU only)",
+    )
+    p.add_argument(
+        "--no-pure",
+        action="store_true",
+        help="leave out the pure rollout and pure update pieces (time only what a run does per chunk)",
+    )
     a = p.parse_args(argv)
     res = bench(compose_config(a.overrides), a.chunks, a.trace, not a.no_pure)
     import mujoco
@@ -151,4 +167,3 @@ def main(argv=None):
     if a.json:
         with open(a.json, "a") as f:
             f.write(json.dumps({"overrides": a.overrides, **res}) + "\n")
-

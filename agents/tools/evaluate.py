@@ -73,12 +73,20 @@ def main(argv=None):
     xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
-    p.add_argument("--policy", default=None, help="an exported policy file (mjx-push export: .msgpack or .onnx) "
-                   "instead of the checkpoint; with run_dir, evaluated on the run's env")
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="an exported policy file (mjx-push export: .msgpack or .onnx) "
+        "instead of the checkpoint; with run_dir, evaluated on the run's env",
+    )
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the evaluation episodes")
-    p.add_argument("--backend", choices=BACKENDS, default=None,
-                   help="physics engine to evaluate a --policy on (default: the one its env config names)")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=None,
+        help="physics engine to evaluate a --policy on (default: the one its env config names)",
+    )
     a = p.parse_args(argv)
     if a.run_dir is None and a.policy is None:
         p.error("give a run directory or --policy FILE")
@@ -92,8 +100,10 @@ def main(argv=None):
         out = evaluate_policy(env, loaded.policy, a.episodes, a.seed)
         engine = engine_name(env_cfg)
         engine = f", {engine}" if engine else ""
-        print(f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}{engine}): success {out['success']:.3f}, mean final "
-              f"distance {out['final_distance']:.4f} m over {a.episodes} episodes")
+        print(
+            f"{a.policy} ({loaded.kind}, env.task={env_cfg.task!r}{engine}): success {out['success']:.3f}, mean final "
+            f"distance {out['final_distance']:.4f} m over {a.episodes} episodes"
+        )
         return
     out = evaluate_run(a.run_dir, a.episodes, a.seed)
     print(

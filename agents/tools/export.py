@@ -24,15 +24,22 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", help="a run directory, or a msgpack policy file to convert to ONNX")
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed to export")
-    p.add_argument("--format", default=None, choices=FORMATS,
-                   help="msgpack (this package) or onnx (any ONNX runtime); default: onnx for an --out ending in .onnx, else msgpack")
+    p.add_argument(
+        "--format",
+        default=None,
+        choices=FORMATS,
+        help="msgpack (this package) or onnx (any ONNX runtime); default: onnx for an --out ending in .onnx or a "
+        "policy file to convert, else msgpack",
+    )
     p.add_argument("--out", default=None, help="output file (default <run dir>/policy_s<i>.<format>)")
     a = p.parse_args(argv)
     is_onnx_name = bool(a.out) and a.out.lower().endswith(".onnx")
     a.format = a.format or ("onnx" if is_onnx_name or os.path.isfile(a.run_dir) else "msgpack")
     if a.out and is_onnx_name != (a.format == "onnx"):
-        raise UsageError(f"--out={a.out} is not allowed with --format={a.format}: readers tell an ONNX file by its "
-                         ".onnx name, so name an ONNX file *.onnx and only an ONNX file")
+        raise UsageError(
+            f"--out={a.out} is not allowed with --format={a.format}: readers tell an ONNX file by its "
+            ".onnx name, so name an ONNX file *.onnx and only an ONNX file"
+        )
     if a.format == "onnx":
         try:
             import jax2onnx  # noqa: F401  (asked before the checkpoint is read)

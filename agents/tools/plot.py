@@ -14,7 +14,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from agents.host.metrics import read_metrics, reached
+from agents.host.metrics import reached, read_metrics
 
 
 def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:
@@ -73,19 +73,28 @@ def _reach(steps, wall, mean, thr) -> str:
 
 def table(pooled) -> str:
     """Markdown: final success (mean ± std over seeds) and the env steps (wall-clock) of the first 50/90/95%."""
-    lines = ["| algorithm | seeds | env steps | final success (%) | first 50% | first 90% | first 95% |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| algorithm | seeds | env steps | final success (%) | first 50% | first 90% | first 95% |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for label, (steps, succ, wall) in pooled.items():
         mean = succ.mean(1)
         f = succ[-1] * 100
         reach = [_reach(steps, wall, mean, t) for t in (0.5, 0.9, 0.95)]
-        lines.append(f"| {label} | {succ.shape[1]} | {int(steps[-1]):,} | {f.mean():.1f} ± {f.std():.1f} | "
-                     + " | ".join(reach) + " |")
+        lines.append(
+            f"| {label} | {succ.shape[1]} | {int(steps[-1]):,} | {f.mean():.1f} ± {f.std():.1f} | "
+            + " | ".join(reach)
+            + " |"
+        )
     return "\n".join(lines)
 
 
-TASK_NAMES = {"push": "FrankaPush", "slide": "FrankaSlide", "pick_and_place": "FrankaPickAndPlace",
-              "point": "PointReach"}
+TASK_NAMES = {
+    "push": "FrankaPush",
+    "slide": "FrankaSlide",
+    "pick_and_place": "FrankaPickAndPlace",
+    "point": "PointReach",
+}
 
 
 def run_task(run_dir: str) -> str:
@@ -135,10 +144,11 @@ def main(argv=None):
     if a.labels:
         if len(a.labels) != len(per_dir):
             p.error(f"--labels has {len(a.labels)} entries; it needs one per run dir ({len(per_dir)})")
-        per_dir = [[(l if len(g) == 1 else f"{l} {gl}", s, x, w) for gl, s, x, w in g] for l, g in zip(a.labels, per_dir)]
+        per_dir = [
+            [(l if len(g) == 1 else f"{l} {gl}", s, x, w) for gl, s, x, w in g] for l, g in zip(a.labels, per_dir)
+        ]
     runs = [r for g in per_dir for r in g]
     pooled = pool(runs)
     plot(pooled, a.out, a.title or default_title(tasks))
     print(table(pooled))
     print(f"wrote {a.out}")
-

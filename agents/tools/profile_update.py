@@ -32,8 +32,17 @@ from agents.replay.loop import make_update  # noqa: E402
 from mjx_push.gpu_trace import traced  # noqa: E402
 
 # instructions that launch no work of their own
-_FREE = {"parameter", "get-tuple-element", "tuple", "constant", "bitcast", "after-all", "partition-id",
-         "replica-id", "opt-barrier"}
+_FREE = {
+    "parameter",
+    "get-tuple-element",
+    "tuple",
+    "constant",
+    "bitcast",
+    "after-all",
+    "partition-id",
+    "replica-id",
+    "opt-barrier",
+}
 
 
 def synthetic_buffer(key, capacity, num_envs, T, obs_size, goal_size, action_size) -> rb.ReplayBuffer:
@@ -104,9 +113,13 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
 
     keys = seed_keys(0, num_seeds)
     agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)
-    bufs = jax.jit(jax.vmap(lambda k: synthetic_buffer(
-        k, tc.buffer_size, tc.num_envs, env.episode_length, env.observation_size, env.goal_size,
-        env.action_size)))(keys)
+    bufs = jax.jit(
+        jax.vmap(
+            lambda k: synthetic_buffer(
+                k, tc.buffer_size, tc.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size
+            )
+        )
+    )(keys)
     relabel = jnp.full((num_seeds,), relabel_prob(tc.n_sampled_goal), jnp.float32)  # traced, as in the loop
     f = jax.jit(jax.vmap(update), donate_argnums=0)
     t = time.perf_counter()
@@ -123,7 +136,11 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
         jax.block_until_ready(m)
         best = min(best, time.perf_counter() - t)
     res = {
-        "algo": algo, "num_seeds": num_seeds, "batch_size": tc.batch_size, "unroll": unroll, "steps": steps,
+        "algo": algo,
+        "num_seeds": num_seeds,
+        "batch_size": tc.batch_size,
+        "unroll": unroll,
+        "steps": steps,
         "compile_s": round(compile_s, 1),
         "grad_steps_per_s": num_seeds * steps / best,
         "ms_per_step": 1e3 * best / steps,
@@ -134,8 +151,14 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
         (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel)
         res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
         if k is not None:
-            res.update({"kernels_per_step": k["kernels"] / steps, "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
-                        "busy_fraction": k["busy_fraction"], "top_kernels_ms": k["top"]})
+            res.update(
+                {
+                    "kernels_per_step": k["kernels"] / steps,
+                    "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
+                    "busy_fraction": k["busy_fraction"],
+                    "top_kernels_ms": k["top"],
+                }
+            )
     return res
 
 
@@ -147,10 +170,18 @@ def main(argv=None):
     p.add_argument("--steps", type=int, default=512, help="sequential gradient steps per timed call")
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--trace", action="store_true", help="also capture a profiler trace (GPU kernel stats)")
-    p.add_argument("--search-method", default=None, choices=["scan", "scan_unrolled", "sort", "compare_all"],
-                   help="override agents.replay.buffer.SEARCH_METHOD (the replay row search)")
-    p.add_argument("--matmul-precision", default="default", choices=["default", "bfloat16", "tensorfloat32", "float32"],
-                   help="jax.default_matmul_precision while tracing (train.matmul_precision)")
+    p.add_argument(
+        "--search-method",
+        default=None,
+        choices=["scan", "scan_unrolled", "sort", "compare_all"],
+        help="override agents.replay.buffer.SEARCH_METHOD (the replay row search)",
+    )
+    p.add_argument(
+        "--matmul-precision",
+        default="default",
+        choices=["default", "bfloat16", "tensorfloat32", "float32"],
+        help="jax.default_matmul_precision while tracing (train.matmul_precision)",
+    )
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
@@ -159,7 +190,10 @@ def main(argv=None):
         rb.SEARCH_METHOD = a.search_method
     print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")
     print(f"# replay row search: {a.search_method or rb.SEARCH_METHOD}; matmul precision: {a.matmul_precision}")
-    print("| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step | GPU busy | compile s |")
+    print(
+        "| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step "
+        "| GPU busy | compile s |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for algo in a.algos:
         for s in a.seeds:
@@ -167,12 +201,20 @@ def main(argv=None):
                 with matmul_precision(a.matmul_precision):
                     r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides)
                 r["matmul_precision"] = a.matmul_precision
-                r["label"], r["xla_flags"], r["search_method"] = a.label, os.environ.get("XLA_FLAGS", ""), rb.SEARCH_METHOD
+                r["label"], r["xla_flags"], r["search_method"] = (
+                    a.label,
+                    os.environ.get("XLA_FLAGS", ""),
+                    rb.SEARCH_METHOD,
+                )
                 r["device_kind"], r["jax"] = jax.devices()[0].device_kind, jax.__version__
-                print(f"| {algo} | {s} | {r['batch_size']} | {u} | {r['grad_steps_per_s']:,.0f} | "
-                      f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | {r.get('kernels_per_step', float('nan')):.0f} | "
-                      f"{r.get('kernel_us_per_step', float('nan')):.0f} | {r.get('busy_fraction', float('nan')):.2f} | "
-                      f"{r['compile_s']} |", flush=True)
+                print(
+                    f"| {algo} | {s} | {r['batch_size']} | {u} | {r['grad_steps_per_s']:,.0f} | "
+                    f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | "
+                    f"{r.get('kernels_per_step', float('nan')):.0f} | "
+                    f"{r.get('kernel_us_per_step', float('nan')):.0f} | {r.get('busy_fraction', float('nan')):.2f} | "
+                    f"{r['compile_s']} |",
+                    flush=True,
+                )
                 if "trace_dir" in r:
                     print(f"#   trace: {r['trace_dir']}", flush=True)
                 if a.json:

@@ -59,8 +59,10 @@ def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
         if holds_run(run_dir):
             diff = config_differences(given, load_run_config(run_dir))
             if diff:
-                raise UsageError(f"{run_dir} holds a run started with other settings ({'; '.join(diff)}): give the "
-                                 f"same settings to continue that table, or another --out for a new one")
+                raise UsageError(
+                    f"{run_dir} holds a run started with other settings ({'; '.join(diff)}): give the "
+                    f"same settings to continue that table, or another --out for a new one"
+                )
 
 
 def _start_mps(out: str, env: dict, stream) -> bool:
@@ -74,8 +76,11 @@ def _start_mps(out: str, env: dict, stream) -> bool:
     env.update(CUDA_MPS_PIPE_DIRECTORY=pipe, CUDA_MPS_LOG_DIRECTORY=log)
     p = subprocess.run([ctl, "-d"], env=env, capture_output=True, text=True)
     if p.returncode != 0:
-        _say(stream, f"note: the CUDA MPS daemon did not start ({(p.stderr or p.stdout).strip()}); the runs "
-                     f"time-slice the GPU instead")
+        _say(
+            stream,
+            f"note: the CUDA MPS daemon did not start ({(p.stderr or p.stdout).strip()}); the runs "
+            f"time-slice the GPU instead",
+        )
         env.pop("CUDA_MPS_PIPE_DIRECTORY")
         env.pop("CUDA_MPS_LOG_DIRECTORY")
         return False
@@ -114,8 +119,16 @@ def _say(stream, msg: str) -> None:
         pass
 
 
-def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, mps: bool,
-           poll_s: float = 30.0, stream=sys.stdout) -> int:
+def launch(
+    algos,
+    out: str,
+    num_seeds: int,
+    overrides: list,
+    sequential: bool,
+    mps: bool,
+    poll_s: float = 30.0,
+    stream=sys.stdout,
+) -> int:
     """Run and watch the train command of each algorithm; the exit code: 0 all finished, 128 + signal the user
     stopped them (the same call continues them), 1 one failed."""
     os.makedirs(out, exist_ok=True)
@@ -123,8 +136,11 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
     if not sequential:
         env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", MEM_FRACTION)
     mps_on = mps and not sequential and _start_mps(out, env, stream)
-    _say(stream, f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
-                 f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log")
+    _say(
+        stream,
+        f"table2: {', '.join(algos)} -> {out}/<algo> ({'one after the other' if sequential else 'together'}"
+        f"{', sharing the GPU through CUDA MPS' if mps_on else ''}); progress in {out}/<algo>/train.log",
+    )
     procs, logs, stop = {}, [], []
 
     def on_signal(signum, _frame):  # forwarded once per signal; a run checkpoints on the first
@@ -143,9 +159,13 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
                 algo = queue.pop(0)
                 log = open(os.path.join(out, f"{algo}.out"), "a")
                 logs.append(log)
-                procs[algo] = subprocess.Popen(command("train", *run_args(algo, out, num_seeds, overrides)),
-                                               env=env, stdout=log, stderr=subprocess.STDOUT,
-                                               start_new_session=True)  # the terminal's Ctrl-C reaches us only
+                procs[algo] = subprocess.Popen(
+                    command("train", *run_args(algo, out, num_seeds, overrides)),
+                    env=env,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )  # the terminal's Ctrl-C reaches us only
             t = time.time()
             while time.time() - t < poll_s and any(p.poll() is None for p in procs.values()):
                 time.sleep(0.5)
@@ -162,8 +182,11 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             _stop_mps(env)
     _say(stream, f"table2: {time.time() - start:,.0f}s wall-clock for {', '.join(procs)}")
     if stop:
-        _say(stream, "table2: stopped; the runs that were training saved a checkpoint of their last chunk. "
-                     "The same command continues them.")
+        _say(
+            stream,
+            "table2: stopped; the runs that were training saved a checkpoint of their last chunk. "
+            "The same command continues them.",
+        )
         return 128 + stop[0]
     failed = {a: p.returncode for a, p in procs.items() if p.returncode != 0}
     if failed:
@@ -171,8 +194,9 @@ def launch(algos, out: str, num_seeds: int, overrides: list, sequential: bool, m
             log = os.path.join(out, a + ".out")
             _say(stream, f"table2: the {a} run failed (exit {c}){_error_line(log)}; its output: {log}")
         return 1
-    p = subprocess.run(command("plot", *(os.path.join(out, a) for a in algos), "--out", os.path.join(out, "table2.png")),
-                       env=env)
+    p = subprocess.run(
+        command("plot", *(os.path.join(out, a) for a in algos), "--out", os.path.join(out, "table2.png")), env=env
+    )
     return p.returncode
 
 
@@ -193,9 +217,10 @@ def main(argv=None) -> int:
     own = ("algo", "resume", "hydra.run.dir", "train.num_seeds")
     bad = [o for o in a.overrides if "=" not in o or o.split("=", 1)[0] in own]
     if bad:
-        p.error(f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume, hydra.run.dir "
-                f"(this tool sets those per run) and train.num_seeds (use --seeds)")
+        p.error(
+            f"{bad[0]!r} is not allowed here: give key=value overrides other than algo, resume, hydra.run.dir "
+            f"(this tool sets those per run) and train.num_seeds (use --seeds)"
+        )
     algos, out = list(dict.fromkeys(a.algos)), os.path.abspath(a.out)
     check_runs(algos, out, a.seeds, a.overrides)
     return launch(algos, out, a.seeds, a.overrides, a.sequential, not a.no_mps, a.poll)
-

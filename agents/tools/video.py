@@ -13,9 +13,9 @@ from __future__ import annotations
 import argparse
 import os
 
-from mjx_push import render as _render
 from agents.errors import UsageError
 from agents.replay.loop import policy_input
+from mjx_push import render as _render
 from mjx_push import xla_flags
 
 
@@ -99,8 +99,12 @@ def main(argv=None):
     xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
-    p.add_argument("--policy", default=None, help="an exported policy file (mjx-push export: .msgpack or .onnx) "
-                   "instead of a checkpoint; with run_dir, shown on the run's env")
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="an exported policy file (mjx-push export: .msgpack or .onnx) "
+        "instead of a checkpoint; with run_dir, shown on the run's env",
+    )
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the episodes")
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed of the run to show")
@@ -110,7 +114,13 @@ def main(argv=None):
     p.add_argument("--width", type=int, default=320, help="tile width, px")
     p.add_argument("--height", type=int, default=240, help="tile height, px")
     p.add_argument("--camera", default="front", choices=list(_render.CAMERAS))
-    p.add_argument("--fps", type=int, default=25, help="frames per second, one frame per control step (real time: 1 / the env's control period, 3 fps for the report physics' 0.32 s, 25 for the fast dynamics' 0.04 s)")
+    p.add_argument(
+        "--fps",
+        type=int,
+        default=25,
+        help="frames per second, one frame per control step (real time: 1 / the env's control period, 3 fps for "
+        "the report physics' 0.32 s, 25 for the fast dynamics' 0.04 s)",
+    )
     a = p.parse_args(argv)
     if a.run_dir is None and a.policy is None:
         p.error("give a run directory or --policy FILE")
@@ -122,7 +132,7 @@ def main(argv=None):
         _render.ensure_backend()
     except _render.RenderBackendError as e:
         raise UsageError(str(e)) from None
-    written = make_video(a.run_dir, a.out, a.episodes, a.seed, a.policy, a.seed_index, a.cols,
-                         a.width, a.height, a.camera, a.fps, a.gif)
+    written = make_video(
+        a.run_dir, a.out, a.episodes, a.seed, a.policy, a.seed_index, a.cols, a.width, a.height, a.camera, a.fps, a.gif
+    )
     print("wrote " + ", ".join(written))
-

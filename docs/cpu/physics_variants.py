@@ -1,6 +1,6 @@
 """Physics choices for the report dynamics, each measured for fidelity and speed.
 
-    python docs/cpu/physics_variants.py --fidelity mujoco --speed 64            # CPU: C-backend fidelity, MJX speed at batch 64
+    python docs/cpu/physics_variants.py --fidelity mujoco --speed 64    # CPU: C-backend fidelity, MJX speed at 64
     python docs/cpu/physics_variants.py --fidelity none --speed 16384 65536     # GPU: MJX speed only
     python docs/cpu/physics_variants.py --only default iter2_ls3 --fidelity mjx
 
@@ -37,29 +37,34 @@ def _pairs(condim_map):
         for p in spec.pairs:
             if p.name in condim_map:
                 p.condim = condim_map[p.name]
+
     return edit
 
 
 def _hull(n_keep):
     """Keep the fingers hull's 4 base corners and the 4 outermost fingertip corners (8 vertices)."""
+
     def edit(spec):
         mesh = spec.mesh("fingers")
         v = list(mesh.uservert)
         pts = [v[i : i + 3] for i in range(0, len(v), 3)]
         keep = pts[:4] + pts[-4:] if n_keep == 8 else pts[:4] + pts[12:]
         mesh.uservert = [c for p in keep for c in p]
+
     return edit
 
 
 def _drop_pair(name):
     def edit(spec):
         spec.delete(pair(spec, name))
+
     return edit
 
 
 def _disable(bit):
     def edit(spec):
         spec.option.disableflags |= bit
+
     return edit
 
 
@@ -102,12 +107,17 @@ def build_env(name: str, backend: str):
 
 
 FIGURES = [  # (section, key, scale, format)
-    ("transitions", "cube_disp_err_mm_p50", 1, "{:.1f}"), ("transitions", "cube_disp_err_mm_p90", 1, "{:.0f}"),
-    ("transitions", "cube_ori_err_deg_p50", 1, "{:.1f}"), ("transitions", "cube_ori_err_deg_p90", 1, "{:.0f}"),
-    ("transitions", "disp_ratio_p50", 1, "{:.2f}"), ("transitions", "missed_push_share", 100, "{:.1f}"),
+    ("transitions", "cube_disp_err_mm_p50", 1, "{:.1f}"),
+    ("transitions", "cube_disp_err_mm_p90", 1, "{:.0f}"),
+    ("transitions", "cube_ori_err_deg_p50", 1, "{:.1f}"),
+    ("transitions", "cube_ori_err_deg_p90", 1, "{:.0f}"),
+    ("transitions", "disp_ratio_p50", 1, "{:.2f}"),
+    ("transitions", "missed_push_share", 100, "{:.1f}"),
     ("transitions", "free_ee_err_mm_p50", 1, "{:.2f}"),
-    ("scripted_3cm", "success", 100, "{:.0f}"), ("scripted_5cm", "success", 100, "{:.0f}"),
-    ("scripted_3cm", "frac_tilt_gt_57", 100, "{:.0f}"), ("scripted_5cm", "frac_tilt_gt_57", 100, "{:.0f}"),
+    ("scripted_3cm", "success", 100, "{:.0f}"),
+    ("scripted_5cm", "success", 100, "{:.0f}"),
+    ("scripted_3cm", "frac_tilt_gt_57", 100, "{:.0f}"),
+    ("scripted_5cm", "frac_tilt_gt_57", 100, "{:.0f}"),
     ("scripted_3cm", "cube_speed_end_mean", 1, "{:.4f}"),
 ]
 
@@ -116,8 +126,10 @@ def fidelity_row(env, every: int, episodes: int) -> list:
     ref = fidelity.load_transitions(every)
     tr = fidelity.transition_metrics(ref, fidelity.replay(env, ref))
     keys = jax.random.split(jax.random.PRNGKey(0), 3)
-    ep = {n: fidelity.episode_figures(fidelity.episodes(env, pol, episodes, k))
-          for (n, pol), k in zip(fidelity.policies(env.action_size).items(), keys)}
+    ep = {
+        n: fidelity.episode_figures(fidelity.episodes(env, pol, episodes, k))
+        for (n, pol), k in zip(fidelity.policies(env.action_size).items(), keys)
+    }
     res = {"transitions": tr, **ep}
     return [fmt.format(res[sec][key] * scale) for sec, key, scale, fmt in FIGURES]
 
@@ -145,8 +157,10 @@ def main(argv=None):
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     dev = jax.devices()[0]
-    print(f"device {dev.platform} {dev.device_kind}  jax {jax.__version__}  mujoco {mujoco.__version__}  "
-          f"fidelity on {args.fidelity} (every {args.every}, {args.episodes} episodes)")
+    print(
+        f"device {dev.platform} {dev.device_kind}  jax {jax.__version__}  mujoco {mujoco.__version__}  "
+        f"fidelity on {args.fidelity} (every {args.every}, {args.episodes} episodes)"
+    )
     head = ["variant"]
     if args.fidelity != "none":
         head += [f"{s}.{k}" for s, k, _, _ in FIGURES]

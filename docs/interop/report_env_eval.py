@@ -62,9 +62,21 @@ def main(argv=None):
         lengths.append(t)
     import mujoco
 
-    print(json.dumps({"env_id": a.env_id, "policy": a.policy, "episodes": a.episodes, "seed": a.seed,
-                      "success": wins / a.episodes, "mean_length": float(np.mean(lengths)),
-                      "mujoco": mujoco.__version__, "gymnasium": gym.__version__, "python": platform.python_version()}))
+    print(
+        json.dumps(
+            {
+                "env_id": a.env_id,
+                "policy": a.policy,
+                "episodes": a.episodes,
+                "seed": a.seed,
+                "success": wins / a.episodes,
+                "mean_length": float(np.mean(lengths)),
+                "mujoco": mujoco.__version__,
+                "gymnasium": gym.__version__,
+                "python": platform.python_version(),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
-"""SB3 TQC + HER at the report's Table 1 settings on a Gymnasium goal env, for a side-by-side of
+r"""SB3 TQC + HER at the report's Table 1 settings on a Gymnasium goal env, for a side-by-side of
 mjx_push's env and the report env (panda_mujoco_gym). Runs in either's environment:
 
-    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 --env-kwarg backend=mjx --steps 10000
-    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 --env-kwarg backend=mjx --num-envs 4 --steps 10000
+    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 \
+        --env-kwarg backend=mjx --steps 10000
+    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 \
+        --env-kwarg backend=mjx --num-envs 4 --steps 10000
     python docs/interop/sb3_tqc_her.py --module panda_mujoco_gym --env-id FrankaPushSparse-v0 --steps 10000
 
 Table 1: batch 512, buffer 1e6, Adam lr 1e-3, tau 0.05, gamma 0.95, MLP [256, 256, 256], HER future
@@ -21,7 +23,6 @@ import sys
 import time
 
 import gymnasium as gym
-import numpy as np
 import torch
 from sb3_contrib import TQC
 from stable_baselines3 import HerReplayBuffer
@@ -51,10 +52,15 @@ def main(argv=None):
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    p.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
-                   help="an env setting for gymnasium.make (mjx_push: an EnvConfig field, e.g. backend=mjx)")
+    p.add_argument(
+        "--env-kwarg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an env setting for gymnasium.make (mjx_push: an EnvConfig field, e.g. backend=mjx)",
+    )
     a = p.parse_args(argv)
-    mod = importlib.import_module(a.module)
+    importlib.import_module(a.module)  # registers its env ids
     env_kw = dict(kv.split("=", 1) for kv in a.env_kwarg)
     torch.set_num_threads(a.threads)
     if a.num_envs > 1:
@@ -64,12 +70,21 @@ def main(argv=None):
     else:
         env = gym.make(a.env_id, **env_kw)
     model = TQC(
-        "MultiInputPolicy", env, seed=a.seed, device="cpu",
+        "MultiInputPolicy",
+        env,
+        seed=a.seed,
+        device="cpu",
         replay_buffer_class=HerReplayBuffer,
         replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-        batch_size=512, buffer_size=1_000_000, learning_rate=1e-3, tau=0.05, gamma=0.95,
+        batch_size=512,
+        buffer_size=1_000_000,
+        learning_rate=1e-3,
+        tau=0.05,
+        gamma=0.95,
         policy_kwargs=dict(net_arch=[256, 256, 256]),
-        train_freq=1, gradient_steps=a.num_envs, learning_starts=max(100, 51 * a.num_envs),
+        train_freq=1,
+        gradient_steps=a.num_envs,
+        learning_starts=max(100, 51 * a.num_envs),
     )
     t0 = time.perf_counter()
     model.learn(total_timesteps=a.steps)
@@ -83,13 +98,27 @@ def main(argv=None):
             versions[name] = importlib.import_module(name).__version__
         except ImportError:
             pass
-    print(json.dumps({
-        "env_id": a.env_id, "env_kwargs": env_kw, "module": a.module, "num_envs": a.num_envs, "steps": model.num_timesteps,
-        "seed": a.seed, "train_wall_s": round(wall, 1), "env_steps_per_s": round(model.num_timesteps / wall, 1),
-        "eval_episodes": a.eval_episodes, "eval_success": success, "eval_wall_s": round(time.perf_counter() - t1, 1),
-        "cpu": platform.processor() or platform.machine(), "torch_threads": a.threads, "versions": versions,
-        "argv": sys.argv[1:],
-    }))
+    print(
+        json.dumps(
+            {
+                "env_id": a.env_id,
+                "env_kwargs": env_kw,
+                "module": a.module,
+                "num_envs": a.num_envs,
+                "steps": model.num_timesteps,
+                "seed": a.seed,
+                "train_wall_s": round(wall, 1),
+                "env_steps_per_s": round(model.num_timesteps / wall, 1),
+                "eval_episodes": a.eval_episodes,
+                "eval_success": success,
+                "eval_wall_s": round(time.perf_counter() - t1, 1),
+                "cpu": platform.processor() or platform.machine(),
+                "torch_threads": a.threads,
+                "versions": versions,
+                "argv": sys.argv[1:],
+            }
+        )
+    )
 
 
 if __name__ == "__main__":
