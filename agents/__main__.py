@@ -10,7 +10,10 @@ import sys
 
 # name: (module, its main(argv), one line of help); "benchmark" has its own table
 BENCHMARKS = {
-    "env": ("mjx_push.benchmark", "env throughput: control and physics steps/s per batch size (--batch-sizes 1 16 64)"),
+    "env": (
+        "mjx_push.tools.benchmark",
+        "env throughput: control and physics steps/s per batch size (--batch-sizes 1 16 64)",
+    ),
     "train": (
         "agents.tools.benchmark",
         "a run's pieces: compile time, rollout, update, chunk and evaluation "
@@ -32,7 +35,7 @@ COMMANDS = {
     "plot": ("agents.tools.plot", "learning curves (mean and band over seeds) and the success table of runs"),
     "table2": ("agents.tools.table2", "the report's Table 2: DDPG, SAC and TQC x 5 seeds, then the table and figure"),
     "benchmark": (BENCHMARKS, "throughput: benchmark env (the env), train (a run's pieces), update (gradient steps)"),
-    "fidelity": ("mjx_push.fidelity", "the env's physics against the report env's recorded transitions"),
+    "fidelity": ("mjx_push.tools.fidelity", "the env's physics against the report env's recorded transitions"),
 }
 
 

@@ -1,6 +1,6 @@
 """Every setting of a run: frozen dataclasses whose fields declare type, default, allowed values and help once,
 checked in one loop, then their relations; its queries ``swept``, ``sweep_groups`` and ``run_dict`` serve several
-layers. A value derived for one reader is a function of that reader's module (agents.algos.common, agents.replay.loop
+layers. A value derived for one reader is a function of that reader's module (agents.algos.common, agents.training.loop
 / her / parallel), never stored back."""
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def checked(cls, prefix: str, values: Mapping[str, Any]) -> dict:
 
 @dataclasses.dataclass(frozen=True)
 class AgentConfig(fields.Section):
-    algo: str = setting("ddpg", "the algorithm (agents/configs/algo/ picks it)", choices=ALGOS)
+    algo: str = setting("ddpg", "the algorithm (configs/algo/ picks it)", choices=ALGOS)
     hidden_sizes: Tuple[int, ...] = setting((256, 256, 256), "units per hidden layer, actor and critic (ReLU)", ge=1)
     actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0)
     critic_lr: float = setting(1e-3, "Adam learning rate of the critic(s)", gt=0)
@@ -178,13 +178,13 @@ class WandbConfig(fields.Section):
 class Config(fields.Section):
     env: EnvConfig = setting(EnvConfig, "the task and its physics (mjx_push.EnvConfig checks its own)")
     agent: AgentConfig = setting(AgentConfig, "networks, optimizers, losses (agents.algos)")
-    train: TrainConfig = setting(TrainConfig, "envs, seeds, replay, HER, chunks, evaluation (agents.replay.loop)")
+    train: TrainConfig = setting(TrainConfig, "envs, seeds, replay, HER, chunks, evaluation (agents.training.loop)")
     checkpoint: CheckpointConfig = setting(CheckpointConfig, "what and how often the runner saves")
     sweep: SweepConfig = setting(SweepConfig, "per-seed values of traced hyperparameters")
     wandb: WandbConfig = setting(WandbConfig, "Weights & Biases logging", host=True)
     seed: int = setting(0, "base PRNG seed; vmapped seed i uses fold_in(PRNGKey(seed), i)", ge=0, le=MAX_SEED)
     run_name: str = setting("", "a free-form label stored with the run")
-    out_dir: str = setting("runs", "where run directories go (hydra.run.dir, agents/configs/config.yaml)", host=True)
+    out_dir: str = setting("runs", "where run directories go (hydra.run.dir, configs/config.yaml)", host=True)
     tensorboard: bool = setting(True, "write TensorBoard events under <run dir>/tb", host=True)
     compile_cache: Optional[str] = setting(
         "${oc.env:MJX_PUSH_COMPILE_CACHE,'~/.cache/mjx-push/jax'}",

@@ -1,4 +1,4 @@
-"""The train command, Hydra's main over the package's configs (agents/configs/): ``mjx-push train <args>``, or
+"""The train command, Hydra's main over the package's configs (configs/): ``mjx-push train <args>``, or
 ``python train.py <args>`` in a checkout (``mjx-push train -m ... resume=auto`` for a sweep that survives requeues).
 Exit codes: 0 done; 2 a bad command line or config, a run directory in use or without a readable checkpoint, a
 config that does not fit in memory, or a run's file that cannot be written; 128 + the signal number when SIGTERM
@@ -11,14 +11,10 @@ import logging
 import os
 import sys
 
-from mjx_push import xla_flags
+import hydra
+from hydra.core.hydra_config import HydraConfig
 
-xla_flags.configure()  # before JAX starts its backends
-
-import hydra  # noqa: E402
-from hydra.core.hydra_config import HydraConfig  # noqa: E402
-
-from agents.host import settings  # noqa: E402
+from agents.host import settings
 
 settings.register()
 
@@ -26,7 +22,7 @@ settings.register()
 @hydra.main(config_path=settings.CONFIG_DIR, config_name="config", version_base="1.3")
 def _main(cfg) -> None:
     logging.getLogger("jax").setLevel(logging.WARNING)  # Hydra's INFO level would print JAX's backend probing
-    from agents.host.run_config import choose_run, remove_if_empty
+    from agents.host.rundir.config import choose_run, remove_if_empty
 
     job_dir = HydraConfig.get().runtime.output_dir
     try:
@@ -41,8 +37,8 @@ def _main(cfg) -> None:
     if os.path.abspath(run_dir) != os.path.abspath(job_dir):
         remove_if_empty(job_dir)
     from agents.errors import UsageError
-    from agents.host import run_lock
-    from agents.host.metrics import RunWriteError, is_complete, tee
+    from agents.host.rundir import lock as run_lock
+    from agents.host.rundir.metrics import RunWriteError, is_complete, tee
 
     try:
         if resuming and is_complete(run_dir):
@@ -66,11 +62,11 @@ def _main(cfg) -> None:
 
 def _train(run_cfg, run_dir: str, resuming: bool, stream) -> None:
     """Train (or continue) the run, and exit as a signal would where one stopped it."""
-    from agents.host import compile_cache
+    from agents.host import compile as compilation
     from agents.host.runner import run
 
     print(f"run directory: {run_dir}", file=stream, flush=True)
-    compile_cache.enable(run_cfg.compile_cache, stream=stream)
+    compilation.enable_cache(run_cfg.compile_cache, stream=stream)
     try:
         summary = run(run_cfg, run_dir, resume=resuming, stream=stream)
     except KeyboardInterrupt:  # Ctrl-C before the first chunk (compile, prefill): nothing to save yet

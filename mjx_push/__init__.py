@@ -2,12 +2,9 @@
 
 __version__ = "0.1.0"  # the project's one version (pyproject.toml reads it from here)
 
-from mjx_push import xla_flags as _xla_flags
-
-_xla_flags.configure_on_import()  # before anything below imports JAX (the CPU flag, see xla_flags)
-
-from mjx_push import registration as _registration  # noqa: E402  (Gymnasium ids; no JAX either)
-from mjx_push.config import EnvConfig  # noqa: E402  (no JAX: a config error is told before JAX loads)
+from mjx_push import xla_flags  # noqa: F401, I001  (first: sets the CPU XLA flag before anything imports JAX)
+from mjx_push.config import EnvConfig  # no JAX: a config error is told before JAX loads
+from mjx_push.interop import registration as _registration  # Gymnasium ids; no JAX either
 
 _registration.register_envs()
 
@@ -24,26 +21,10 @@ def __getattr__(name):
 
 
 def make_env(cfg: EnvConfig):
-    """Build the single-instance pure env for ``cfg.task``."""
-    if cfg.task == "push":
-        from mjx_push.push import PushEnv
+    """The single-instance pure env of ``cfg.task`` (``mjx_push.tasks.TASKS`` names each task's class)."""
+    from mjx_push.tasks import env_class
 
-        return PushEnv(cfg)
-    if cfg.task == "slide":
-        from mjx_push.slide import SlideEnv
-
-        return SlideEnv(cfg)
-    if cfg.task == "pick_and_place":
-        from mjx_push.pick_and_place import PickAndPlaceEnv
-
-        return PickAndPlaceEnv(cfg)
-    if cfg.task == "point":
-        from mjx_push.point import PointReach
-
-        return PointReach(cfg)
-    from mjx_push.config import TASKS
-
-    raise ValueError(f"env.task={cfg.task!r} is not allowed; choose one of {TASKS}")
+    return env_class(cfg.task)(cfg)
 
 
 __all__ = ["EnvConfig", "EnvState", "compute_reward", "goal_distance", "is_success", "make_env"]

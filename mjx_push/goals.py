@@ -27,3 +27,22 @@ def compute_reward(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray, cfg) -
     if cfg.reward_type == "dense":
         return -d.astype(jnp.float32)
     fail("env.reward_type", cfg.reward_type, f"choose one of {REWARD_TYPES}")
+
+
+class GoalTask:
+    """The goal contract the learners use (SB3 asks a goal env the same): ``compute_reward`` and ``is_success`` of
+    achieved and desired goals (..., G), broadcast over leading dims, and ``terminates_on_success``. Every task here
+    has it from its ``cfg``; a goal env of another package trains here with these three members of its own."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+
+    def compute_reward(self, achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray) -> jnp.ndarray:
+        return compute_reward(achieved_goal, desired_goal, self.cfg)
+
+    def is_success(self, achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray) -> jnp.ndarray:
+        return is_success(achieved_goal, desired_goal, self.cfg)
+
+    @property
+    def terminates_on_success(self) -> bool:
+        return bool(self.cfg.terminate_on_success)

@@ -27,7 +27,7 @@ class VecEnv:
         self.goal_size = env.goal_size
         self.action_size = env.action_size
         self.episode_length = env.episode_length
-        self.cfg = env.cfg
+        self.cfg = getattr(env, "cfg", None)  # the env config, where the env has one
 
     def reset(self, key: jax.Array) -> EnvState:
         state = jax.vmap(self.env.reset)(jax.random.split(key, self.num_envs))

@@ -1,6 +1,7 @@
 """The CPU XLA flag MJX needs (``--xla_cpu_use_fusion_emitters=false``: XLA's CPU fusion emitters slow MJX's
-kinematics down), set before JAX starts by ``import mjx_push`` (``configure_on_import``) or ``configure``,
-appended to ``XLA_FLAGS`` without overriding a flag the user set."""
+kinematics down), appended to ``XLA_FLAGS`` without overriding a flag the user set. This module sets it when it is
+imported, which ``import mjx_push`` (any of its modules) does first: the one place the flag is set. Where JAX had
+already started on the CPU without it, the import warns once instead."""
 
 from __future__ import annotations
 
@@ -82,3 +83,6 @@ def _backends_initialised() -> bool:
         return bool(getattr(xla_bridge, "_backends", {}))
     except Exception:  # pragma: no cover - private API moved
         return False
+
+
+IN_EFFECT = configure_on_import()  # at import: before anything of mjx_push imports JAX

@@ -1,20 +1,28 @@
-"""Shared test configuration. The XLA flag must be set before JAX is imported (see xla_flags)."""
+"""Shared test configuration: the session's compilation cache, the shared compiled envs, tiny configs."""
 
+import atexit
+import dataclasses
 import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from typing import Any, Callable
 
-import mjx_push.xla_flags
+import jax
+import numpy as np
+import pytest
 
-mjx_push.xla_flags.configure()
-# One persistent compilation cache per test session (agents/configs/config.yaml compile_cache), fresh and
+import mjx_push  # sets the CPU XLA flag (mjx_push.xla_flags) before JAX starts
+from agents.host import compile as compilation
+from mjx_push.wrappers import VecEnv
+
+# One persistent compilation cache per test session (configs/config.yaml compile_cache), fresh and
 # removed at exit: the train.py subprocesses and in-process runs that build the same program (the
 # smoke presets, resumes, repeated runs) compile it once. Nothing is read from an earlier session or
 # the user's cache; JAX keys each entry by program, flags and versions. A test that needs a cold
 # compile passes compile_cache=null. Under pytest-xdist the controller, which loads this file first,
 # makes the directory and its workers (started with its environment) share it.
-import atexit  # noqa: E402
-import shutil  # noqa: E402
-import tempfile  # noqa: E402
-
 _SHARED_CACHE = "MJX_PUSH_TEST_SESSION_CACHE"
 if os.environ.get(_SHARED_CACHE):
     SESSION_CACHE = os.environ[_SHARED_CACHE]
@@ -24,20 +32,7 @@ else:
     os.environ[_SHARED_CACHE] = SESSION_CACHE
 os.environ["MJX_PUSH_COMPILE_CACHE"] = SESSION_CACHE
 
-import dataclasses  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-from typing import Any, Callable  # noqa: E402
-
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-import mjx_push  # noqa: E402
-from agents.host import compile_cache, compile_options  # noqa: E402
-from mjx_push.wrappers import VecEnv  # noqa: E402
-
-compile_cache.enable(SESSION_CACHE)  # the in-process compiles too
+compilation.enable_cache(SESSION_CACHE)  # the in-process compiles too
 
 PUSH_VEC_ENVS = 4  # slots in the shared batched push env
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -45,7 +40,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # A program a test jits itself and runs for only a few steps compiles at LLVM optimisation level 0,
 # which compiles an MJX step sooner and agrees with XLA's default level to rounding. Programs that run
 # many steps (the scripted episodes on push_vec) and the product's own keep their levels.
-QUICK_COMPILE = {compile_options.OPTION: 0}
+QUICK_COMPILE = {compilation.OPTION: 0}
 
 
 def jit_quick(fn, **kw):
@@ -128,8 +123,8 @@ def unfinished_checkpoints(ck_dir) -> list:
 
 def restore_step(run_dir, cfg, step):
     """(state, host record) of checkpoint ``step`` of a run."""
-    from agents.host.checkpoint import Checkpointer
     from agents.host.program import state_template
+    from agents.host.rundir.checkpoint import Checkpointer
 
     ck = Checkpointer(run_dir, cfg.checkpoint)
     try:

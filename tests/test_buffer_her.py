@@ -8,6 +8,7 @@ import pytest
 from agents.replay import buffer as rb
 from agents.replay import her
 from mjx_push.config import EnvConfig
+from mjx_push.goals import GoalTask
 
 T = 5
 
@@ -78,7 +79,7 @@ ENV_CFG = EnvConfig(task="point", distance_threshold=0.5, episode_length=T)
 @pytest.mark.parametrize("strategy", ["future", "final", "episode", "none"])
 def test_her_relabeling_matches_reference(strategy):
     buf, _ = _fill([[3, 5, 4], [5, 2, 5]])
-    batch, info = her.sample(buf, jax.random.PRNGKey(1), 20000, ENV_CFG, strategy, 0.8)
+    batch, info = her.sample(buf, jax.random.PRNGKey(1), 20000, GoalTask(ENV_CFG), strategy, 0.8)
     row, t = np.asarray(info["row"]), np.asarray(info["t"])
     goal, relabeled = np.asarray(info["goal"]), np.asarray(info["relabeled"])
     length = np.asarray(buf.length)[row]
@@ -126,7 +127,7 @@ def test_truncation_and_fault_bootstrap_success_terminates():
     for t in range(T):  # one truncated episode; a physics fault at t=2
         o, o2 = _obs(np.array([1.0]), np.array([t]), 1), _obs(np.array([1.0]), np.array([t + 1]), 1)
         buf = rb.add(buf, o, jnp.zeros((1, 1)), o2, jnp.array([t == T - 1]), jnp.array([t == 2]))
-    batch, info = her.sample(buf, jax.random.PRNGKey(0), 500, cfg, "none", 0.0)
+    batch, info = her.sample(buf, jax.random.PRNGKey(0), 500, GoalTask(cfg), "none", 0.0)
     t = np.asarray(info["t"])
     disc = np.asarray(batch.discount)
     # the last (time-limit) transition bootstraps, and so does the faulted one: crashing the
@@ -135,7 +136,7 @@ def test_truncation_and_fault_bootstrap_success_terminates():
     assert np.all(disc == 1.0)
     # with terminate_on_success, reaching the goal is terminal (no bootstrap)
     cfg2 = EnvConfig(task="point", distance_threshold=0.01, episode_length=T, terminate_on_success=True)
-    batch, info = her.sample(buf, jax.random.PRNGKey(0), 500, cfg2, "final", 1.0)
+    batch, info = her.sample(buf, jax.random.PRNGKey(0), 500, GoalTask(cfg2), "final", 1.0)
     t = np.asarray(info["t"])
     assert np.all(np.asarray(batch.discount)[t == T - 1] == 0.0)
     assert np.all(np.asarray(batch.reward)[t == T - 1] == 0.0)
@@ -151,8 +152,8 @@ def test_stored_terminal_rule_bootstraps_relabeled_successes():
         o, o2 = _obs(np.array([1.0]), np.array([t]), 1), _obs(np.array([1.0]), np.array([t + 1]), 1)
         buf = rb.add(buf, o, jnp.zeros((1, 1)), o2, jnp.array([t == T - 1]), jnp.array([False]))
     key = jax.random.PRNGKey(3)
-    relabeled, info = her.sample(buf, key, 400, cfg, "future", 1.0, terminal_rule="relabeled")
-    stored, info2 = her.sample(buf, key, 400, cfg, "future", 1.0, terminal_rule="stored")
+    relabeled, info = her.sample(buf, key, 400, GoalTask(cfg), "future", 1.0, terminal_rule="relabeled")
+    stored, info2 = her.sample(buf, key, 400, GoalTask(cfg), "future", 1.0, terminal_rule="stored")
     np.testing.assert_array_equal(np.asarray(info["t"]), np.asarray(info2["t"]))
     np.testing.assert_array_equal(np.asarray(relabeled.reward), np.asarray(stored.reward))
     reached = np.asarray(relabeled.reward) == 0.0  # relabeled with the very next achieved goal
@@ -160,4 +161,4 @@ def test_stored_terminal_rule_bootstraps_relabeled_successes():
     assert np.all(np.asarray(relabeled.discount)[reached] == 0.0)
     assert np.all(np.asarray(stored.discount) == 1.0)  # the episode never ended on success
     with pytest.raises(ValueError, match="terminal_rule='sb3' is not allowed"):
-        her.sample(buf, key, 4, cfg, "future", 1.0, terminal_rule="sb3")
+        her.sample(buf, key, 4, GoalTask(cfg), "future", 1.0, terminal_rule="sb3")

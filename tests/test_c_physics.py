@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import mjx_push
-from mjx_push.c_physics import CPhysics
+from mjx_push.physics.mujoco_c import CPhysics
 
 
 @pytest.fixture(scope="module")
@@ -66,10 +66,12 @@ def test_any_batch_shape_and_thread_split(c_env):
 
 def test_scripted_pushes_succeed(c_env):
     """32 episodes of the scripted pusher at 3 cm per step (the report env: 100 %; MJX: 100 %)."""
-    from mjx_push import fidelity
-    from mjx_push.scripted import scripted_push
+    from mjx_push.tools import fidelity
+    from mjx_push.tools.scripted import scripted_push
 
-    ep = fidelity.episodes(c_env, lambda obs, key: scripted_push(obs, 0.03), 32, jax.random.PRNGKey(3))
+    ep = fidelity.episodes(
+        c_env, lambda obs, key: scripted_push(obs, 0.03, c_env.cfg.action_scale), 32, jax.random.PRNGKey(3)
+    )
     assert ep["success"].mean() >= 0.9, ep["success"].mean()
     assert ep["cube_speed"].mean() < 0.02  # steps end at rest, as in the report env
 

@@ -10,9 +10,9 @@ import pytest
 from conftest import POINT_ENV, checkpoint_steps
 
 from agents.config import build as build_config
-from agents.host.checkpoint import Checkpointer
-from agents.host.metrics import read_metrics
-from agents.host.run_config import load_run_config
+from agents.host.rundir.checkpoint import Checkpointer
+from agents.host.rundir.config import load_run_config
+from agents.host.rundir.metrics import read_metrics
 from agents.host.runner import run
 
 CFG = {
@@ -100,7 +100,7 @@ def test_restore_into_another_state_layout_says_so(tmp_path):
     import jax.numpy as jnp
 
     from agents.config import CheckpointConfig
-    from agents.host.checkpoint import Checkpointer
+    from agents.host.rundir.checkpoint import Checkpointer
 
     ck = Checkpointer(str(tmp_path), CheckpointConfig(every_chunks=1, keep=1, save_buffer=True))
     ck.save(1, {"agent": {"w": jnp.ones((3,))}}, {"chunk": 1})

@@ -164,7 +164,7 @@ def test_command_lines_compose_with_integral_floats_as_integers():
 
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "tqc"])
 def test_every_setting_is_a_key_with_its_declared_default_and_unread_ones_are_refused(algo):
-    """agents/configs/ composes onto the defaults of agents/config.py, so every field (the env's physics
+    """configs/ composes onto the defaults of agents/config.py, so every field (the env's physics
     included) can be overridden without Hydra's `+` and has its declared default unless a group file
     overrides it; a value other than its default for an agent key the algorithm does not read is refused."""
     cfg = compose([f"algo={algo}", "agent.max_grad_norm=1.0", "env.n_substeps=5"])

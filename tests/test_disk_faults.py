@@ -14,9 +14,9 @@ import time
 import pytest
 from conftest import ROOT, all_finite, restore_step, train_py, unfinished_checkpoints
 
-from agents.host.checkpoint import last_complete
-from agents.host.metrics import RunLogger, RunWriteError, read_metrics, tee
-from agents.host.run_config import load_run_config
+from agents.host.rundir.checkpoint import last_complete
+from agents.host.rundir.config import load_run_config
+from agents.host.rundir.metrics import RunLogger, RunWriteError, read_metrics, tee
 
 N_CHUNKS = 10
 ARGS = [
@@ -185,7 +185,7 @@ def test_a_checkpoint_that_does_not_fit_or_a_read_only_one_is_one_error_and_the_
     import numpy as np
 
     from agents.config import CheckpointConfig
-    from agents.host.checkpoint import Checkpointer
+    from agents.host.rundir.checkpoint import Checkpointer
 
     fs, cfg = str(tmp_path / "fs"), CheckpointConfig(every_chunks=1, keep=3)
     os.makedirs(fs)

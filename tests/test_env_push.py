@@ -9,7 +9,7 @@ from conftest import all_finite, jit_quick
 
 import mjx_push
 from mjx_push.config import EnvConfig
-from mjx_push.scripted import scripted_push
+from mjx_push.tools.scripted import scripted_push
 from mjx_push.wrappers import VecEnv
 
 
@@ -165,9 +165,9 @@ def test_target_z_clipped_at_floor(push_reset, push_step):
 # ---------------------------------------------------------------- scripted pushing
 def test_scripted_push_succeeds(push_vec):
     """Each of the 4 slots plays its first 5 episodes (auto-reset): 20 random cube/goal pairs, pushed at
-    3 cm per step by mjx_push.scripted (the report env: 100 %; docs/ENV.md)."""
+    3 cm per step by mjx_push.tools.scripted (the report env: 100 %; docs/ENV.md)."""
     per_slot = 5
-    policy = jax.jit(lambda obs: scripted_push(obs, 0.03))
+    policy = jax.jit(lambda obs: scripted_push(obs, 0.03, push_vec.env.cfg.action_scale))
     s = push_vec.reset(jax.random.PRNGKey(7))
     n = push_vec.env.num_envs
     done_count = np.zeros(n, int)

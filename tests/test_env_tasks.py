@@ -1,6 +1,6 @@
 """FrankaSlide and FrankaPickAndPlace (issue 9): shapes, sampling, reward, reach guard, scripted policies.
 
-Both tasks run on the Franka base (mjx_push.franka.FrankaEnv with a TaskSpec); these tests
+Both tasks run on the Franka base (mjx_push.tasks.franka.FrankaEnv with a TaskSpec); these tests
 compile each task's reset/step once (module-scoped fixtures) on tiny batches.
 """
 
@@ -12,12 +12,12 @@ from _scripted import goal_line_frame
 from conftest import jit_quick
 
 import mjx_push
-from mjx_push import pick_and_place as pnp_mod
 from mjx_push.config import EnvConfig
-from mjx_push.pick_and_place import PICK_AND_PLACE, PickAndPlaceEnv, add_gripper
-from mjx_push.push import PUSH
-from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, build_model
-from mjx_push.slide import SLIDE
+from mjx_push.tasks import pick_and_place as pnp_mod
+from mjx_push.tasks.pick_and_place import PICK_AND_PLACE, PickAndPlaceEnv, add_gripper
+from mjx_push.tasks.push import PUSH
+from mjx_push.tasks.scene import REACH_R_MAX, REACH_Z_MAX, build_model
+from mjx_push.tasks.slide import SLIDE
 from mjx_push.wrappers import VecEnv
 
 N_SLOTS = 4

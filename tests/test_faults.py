@@ -11,12 +11,12 @@ import pytest
 from conftest import all_finite, checkpoint_steps, jit_quick, restore_step, tiny_point_cfg, unfinished_checkpoints
 
 from agents.algos import make_agent
-from agents.host.checkpoint import Checkpointer
 from agents.host.memory import MemoryBudgetError, check_fits, estimate_bytes
 from agents.host.program import build_program
+from agents.host.rundir.checkpoint import Checkpointer
 from agents.host.runner import run
 from agents.replay import buffer as rb
-from agents.replay.loop import chunk_steps, make_train, param_health
+from agents.training.loop import chunk_steps, make_train, param_health
 from mjx_push import make_env
 
 # --------------------------------------------------------------------------- memory

@@ -1,13 +1,18 @@
-"""The Gymnasium VectorEnv adapter (mjx_push.gym_env) driven by a random policy on the CPU."""
+"""The Gymnasium VectorEnv adapter (mjx_push.interop.gym_env) driven by a random policy on the CPU."""
 
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import Compiled
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
 
-gym = pytest.importorskip("gymnasium")
-
-from gymnasium.vector import AutoresetMode  # noqa: E402
-
-from mjx_push.gym_env import MJXVectorEnv  # noqa: E402
+from mjx_push.interop.gym_env import MJXGoalEnv, MJXVectorEnv
+from mjx_push.interop.registration import ENV_IDS
 
 
 @pytest.fixture(scope="module")
@@ -77,16 +82,6 @@ def test_bad_actions_rejected(gym_vec):
 
 
 # ----------------------------------------------------------------------------- registered ids
-
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import warnings  # noqa: E402
-
-from conftest import Compiled  # noqa: E402
-from gymnasium.utils.env_checker import check_env  # noqa: E402
-
-from mjx_push.gym_env import MJXGoalEnv  # noqa: E402
-from mjx_push.registration import ENV_IDS  # noqa: E402
 
 PUSH_ID = "mjx_push/FrankaPushSparse-v0"
 

@@ -50,7 +50,7 @@ def test_readme_gym_snippet_runs_at_full_speed():
         """
         import time
         from mjx_push import EnvConfig
-        from mjx_push.gym_env import MJXVectorEnv
+        from mjx_push.interop.gym_env import MJXVectorEnv
         env = MJXVectorEnv(num_envs=4, env_cfg=EnvConfig())
         obs, info = env.reset(seed=0)
         env.step(env.action_space.sample())  # compile

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from conftest import ROOT, all_finite, checkpoint_steps, restore_step, tiny_point_cfg, train_py, unfinished_checkpoints
 
-from agents.host.metrics import read_metrics
-from agents.host.run_config import load_run_config
+from agents.host.rundir.config import load_run_config
+from agents.host.rundir.metrics import read_metrics
 from agents.host.runner import run
 
 KILL_ARGS = [
@@ -38,8 +38,6 @@ N_KILL_CHUNKS = 40
 # stalled: it writes the step to $STALL_MARKER and sleeps, so the parent kills it mid-write.
 STALL_CHILD = r"""
 import asyncio, os, runpy, sys
-from mjx_push import xla_flags
-xla_flags.configure()
 from orbax.checkpoint._src.path import atomicity
 orig = atomicity.AtomicRenameTemporaryPath.finalize
 async def stalled(self):

@@ -1,11 +1,37 @@
-"""The package layers of agents/ (docs/ARCHITECTURE.md): imports only go down, no cycles, and no
-chain of imports is longer than 9 modules."""
+"""The layers of both packages (docs/ARCHITECTURE.md): within each, imports only go down; mjx_push imports nothing
+of agents; no agents tool imports another; no cycles; and no chain of imports is longer than MAX_DEPTH modules."""
 
 import ast
 import os
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ORDER = ["agents.errors", "agents.config", "agents.algos", "agents.replay", "agents.host", "agents.tools"]
+# each package's layers, bottom up; a module's layer is that of its longest matching name ("a.b." matches a.b's
+# submodules only, "a.b" the package a.b and its submodules)
+LAYERS = {
+    "agents": [
+        ["agents", "agents.errors"],
+        ["agents.config"],
+        ["agents.algos"],
+        ["agents.replay"],
+        ["agents.training"],
+        ["agents.host"],
+        ["agents.tools"],
+        ["agents.train", "agents.__main__"],
+    ],
+    "mjx_push": [
+        ["mjx_push.xla_flags", "mjx_push.fields"],
+        ["mjx_push.tasks"],  # the registry (no JAX)
+        ["mjx_push.config"],
+        ["mjx_push.goals", "mjx_push.types", "mjx_push.interop.registration"],
+        ["mjx_push.physics"],
+        ["mjx_push.tasks."],  # the tasks themselves
+        ["mjx_push.wrappers", "mjx_push.rollout", "mjx_push.render"],
+        ["mjx_push"],  # make_env
+        ["mjx_push.interop"],
+        ["mjx_push.tools"],
+        ["mjx_push.sb3", "mjx_push.brax_env", "mjx_push.fidelity"],  # the documented names of interop and tools
+    ],
+}
 MAX_DEPTH = 9
 
 
@@ -45,20 +71,26 @@ def _imports(mods):
 
 
 def _rank(module: str):
-    """The layer of an agents module (entry modules agents/<tool>.py above the tools), None elsewhere."""
-    for i, prefix in enumerate(ORDER):
-        if module == prefix or module.startswith(prefix + "."):
-            return i
-    return len(ORDER) if module.startswith("agents.") else None
+    """(package, layer) of a project module; None for train.py and modules of no layer."""
+    package = module.split(".")[0]
+    best, rank = -1, None
+    for i, layer in enumerate(LAYERS.get(package, [])):
+        for name in layer:
+            match = module.startswith(name) if name.endswith(".") else module == name or module.startswith(name + ".")
+            if match and len(name) > best:
+                best, rank = len(name), (package, i)
+    return rank
 
 
 def test_imports_only_go_down_the_layers():
     deps = _imports(_modules())
+    unranked = [m for m in deps if m != "train" and _rank(m) is None]
+    assert not unranked, unranked  # every module has its layer
     up = [
         (m, d)
         for m, ds in deps.items()
         for d in ds
-        if _rank(m) is not None and _rank(d) is not None and _rank(d) > _rank(m)
+        if m != "train" and _rank(d)[0] == _rank(m)[0] and _rank(d) > _rank(m)
     ]
     assert not up, up
     assert not [(m, d) for m, ds in deps.items() if m.startswith("mjx_push") for d in ds if d.startswith("agents")]
@@ -68,7 +100,7 @@ def test_imports_only_go_down_the_layers():
     assert not tools, tools  # a tool imports no sibling tool
 
 
-def test_the_import_graph_has_no_cycle_and_is_at_most_nine_deep():
+def test_the_import_graph_has_no_cycle_and_no_long_chain():
     deps = _imports(_modules())
     depth, active = {}, []
 

@@ -6,7 +6,7 @@ import struct
 
 from tensorboardX.proto import event_pb2
 
-from agents.host.metrics import RunLogger
+from agents.host.rundir.metrics import RunLogger
 
 
 def _events(path):

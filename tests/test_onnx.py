@@ -1,4 +1,4 @@
-"""Policies as ONNX files (agents.host.onnx_policy) and the tools that take either policy format."""
+"""Policies as ONNX files (agents.host.policy.onnx) and the tools that take either policy format."""
 
 import os
 
@@ -6,15 +6,12 @@ import jax
 import numpy as np
 import pytest
 
-ort = pytest.importorskip("onnxruntime")
-pytest.importorskip("jax2onnx")
-
-from agents.algos import Spec, make_agent  # noqa: E402
-from agents.algos import normalizer as norm  # noqa: E402
-from agents.config import AgentConfig  # noqa: E402
-from agents.config import build as build_config  # noqa: E402
-from agents.errors import UsageError  # noqa: E402
-from agents.host.policy import (  # noqa: E402
+from agents.algos import Spec, make_agent
+from agents.algos import normalizer as norm
+from agents.config import AgentConfig
+from agents.config import build as build_config
+from agents.errors import UsageError
+from agents.host.policy import (
     check_policy_env,
     checkpoint_policy,
     deterministic_policy,
@@ -23,14 +20,17 @@ from agents.host.policy import (  # noqa: E402
     load_policy,
     read_policy,
 )
-from agents.host.run_config import write_run_config  # noqa: E402
-from agents.host.runner import run  # noqa: E402
-from agents.tools import (  # noqa: E402
-    cli,  # noqa: E402
+from agents.host.rundir.config import write_run_config
+from agents.host.runner import run
+from agents.tools import (
+    cli,
     evaluate,
     export,
 )
-from mjx_push import EnvConfig, make_env  # noqa: E402
+from mjx_push import EnvConfig, make_env
+
+ort = pytest.importorskip("onnxruntime")
+pytest.importorskip("jax2onnx")
 
 # The point-task run of tests/test_tools.py, so that its programs come from the session's compilation cache.
 POINT_RUN = {

@@ -12,20 +12,19 @@ SCRIPT = textwrap.dedent(
     """
     import dataclasses, os
     os.environ["XLA_FLAGS"] = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
-    from mjx_push import xla_flags; xla_flags.configure()
     import jax, jax.numpy as jnp, numpy as np
-    from agents.host import compile_cache
-    compile_cache.enable(os.environ.get("MJX_PUSH_COMPILE_CACHE"))  # the session's: the resume below reads it
+    from agents.host import compile as compilation
+    compilation.enable_cache(os.environ.get("MJX_PUSH_COMPILE_CACHE"))  # the session's: the resume below reads it
     from jax.sharding import Mesh, PartitionSpec as P
     from agents.algos import Spec, Transition, make_agent
     from agents.algos.common import get_hparams
     from agents.config import AgentConfig, build as build_config
     from agents.host.program import build_program, seed_keys
-    from agents.replay.loop import make_train
-    from agents.replay.parallel import AXIS, make_parallel_train
+    from agents.training.loop import make_train
+    from agents.training.parallel import AXIS, make_parallel_train
     from mjx_push import make_env
     assert len(jax.devices()) == 4
-    from agents.host.compile_options import OPTION
+    from agents.host.compile import OPTION
     Q = {OPTION: 0}  # the script's own programs (conftest.QUICK_COMPILE)
 
     # 1. one DDPG update on a global batch split over 4 devices == the same update on one device
@@ -129,7 +128,7 @@ def test_per_device_config_rejects_indivisible_settings():
     import pytest
 
     from agents.config import TrainConfig
-    from agents.replay.parallel import per_device
+    from agents.training.parallel import per_device
 
     with pytest.raises(ValueError, match="train.num_envs=6"):
         per_device(TrainConfig(num_envs=6), 4)

@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 import mjx_push
 from agents.replay import buffer as rb
 from agents.replay import her
-from mjx_push.franka import TARGET_Z_MIN, XY_HIGH, XY_LOW
-from mjx_push.goals import compute_reward
-from mjx_push.push import OBJECT_Z
+from mjx_push.goals import GoalTask, compute_reward
+from mjx_push.tasks.franka import TARGET_Z_MIN, XY_HIGH, XY_LOW
+from mjx_push.tasks.push import OBJECT_Z
 
 SETTINGS = dict(deadline=None, database=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -100,7 +100,7 @@ B = 64
 ENV_CFG = mjx_push.EnvConfig(task="point", distance_threshold=0.3, episode_length=T)
 _add = jax.jit(rb.add)
 _sample_idx = jax.jit(lambda buf, key: rb.sample_indices(buf, key, (B,)))
-_her = {s: jax.jit(lambda buf, key, s=s: her.sample(buf, key, B, ENV_CFG, s, 0.8)) for s in her.STRATEGIES}
+_her = {s: jax.jit(lambda buf, key, s=s: her.sample(buf, key, B, GoalTask(ENV_CFG), s, 0.8)) for s in her.STRATEGIES}
 
 
 def _fill(dones, rng):

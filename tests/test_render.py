@@ -192,17 +192,17 @@ def test_write_mp4_and_gif(tmp_path):
 
 
 def test_rollout_records_episodes(push_env):
-    """agents.tools.video.rollout: deterministic episodes with qpos per step (a fixed-action policy)."""
+    """agents.tools.video.episode_frames: deterministic episodes with qpos per step (a fixed-action policy)."""
     import jax.numpy as jnp
 
-    from agents.tools.video import rollout
+    from agents.tools.video import episode_frames
 
     policy = lambda obs: jnp.zeros(obs.shape[:-1] + (3,)).at[..., 2].set(-1.0)  # noqa: E731  push down
-    trajs = rollout(push_env, policy, episodes=2, seed=0)
+    trajs = episode_frames(push_env, policy, episodes=2, seed=0)
     assert len(trajs) == 2
     for q, g in trajs:
         assert q.shape[1] == push_env.mj_model.nq and g.shape == (q.shape[0], 3)
         assert 2 <= q.shape[0] <= push_env.episode_length + 1
         assert np.abs(q[-1, :7] - q[0, :7]).max() > 1e-3  # the arm moved
-    again = rollout(push_env, policy, episodes=2, seed=0)
+    again = episode_frames(push_env, policy, episodes=2, seed=0)
     np.testing.assert_array_equal(trajs[0][0], again[0][0])

@@ -4,18 +4,15 @@ TQC + HerReplayBuffer through SB3's own wrappers of the single env, and through 
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import Compiled
 
-pytest.importorskip("stable_baselines3")
-pytest.importorskip("sb3_contrib")
+from mjx_push.interop.gym_env import MJXVectorEnv
+
+TQC = pytest.importorskip("sb3_contrib").TQC
+HerReplayBuffer = pytest.importorskip("stable_baselines3").HerReplayBuffer
+sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
+SB3VecEnv = pytest.importorskip("mjx_push.sb3").SB3VecEnv  # imports stable_baselines3
 pytestmark = pytest.mark.slow  # SB3 is not in the dev extra; with it, these take 1-4 min on the 2-core CPU
-
-from conftest import Compiled  # noqa: E402
-from sb3_contrib import TQC  # noqa: E402
-from stable_baselines3 import HerReplayBuffer  # noqa: E402
-from stable_baselines3.common.env_checker import check_env as sb3_check_env  # noqa: E402
-
-from mjx_push.gym_env import MJXVectorEnv  # noqa: E402
-from mjx_push.sb3 import SB3VecEnv  # noqa: E402
 
 PUSH_ID = "mjx_push/FrankaPushSparse-v0"
 TINY = dict(

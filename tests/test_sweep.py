@@ -11,10 +11,11 @@ from agents.algos import Spec, Transition, make_agent
 from agents.algos.common import HPARAMS, get_hparams, set_hparams
 from agents.config import AgentConfig, sweep_groups, swept
 from agents.config import build as build_config
-from agents.host.run_config import load_run_config
+from agents.host.rundir.config import load_run_config
 from agents.host.runner import run
 from agents.replay import buffer as rb
 from agents.replay import her
+from mjx_push.goals import GoalTask
 
 POINT_TRAIN = dict(
     num_envs=8,
@@ -73,7 +74,7 @@ def test_nulls_are_not_swept_and_config_round_trips(tmp_path):
         ("critic_lr=0.001,n_sampled_goal=0", [1]),
     ]
     from agents.config import run_dict
-    from agents.host.run_config import write_run_config
+    from agents.host.rundir.config import write_run_config
 
     write_run_config(cfg, str(tmp_path))
     assert run_dict(load_run_config(str(tmp_path))) == run_dict(cfg)  # as the runner stores and resume reads it
@@ -122,7 +123,7 @@ def test_traced_relabel_prob_in_her_sample():
     cfg = _cfg().env
 
     def frac(p):
-        _, info = her.sample(buf, jax.random.PRNGKey(0), 256, cfg, "future", p)
+        _, info = her.sample(buf, jax.random.PRNGKey(0), 256, GoalTask(cfg), "future", p)
         return jnp.mean(info["relabeled"].astype(jnp.float32))
 
     f = jax.jit(jax.vmap(frac))(jnp.array([0.0, 1.0, 0.8]))

@@ -14,10 +14,10 @@ from conftest import POINT_ENV, jit_quick, tiny_point_cfg, train_py
 
 from agents.algos import make_agent
 from agents.config import build as build_config
-from agents.host.metrics import read_metrics
 from agents.host.program import seed_keys
+from agents.host.rundir.metrics import read_metrics
 from agents.host.runner import run
-from agents.replay.loop import make_train
+from agents.training.loop import make_train
 from mjx_push import make_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -172,13 +172,13 @@ def test_train_py_sweep_of_each_algo_writes_run_directories(point_smoke_sweep):
 
 def test_train_py_push_cpu_smoke(tmp_path):
     """The main job on FrankaPush itself, with the CPU smoke preset, on the CPU's engine (MuJoCo C). JAX
-    does not cache programs with host callbacks, so of its programs only those without the env's
-    physics reach the persistent compilation cache given."""
+    does not cache programs with host callbacks, so no program with the env's physics reaches the
+    persistent compilation cache given (init, without it, does where it compiles in over a second)."""
     cache = tmp_path / "xla_cache"
     p = train_py("algo=sac", "preset=cpu_smoke", f"out_dir={tmp_path / 'runs'}", f"compile_cache={cache}")
     assert p.returncode == 0, p.stdout + p.stderr
     assert "[sac] push (MuJoCo C physics): 1 seed(s) x 4 envs" in p.stdout, p.stdout
-    assert os.listdir(cache) and not any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), os.listdir(cache)
+    assert os.path.isdir(cache) and not any(f.startswith("jit_train_chunk") for f in os.listdir(cache)), cache
     assert "Unable to initialize backend" not in p.stdout + p.stderr  # JAX's INFO lines stay out
     (run_dir,) = [os.path.join(tmp_path, "runs", d) for d in os.listdir(tmp_path / "runs")]
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
@@ -188,7 +188,7 @@ def test_train_py_push_cpu_smoke(tmp_path):
 
 def test_matmul_precision_reaches_the_traced_update():
     """train.matmul_precision is applied while tracing: float32 marks every dot HIGHEST."""
-    from agents.host.compiles import matmul_precision
+    from agents.host.compile import matmul_precision
 
     trainer, cfg = _tiny_trainer()
     ts = jax.eval_shape(lambda k: trainer.prefill(trainer.init(k)), jax.random.PRNGKey(0))
@@ -203,11 +203,11 @@ def test_matmul_precision_reaches_the_traced_update():
 
 
 def test_cpu_programs_compile_at_their_optimisation_levels(monkeypatch):
-    """On the CPU, init compiles at LLVM level 0 and the chunk at level 1 (agents.host.compile_options),
+    """On the CPU, init compiles at LLVM level 0 and the chunk at level 1 (agents.host.compile),
     prefill and evaluate at XLA's default; other platforms, and a level the user put into XLA_FLAGS, keep
     XLA's own. The program's jits carry the options into the runner's lower().compile()."""
-    from agents.host.compile_options import OPTION as level
-    from agents.host.compile_options import compiler_options
+    from agents.host.compile import OPTION as level
+    from agents.host.compile import compiler_options
     from agents.host.program import build_program
 
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=false")
@@ -294,7 +294,7 @@ def test_importing_the_env_prints_nothing():
     """mujoco.mjx prints "Failed to import warp" on every start where the optional Warp backend is
     missing; the package imports it quietly so a run's output starts with the run."""
     p = subprocess.run(
-        [sys.executable, "-c", "import mjx_push.push"],
+        [sys.executable, "-c", "import mjx_push.tasks.push"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -305,23 +305,23 @@ def test_importing_the_env_prints_nothing():
 
 
 def test_an_unusable_compile_cache_warns_and_is_left_off(tmp_path, capsys):
-    from agents.host import compile_cache
+    from agents.host import compile as compilation
 
     before = jax.config.jax_compilation_cache_dir
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    assert compile_cache.enable(str(blocker / "cache")) is None
+    assert compilation.enable_cache(str(blocker / "cache")) is None
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compile_cache=" in err and "compiling without the cache" in err
-    assert compile_cache.enable(None) is None and compile_cache.enable("") is None
-    assert all(compile_cache.enable(v) is None for v in ("null", "None", "off"))  # MJX_PUSH_COMPILE_CACHE=null
+    assert compilation.enable_cache(None) is None and compilation.enable_cache("") is None
+    assert all(compilation.enable_cache(v) is None for v in ("null", "None", "off"))  # MJX_PUSH_COMPILE_CACHE=null
     assert not os.path.exists("null")
     assert jax.config.jax_compilation_cache_dir == before  # the process's JAX settings were left alone
 
 
 def test_a_second_process_is_refused_a_run_directory_in_use(tmp_path):
     """Two writers would interleave metrics.jsonl and mix checkpoints of two histories."""
-    from agents.host import run_lock
+    from agents.host.rundir import lock as run_lock
 
     run_dir = tmp_path / "run"
     with run_lock.held(str(run_dir)):

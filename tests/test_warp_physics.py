@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import mjx_push
-from mjx_push import warp_physics
-from mjx_push.franka import physics_backend
+from mjx_push.physics import mjx_warp as warp_physics
+from mjx_push.physics import resolve_backend
 
 pytestmark = pytest.mark.skipif(not warp_physics.available(), reason="warp-lang is not installed")
 
@@ -84,11 +84,11 @@ def test_an_overflow_is_a_fault_of_its_step(envs, monkeypatch):
 
 def test_auto_picks_warp_on_a_gpu_where_it_imports(monkeypatch):
     cfg = mjx_push.EnvConfig(task="push")
-    assert physics_backend(cfg) == "mujoco"  # JAX on the CPU here
+    assert resolve_backend(cfg.backend) == "mujoco"  # JAX on the CPU here
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
-    assert physics_backend(cfg) == "warp"
+    assert resolve_backend(cfg.backend) == "warp"
     monkeypatch.setattr(warp_physics, "available", lambda: False)
-    assert physics_backend(cfg) == "mjx"
+    assert resolve_backend(cfg.backend) == "mjx"
     monkeypatch.setattr(jax, "default_backend", lambda: "tpu")
-    assert physics_backend(cfg) == "mjx"
-    assert physics_backend(mjx_push.EnvConfig(task="push", backend="warp")) == "warp"
+    assert resolve_backend(cfg.backend) == "mjx"
+    assert resolve_backend("warp") == "warp"

@@ -14,10 +14,10 @@ from jax.sharding import NamedSharding, PartitionSpec
 from agents.algos import Agent, Spec, make_agent
 from agents.algos.common import set_hparams
 from agents.config import Config, TrainConfig, swept
-from agents.host.compile_options import compiler_options
+from agents.host.compile import compiler_options
 from agents.replay.her import relabel_prob
-from agents.replay.loop import Trainer, chunk_steps, make_train, prefill_steps
-from agents.replay.parallel import AXIS, combine_metrics, make_parallel_train, per_device
+from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps
+from agents.training.parallel import AXIS, combine_metrics, make_parallel_train, per_device
 from mjx_push import make_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded with chunk and seed
@@ -64,9 +64,6 @@ class Program(NamedTuple):
         """Chunks of the whole run: the env steps of ``train.total_env_steps`` after the prefill's."""
         prefill = prefill_steps(local_train(self.cfg), self.env.episode_length) * self.cfg.train.num_envs
         return max(1, math.ceil((self.cfg.train.total_env_steps - prefill) / self.chunk_env_steps()))
-
-    def state_template(self):
-        return state_template(self.cfg, self.trainer)
 
 
 def seed_keys(seed: int, num_seeds: int) -> jax.Array:

@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 from agents.config import Config, sweep_groups, swept
-from agents.host.metrics import reached
+from agents.host.rundir.metrics import reached
 
 THRESHOLDS = (0.5, 0.9, 0.95)  # eval success levels whose first env step and wall-clock are recorded
 
@@ -112,11 +112,13 @@ def _version(package: str):
 
 def engine_name(env_cfg) -> str:
     """The physics engine an env config runs on, in words; "" for the point env, which has none."""
-    from mjx_push.franka import physics_backend
+    from mjx_push.physics import resolve_backend
 
     if env_cfg.task == "point":
         return ""
-    return {"mujoco": "MuJoCo C physics", "mjx": "MJX physics", "warp": "MJX-Warp physics"}[physics_backend(env_cfg)]
+    return {"mujoco": "MuJoCo C physics", "mjx": "MJX physics", "warp": "MJX-Warp physics"}[
+        resolve_backend(env_cfg.backend)
+    ]
 
 
 def opening_line(cfg: Config, n_chunks: int, per_chunk: int, compile_s: float) -> str:

@@ -13,13 +13,13 @@ import jax
 import numpy as np
 
 from agents.config import Config, run_dict
-from agents.host.checkpoint import Checkpointer, last_complete
-from agents.host.compiles import Compiled, Compiles, matmul_precision
+from agents.host.compile import Compiled, Compiles, matmul_precision
 from agents.host.memory import check_fits
-from agents.host.metrics import RunLogger, RunWriteError, read_metrics, write_file
 from agents.host.program import Program, build_program, local_train, with_device_count
 from agents.host.report import chunk_record, closing_lines, mark_reached, nonfinite, opening_line, summary
-from agents.host.run_config import holds_run, write_run_config
+from agents.host.rundir.checkpoint import Checkpointer, last_complete
+from agents.host.rundir.config import holds_run, write_run_config
+from agents.host.rundir.metrics import RunLogger, RunWriteError, read_metrics, write_file
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 
@@ -211,7 +211,7 @@ def _chunk(loop: _Loop, ts, i: int):
             f"the physics engine ({cfg.env.backend}) could not hold the contacts or constraint rows of "
             f"{overflows} env steps {where}; those steps were not the model's physics, so this chunk "
             f"is not saved (last good checkpoint: chunk {loop.ckpt.latest()} in {loop.ckpt.dir}). "
-            f"Train it with env.backend=mjx, and report the scene: mjx_push.warp_physics.capacity "
+            f"Train it with env.backend=mjx, and report the scene: mjx_push.physics.mjx_warp.capacity "
             f"is meant to hold every contact it can make."
         )
     mark_reached(loop.first, rec, cfg)

@@ -1,5 +1,6 @@
-"""A run's Config from the command line: Hydra composes the package's configs (agents/configs/) over the schema's
-defaults; a bad command line is one line, before Hydra makes a directory for any job."""
+"""A run's Config from the command line: Hydra composes the configs (``configs/`` of a checkout, packaged into the
+wheel as ``agents/configs/``) over the schema's defaults; a bad command line is one line, before Hydra makes a
+directory for any job."""
 
 from __future__ import annotations
 
@@ -12,14 +13,26 @@ from hydra.experimental.callback import Callback
 
 from agents.config import Config, build, unknown
 from agents.errors import UsageError
-from agents.host.run_config import flat
+from agents.host.rundir.config import flat
 
-CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
+
+def _config_dir() -> str:
+    """The Hydra configs: an installed wheel's ``agents/configs/``, else the checkout's top-level ``configs/``."""
+    agents_dir = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    packaged = os.path.join(agents_dir, "configs")
+    return (
+        packaged
+        if os.path.isfile(os.path.join(packaged, "config.yaml"))
+        else os.path.join(os.path.dirname(agents_dir), "configs")
+    )
+
+
+CONFIG_DIR = _config_dir()
 PACKAGES = {"algo": "agent.", "env": "env.", "preset": ""}  # where each config group's files put their keys
 
 
 def register() -> None:
-    """The dataclasses' defaults as Hydra's config ``schema``, which agents/configs/config.yaml composes onto."""
+    """The dataclasses' defaults as Hydra's config ``schema``, which configs/config.yaml composes onto."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="schema", node=dataclasses.asdict(Config()))
@@ -76,7 +89,7 @@ def _refuse_if_bad(compose, job: str = "") -> None:
 
 class CheckJobs(Callback):
     """Every job's config built, and a bad one refused (one line, exit code 2), before Hydra makes a directory for
-    any job (agents/configs/config.yaml names it); an exit, as Hydra turns a callback's exceptions into warnings."""
+    any job (configs/config.yaml names it); an exit, as Hydra turns a callback's exceptions into warnings."""
 
     def on_run_start(self, config, **kwargs) -> None:
         _refuse_if_bad(lambda: config)

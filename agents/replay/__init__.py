@@ -1,1 +1,1 @@
-"""The device-side training loop: replay buffer, HER, the chunked loop and its data-parallel form."""
+"""The replay buffer of whole episodes on the device (``buffer``) and Hindsight Experience Replay (``her``)."""

@@ -5,7 +5,8 @@ Strategies (Andrychowicz et al. 2017; the report's section 3.3), for transition 
   final    the achieved goal at L
   episode  the achieved goal at a uniformly drawn step in [1, L]
   none     no relabeling
-A transition is relabeled with probability ``relabel_prob`` (k / (k + 1)), its reward the env's ``compute_reward``.
+A transition is relabeled with probability ``relabel_prob`` (k / (k + 1)), its reward and success the goal env's
+``compute_reward`` and ``is_success`` (``mjx_push.goals.GoalTask``'s contract: any env with them trains here).
 Where the env terminates on success a transition is terminal for the goal it reaches (``terminal_rule="relabeled"``)
 or where its episode ended on success (``"stored"``, SB3 2.2.1's rule). A physics fault bootstraps like a
 truncation: a terminal there would let a policy escape the -1 per step by crashing the simulator."""
@@ -19,7 +20,6 @@ from agents.algos.types import Transition
 from agents.config import HER_STRATEGIES as STRATEGIES
 from agents.config import HER_TERMINALS
 from agents.replay import buffer as rb
-from mjx_push.goals import compute_reward, is_success
 
 
 def relabel_prob(n_sampled_goal) -> float:
@@ -44,14 +44,15 @@ def sample(
     buf: rb.ReplayBuffer,
     key: jax.Array,
     batch_size: int,
-    env_cfg,
+    env,
     strategy: str,
     relabel_prob,
     cdf: jax.Array | None = None,
     terminal_rule: str = "relabeled",
 ):
-    """(Transition (B,), info) of ``batch_size`` relabeled transitions. relabel_prob: float or traced f32;
-    cdf: ``rb.row_cdf(buf)`` if already computed; terminal_rule: relabeled | stored."""
+    """(Transition (B,), info) of ``batch_size`` relabeled transitions. env: the goal env (``compute_reward``,
+    ``is_success``, ``terminates_on_success``); relabel_prob: float or traced f32; cdf: ``rb.row_cdf(buf)`` if
+    already computed; terminal_rule: relabeled | stored."""
     if strategy not in STRATEGIES:
         raise ValueError(f"her.strategy={strategy!r} is not allowed; choose one of {STRATEGIES}")
     if terminal_rule not in HER_TERMINALS:
@@ -66,10 +67,10 @@ def sample(
         relabeled = jax.random.uniform(k_mask, (batch_size,)) < relabel_prob
         goal = jnp.where(relabeled[:, None], buf.ag[row, g_idx], goal)
     next_ag = buf.ag[row, t + 1]
-    reward = compute_reward(next_ag, goal, env_cfg)
+    reward = env.compute_reward(next_ag, goal)
     terminal = jnp.zeros((batch_size,), bool)
-    if env_cfg.terminate_on_success:
-        terminal = is_success(next_ag, goal if terminal_rule == "relabeled" else buf.dg[row], env_cfg)
+    if env.terminates_on_success:
+        terminal = env.is_success(next_ag, goal if terminal_rule == "relabeled" else buf.dg[row])
     batch = Transition(
         obs=jnp.concatenate([buf.obs[row, t], goal], axis=-1),
         action=buf.action[row, t],

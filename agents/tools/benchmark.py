@@ -13,17 +13,13 @@ import json
 import os
 import time
 
-from mjx_push import xla_flags
+import jax
 
-xla_flags.configure()
-
-import jax  # noqa: E402
-
-from agents.host.compile_options import compiler_options  # noqa: E402
-from agents.host.program import build_program, seed_keys  # noqa: E402
-from agents.host.settings import compose_config  # noqa: E402
-from agents.replay.loop import chunk_steps, make_update, policy_input, updates_per_step  # noqa: E402
-from mjx_push.gpu_trace import traced  # noqa: E402
+from agents.host.compile import compiler_options
+from agents.host.program import build_program, seed_keys
+from agents.host.settings import compose_config
+from agents.training.loop import chunk_steps, make_update, policy_input, updates_per_step
+from mjx_push.tools.gpu_trace import traced
 
 
 def _time(f, *args, reps):
@@ -101,7 +97,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
 
         return jax.lax.scan(body, ts, None, length=n_chunk)[0]
 
-    update = make_update(tc, env.cfg, agent, n_chunk * n_upd)
+    update = make_update(tc, env, agent, n_chunk * n_upd)
 
     def updates(ts):
         return update(ts.agent, ts.buffer, ts.key, ts.relabel_prob)[0]

@@ -12,7 +12,6 @@ import dataclasses
 import json
 import os
 
-from mjx_push import xla_flags
 from mjx_push.config import BACKENDS
 
 
@@ -44,33 +43,23 @@ def evaluate_run(run_dir: str, episodes: int, seed: int = 0) -> dict:
 
 def evaluate_policy(env, policy, episodes: int, seed: int = 0) -> dict:
     """Success rate (the goal reached before the episode ends) and mean final distance (m) of ``episodes``
-    deterministic episodes of ``policy(obs (N, obs_size)) -> action (N, A)`` on ``env``, in one jitted scan."""
+    deterministic episodes of ``policy(obs (N, obs_size)) -> action (N, A)`` on ``env``, in one jitted rollout."""
     import jax
     import jax.numpy as jnp
 
-    from agents.replay.loop import policy_input
-    from mjx_push.wrappers import select_slots
+    from agents.training.loop import policy_input
+    from mjx_push.rollout import rollout
 
     def run(key):
-        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
-
-        def body(carry, _):
-            state, done, success = carry
-            nxt = jax.vmap(env.step)(state, policy(policy_input(state.obs)))
-            success = success | (~done & nxt.info["is_success"])
-            return (select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success), None
-
-        zeros = jnp.zeros((episodes,), bool)
-        (state, _, success), _ = jax.lax.scan(body, (state, zeros, zeros), None, length=env.episode_length)
-        dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
-        return jnp.mean(success.astype(jnp.float32)), jnp.mean(dist)
+        ep = rollout(env, lambda obs, _: policy(policy_input(obs)), episodes, key)
+        dist = jnp.linalg.norm(ep.state.obs["achieved_goal"] - ep.state.obs["desired_goal"], axis=-1)
+        return jnp.mean(ep.success.astype(jnp.float32)), jnp.mean(dist)
 
     success, dist = jax.device_get(jax.jit(run)(jax.random.PRNGKey(seed)))
     return {"episodes": episodes, "success": float(success), "final_distance": float(dist)}
 
 
 def main(argv=None):
-    xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
     p.add_argument(

@@ -18,9 +18,6 @@ FORMATS = ("msgpack", "onnx")
 
 
 def main(argv=None):
-    from mjx_push import xla_flags
-
-    xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", help="a run directory, or a msgpack policy file to convert to ONNX")
     p.add_argument("--seed-index", type=int, default=0, help="which vmapped seed to export")

@@ -14,7 +14,8 @@ from collections import defaultdict
 
 import numpy as np
 
-from agents.host.metrics import reached, read_metrics
+from agents.host.rundir.metrics import reached, read_metrics
+from mjx_push.tasks import TASKS
 
 
 def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:
@@ -89,12 +90,7 @@ def table(pooled) -> str:
     return "\n".join(lines)
 
 
-TASK_NAMES = {
-    "push": "FrankaPush",
-    "slide": "FrankaSlide",
-    "pick_and_place": "FrankaPickAndPlace",
-    "point": "PointReach",
-}
+TASK_NAMES = {t.name: t.title for t in TASKS.values()}  # EnvConfig.task -> the task's title
 
 
 def run_task(run_dir: str) -> str:

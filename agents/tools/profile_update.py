@@ -16,20 +16,16 @@ import os
 import re
 import time
 
-from mjx_push import xla_flags
+import jax
+import jax.numpy as jnp
 
-xla_flags.configure()
-
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-
-from agents.host.compiles import matmul_precision  # noqa: E402
-from agents.host.program import build_program, seed_keys  # noqa: E402
-from agents.host.settings import compose_config  # noqa: E402
-from agents.replay import buffer as rb  # noqa: E402
-from agents.replay.her import relabel_prob  # noqa: E402
-from agents.replay.loop import make_update  # noqa: E402
-from mjx_push.gpu_trace import traced  # noqa: E402
+from agents.host.compile import matmul_precision
+from agents.host.program import build_program, seed_keys
+from agents.host.settings import compose_config
+from agents.replay import buffer as rb
+from agents.replay.her import relabel_prob
+from agents.training.loop import make_update
+from mjx_push.tools.gpu_trace import traced
 
 # instructions that launch no work of their own
 _FREE = {
@@ -109,7 +105,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
     cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
     program = build_program(cfg)
     tc, env, agent, spec = cfg.train, program.env, program.agent, program.spec
-    update = make_update(tc, env.cfg, agent, steps)
+    update = make_update(tc, env, agent, steps)
 
     keys = seed_keys(0, num_seeds)
     agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)

@@ -46,7 +46,7 @@ def check_runs(algos, out: str, num_seeds: int, overrides: list) -> None:
     """UsageError, before any run starts, for what the train command would refuse: a bad key or value for any
     algorithm, or a run in ``<out>/<algo>`` started with other settings."""
     from agents.errors import UsageError
-    from agents.host.run_config import config_differences, holds_run, load_run_config
+    from agents.host.rundir.config import config_differences, holds_run, load_run_config
     from agents.host.settings import compose, from_hydra
 
     for algo in algos:

@@ -14,34 +14,29 @@ import argparse
 import os
 
 from agents.errors import UsageError
-from agents.replay.loop import policy_input
+from agents.training.loop import policy_input
 from mjx_push import render as _render
-from mjx_push import xla_flags
 
 
-def rollout(env, policy, episodes: int, seed: int = 0):
+def episode_frames(env, policy, episodes: int, seed: int = 0):
     """[(qpos (T_i+1, nq), goals (T_i+1, 3))] of ``episodes`` deterministic episodes of ``policy(obs (N, obs_size))
     -> action (N, A)``; T_i is episode i's length, row 0 its reset state."""
     import jax
     import jax.numpy as jnp
     import numpy as np
 
-    from mjx_push.wrappers import select_slots
+    from mjx_push.rollout import rollout, select_slots
 
     def run(key):
-        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
+        def record(state, action, nxt, live):
+            after = select_slots(~live, state, nxt)  # an episode that had ended stays as it ended
+            return after.data.qpos, after.obs["desired_goal"], ~live | nxt.terminated | nxt.truncated
 
-        def body(carry, _):
-            state, done = carry
-            nxt = jax.vmap(env.step)(state, policy(policy_input(state.obs)))
-            state = select_slots(done, state, nxt)  # finished episodes stay frozen
-            done = done | nxt.terminated | nxt.truncated
-            return (state, done), (state.data.qpos, state.obs["desired_goal"], done)
-
-        init = (state, jnp.zeros((episodes,), bool))
-        _, (qpos, goals, done) = jax.lax.scan(body, init, None, length=env.episode_length)
-        qpos = jnp.concatenate([state.data.qpos[None], qpos])
-        goals = jnp.concatenate([state.obs["desired_goal"][None], goals])
+        ep = rollout(env, lambda obs, _: policy(policy_input(obs)), episodes, key, record)
+        start = jax.vmap(env.reset)(jax.random.split(key, episodes))
+        qpos, goals, done = ep.records
+        qpos = jnp.concatenate([start.data.qpos[None], qpos])
+        goals = jnp.concatenate([start.obs["desired_goal"][None], goals])
         return qpos, goals, done
 
     qpos, goals, done = jax.device_get(jax.jit(run)(jax.random.PRNGKey(seed)))
@@ -86,7 +81,7 @@ def make_video(
     if env_cfg.task != "push":
         raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; only 'push' has a scene")
     env = env or make_env(env_cfg)
-    trajs = rollout(env, policy, episodes, seed)
+    trajs = episode_frames(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))
     frames = render_tiled(trajs, cols, width, height, camera, env_cfg.distance_threshold)
     written = [write_video(frames, out, fps)]
@@ -96,7 +91,6 @@ def make_video(
 
 
 def main(argv=None):
-    xla_flags.configure()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", nargs="?", default=None, help="run directory (its latest checkpoint)")
     p.add_argument(

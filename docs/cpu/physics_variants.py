@@ -8,28 +8,24 @@ A variant edits the push model's MjSpec (or EnvConfig) before the env is built; 
 shipped scene (condim 6 cube-floor, condim 3 at the fingers and hand). Fidelity: the
 figures of ``python -m mjx_push.fidelity --every 4 --episodes 100`` on the chosen backend (MuJoCo C
 replays the same model as MJX to within 0.5 mm of free-move ee position; tests/test_fidelity.py).
-Speed: ``python -m mjx_push.benchmark``'s rollout of MJX, control steps/s, 10 control steps timed.
+Speed: ``python -m mjx_push.tools.benchmark``'s rollout of MJX, control steps/s, 10 control steps timed.
 """
 
 from __future__ import annotations
 
-import mjx_push.xla_flags
+import argparse
+import dataclasses
+import json
+import time
 
-mjx_push.xla_flags.configure()
+import jax
+import mujoco
 
-import argparse  # noqa: E402
-import dataclasses  # noqa: E402
-import json  # noqa: E402
-import time  # noqa: E402
-
-import jax  # noqa: E402
-import mujoco  # noqa: E402
-
-from mjx_push import fidelity  # noqa: E402
-from mjx_push.benchmark import make_rollout  # noqa: E402
-from mjx_push.config import EnvConfig  # noqa: E402
-from mjx_push.push import PushEnv  # noqa: E402
-from mjx_push.scene import pair  # noqa: E402
+from mjx_push.config import EnvConfig
+from mjx_push.tasks.push import PushEnv
+from mjx_push.tasks.scene import pair
+from mjx_push.tools import fidelity
+from mjx_push.tools.benchmark import make_rollout
 
 
 def _pairs(condim_map):
@@ -128,7 +124,7 @@ def fidelity_row(env, every: int, episodes: int) -> list:
     keys = jax.random.split(jax.random.PRNGKey(0), 3)
     ep = {
         n: fidelity.episode_figures(fidelity.episodes(env, pol, episodes, k))
-        for (n, pol), k in zip(fidelity.policies(env.action_size).items(), keys)
+        for (n, pol), k in zip(fidelity.policies(env).items(), keys)
     }
     res = {"transitions": tr, **ep}
     return [fmt.format(res[sec][key] * scale) for sec, key, scale, fmt in FIGURES]

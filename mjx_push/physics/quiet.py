@@ -1,13 +1,14 @@
-"""Import ``mujoco.mjx`` without the lines it prints when the optional MuJoCo Warp backend is missing, and keep
-Warp's start-up banner and per-module load lines (info-level logs) off stdout where it is installed."""
+"""``mujoco.mjx``, imported without the lines it prints when the optional MuJoCo Warp backend is missing, and with
+Warp's start-up banner and per-module load lines (info-level logs) kept off stdout where it is installed:
+``from mjx_push.physics.quiet import mjx``."""
 
 import contextlib
 import io
 import sys
 
 
-def import_mjx_quietly() -> None:
-    """Import mujoco.mjx without its "Failed to import warp" lines; anything else it prints is passed on."""
+def import_mjx_quietly():
+    """``mujoco.mjx``, imported without its "Failed to import warp" lines; anything else it prints is passed on."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         import mujoco.mjx  # noqa: F401
@@ -17,3 +18,7 @@ def import_mjx_quietly() -> None:
     warp = sys.modules.get("warp")
     if warp is not None and hasattr(warp, "LOG_WARNING"):
         warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)
+    return sys.modules["mujoco.mjx"]
+
+
+mjx = import_mjx_quietly()

@@ -11,15 +11,15 @@ import mujoco
 if TYPE_CHECKING:
     from mjx_push.config import EnvConfig
 
-XML_PATH = os.path.join(os.path.dirname(__file__), "assets", "push.xml")
+XML_PATH = os.path.join(os.path.dirname(os.path.dirname(__file__)), "assets", "push.xml")
 REACH_R_MAX = 0.78  # m, within the arm's reach: a target beyond makes the weld blow the simulation up (docs/ENV.md)
 CUBE_HALF_SIZE = 0.02  # m, the push and pick-and-place cube
 REACH_Z_MAX = 0.35  # m
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class TaskSpec:
-    """The numbers that tell the Franka tasks apart."""
+    """The numbers that tell the Franka tasks apart (keywords only)."""
 
     name: str
     object_type: str  # MuJoCo geom type of the object: "box" | "cylinder"

@@ -6,7 +6,7 @@ defaults:
   - _self_
   - algo: sac          # ddpg | sac | tqc (configs/algo/)
   - env: push          # push | slide | pick_and_place | point (configs/env/)
-  - preset: none       # none | cpu_smoke | gpu_fast (configs/preset/)
+  - preset: none       # none | cpu_smoke | cpu | gpu_fast (configs/preset/)
 
 hydra:
   run:

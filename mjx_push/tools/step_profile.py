@@ -1,27 +1,23 @@
 """Where one MJX physics step of the push env spends its time, stage by stage:
 
-    python -m mjx_push.step_profile --batch 64 [--dynamics fast] [--repeats 20]
+    python -m mjx_push.tools.step_profile --batch 64 [--dynamics fast] [--repeats 20]
 
 Each stage of ``mjx.step`` and each collision function jitted and vmapped alone over ``--batch`` envs mid-push,
 and the whole step jitted as one. Uses MJX's internal modules: a profiling aid, not an API."""
 
 from __future__ import annotations
 
-import mjx_push.xla_flags
+import argparse
+import dataclasses
+import time
 
-mjx_push.xla_flags.configure()  # before JAX initialises its backends
+import jax
+import jax.numpy as jnp
+import mujoco
+from mujoco import mjx
+from mujoco.mjx._src import collision_driver, constraint, forward, passive, sensor, smooth, solver
 
-import argparse  # noqa: E402
-import dataclasses  # noqa: E402
-import time  # noqa: E402
-
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import mujoco  # noqa: E402
-from mujoco import mjx  # noqa: E402
-from mujoco.mjx._src import collision_driver, constraint, forward, passive, sensor, smooth, solver  # noqa: E402
-
-from mjx_push.config import EnvConfig  # noqa: E402
+from mjx_push.config import EnvConfig
 
 
 def stages(m):
@@ -80,7 +76,7 @@ def main(argv=None) -> None:
     p.add_argument("--repeats", type=int, default=20, help="timed calls per stage; the best is reported")
     p.add_argument("--dynamics", choices=("report", "fast"), default=None, help="override EnvConfig.dynamics")
     args = p.parse_args(argv)
-    from mjx_push.push import PushEnv
+    from mjx_push.tasks.push import PushEnv
 
     cfg = EnvConfig(task="push")
     if args.dynamics:

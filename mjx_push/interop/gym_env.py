@@ -17,15 +17,50 @@ from gymnasium.vector.utils import batch_space
 
 import mjx_push
 from mjx_push.config import EnvConfig
-from mjx_push.goals import compute_reward as _compute_reward
-from mjx_push.goals import is_success as _is_success
-from mjx_push.registration import env_config
+from mjx_push.interop.registration import env_config
 from mjx_push.wrappers import VecEnv
 
 _INFO_KEYS = ("is_success", "nonfinite")
 
 
-class MJXVectorEnv(VectorEnv):
+def goal_spaces(env) -> tuple:
+    """(observation space, action space) of one env: the goal dict of float32 boxes, actions in [-1, 1]."""
+    inf = np.float32(np.inf)
+    observation = spaces.Dict(
+        {
+            "observation": spaces.Box(-inf, inf, (env.observation_size,), np.float32),
+            "achieved_goal": spaces.Box(-inf, inf, (env.goal_size,), np.float32),
+            "desired_goal": spaces.Box(-inf, inf, (env.goal_size,), np.float32),
+        }
+    )
+    return observation, spaces.Box(-1.0, 1.0, (env.action_size,), np.float32)
+
+
+class _GoalEnvMethods:
+    """What the single and the vector env share: the env's reward on numpy goals, and the scene renderer."""
+
+    env: Any
+    _renderer: Any = None
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None) -> np.ndarray:
+        """The env's reward (its ``compute_reward``), numpy in and out; broadcasts."""
+        goals = (jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32))
+        return np.asarray(self.env.compute_reward(*goals))
+
+    def _scene_renderer(self):
+        from mjx_push import render as r
+
+        if self._renderer is None:
+            self._renderer = r.SceneRenderer(320, 240, self.cfg.distance_threshold)
+        return self._renderer
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class MJXVectorEnv(_GoalEnvMethods, VectorEnv):
     """``num_envs`` MJX envs (FrankaPush by default) behind the Gymnasium vector API, one jitted step for all.
     Same-step autoreset: a slot whose episode ended (terminated: success or physics fault; truncated: the time
     limit) is reset inside that ``step``: ``obs`` is the new episode's first observation, ``info["final_obs"]``
@@ -61,17 +96,8 @@ class MJXVectorEnv(VectorEnv):
         self._step = compiled.step if compiled is not None else jax.jit(self.vec.step)
         self._state = None
         self._key = None
-        self._renderer = None
 
-        inf = np.float32(np.inf)
-        self.single_observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(-inf, inf, (env.observation_size,), np.float32),
-                "achieved_goal": spaces.Box(-inf, inf, (env.goal_size,), np.float32),
-                "desired_goal": spaces.Box(-inf, inf, (env.goal_size,), np.float32),
-            }
-        )
-        self.single_action_space = spaces.Box(-1.0, 1.0, (env.action_size,), np.float32)
+        self.single_observation_space, self.single_action_space = goal_spaces(env)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
@@ -126,30 +152,22 @@ class MJXVectorEnv(VectorEnv):
             self._infos(s, term | trunc),
         )
 
-    def compute_reward(self, achieved_goal, desired_goal, info=None) -> np.ndarray:
-        """The env's reward (``mjx_push.goals.compute_reward``), numpy in and out; broadcasts."""
-        r = _compute_reward(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg)
-        return np.asarray(r)
-
     def render(self):
         """``rgb_array``: one tiled (H, W, 3) uint8 image of every slot's current state (push only)."""
         if self.render_mode != "rgb_array":
             return None
         if self._state is None:
             raise RuntimeError("call reset() before render()")
-        from mjx_push import render as r
+        from mjx_push.render import tile
 
-        if self._renderer is None:
-            self._renderer = r.SceneRenderer(320, 240, self.cfg.distance_threshold)
+        renderer = self._scene_renderer()
         qpos = np.asarray(jax.device_get(self._state.data.qpos))
         goals = np.asarray(jax.device_get(self._state.obs["desired_goal"]))
-        imgs = np.stack([self._renderer.frame(q, g) for q, g in zip(qpos, goals)])
-        return r.tile(imgs, int(np.ceil(np.sqrt(self.num_envs))))
+        imgs = np.stack([renderer.frame(q, g) for q, g in zip(qpos, goals)])
+        return tile(imgs, int(np.ceil(np.sqrt(self.num_envs))))
 
     def close_extras(self, **kwargs):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._close_renderer()
 
 
 def _check_num_envs(num_envs) -> None:
@@ -199,7 +217,7 @@ class _Single:
     step: Any
 
 
-class MJXGoalEnv(gym.Env):
+class MJXGoalEnv(_GoalEnvMethods, gym.Env):
     """One MJX env (FrankaPush by default) behind the Gymnasium ``Env`` API. observation: float32 ``observation``
     (O,), ``achieved_goal`` (3,), ``desired_goal`` (3,); action (A,) in [-1, 1]. ``terminated``: success (with
     ``terminate_on_success``) or a physics fault (``info["nonfinite"]``); ``truncated`` is always False (the time
@@ -229,16 +247,7 @@ class MJXGoalEnv(gym.Env):
         self.cfg = self.env.cfg
         self.render_mode = render_mode
         self._state = None
-        self._renderer = None
-        inf = np.float32(np.inf)
-        self.observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(-inf, inf, (self.env.observation_size,), np.float32),
-                "achieved_goal": spaces.Box(-inf, inf, (self.env.goal_size,), np.float32),
-                "desired_goal": spaces.Box(-inf, inf, (self.env.goal_size,), np.float32),
-            }
-        )
-        self.action_space = spaces.Box(-1.0, 1.0, (self.env.action_size,), np.float32)
+        self.observation_space, self.action_space = goal_spaces(self.env)
 
     def _host(self, s):
         h = jax.device_get(
@@ -272,17 +281,10 @@ class MJXGoalEnv(gym.Env):
         obs, reward, terminated, info = self._host(self._state)
         return obs, reward, terminated, False, info
 
-    def compute_reward(self, achieved_goal, desired_goal, info=None):
-        """The env's reward (``mjx_push.goals.compute_reward``), numpy in and out; broadcasts."""
-        r = _compute_reward(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg)
-        return np.asarray(r)
-
     def compute_terminated(self, achieved_goal, desired_goal, info=None):
         """Success, where ``terminate_on_success`` (a physics fault also ends it, in ``step``); broadcasts."""
-        done = np.asarray(
-            _is_success(jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32), self.cfg)
-        )
-        return done & self.cfg.terminate_on_success
+        goals = (jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32))
+        return np.asarray(self.env.is_success(*goals)) & self.env.terminates_on_success
 
     def compute_truncated(self, achieved_goal, desired_goal, info=None):
         """Always False: the time limit is the ``TimeLimit`` wrapper's."""
@@ -294,17 +296,11 @@ class MJXGoalEnv(gym.Env):
             return None
         if self._state is None:
             raise RuntimeError("call reset() before render()")
-        from mjx_push import render as r
-
-        if self._renderer is None:
-            self._renderer = r.SceneRenderer(320, 240, self.cfg.distance_threshold)
         h = jax.device_get({"qpos": self._state.data.qpos, "goal": self._state.obs["desired_goal"]})
-        return self._renderer.frame(np.asarray(h["qpos"]), np.asarray(h["goal"]))
+        return self._scene_renderer().frame(np.asarray(h["qpos"]), np.asarray(h["goal"]))
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._close_renderer()
 
 
 __all__ = ["MJXGoalEnv", "MJXVectorEnv", "env_config", "make_vec"]

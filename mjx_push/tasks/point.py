@@ -7,11 +7,11 @@ import jax
 import jax.numpy as jnp
 
 from mjx_push.config import EnvConfig
-from mjx_push.goals import compute_reward, goal_distance, is_success
+from mjx_push.goals import GoalTask, goal_distance
 from mjx_push.types import EnvState
 
 
-class PointReach:
+class PointReach(GoalTask):
     observation_size = 2
     goal_size = 2
     action_size = 2
@@ -36,7 +36,7 @@ class PointReach:
             truncated=jnp.zeros((), bool),
             step=jnp.zeros((), jnp.int32),
             key=key,
-            info={"is_success": is_success(pos, goal, self.cfg), "nonfinite": jnp.zeros((), bool)},
+            info={"is_success": self.is_success(pos, goal), "nonfinite": jnp.zeros((), bool)},
             metrics={
                 "distance": goal_distance(pos, goal),
                 "nonfinite": zero,
@@ -57,13 +57,13 @@ class PointReach:
         finite = jnp.all(jnp.isfinite(pos))
         nonfinite = ~finite
         pos = jnp.where(finite, pos, jnp.where(jnp.isfinite(state.data), state.data, 0.0))
-        success = is_success(pos, goal, self.cfg)
+        success = self.is_success(pos, goal)
         step = state.step + 1
         terminated = nonfinite | (success & self.cfg.terminate_on_success)
         return state.replace(
             data=pos,
             obs=self._obs(pos, goal),
-            reward=jnp.where(nonfinite, 0.0, compute_reward(pos, goal, self.cfg)).astype(jnp.float32),
+            reward=jnp.where(nonfinite, 0.0, self.compute_reward(pos, goal)).astype(jnp.float32),
             terminated=terminated,
             truncated=(step >= self.episode_length) & ~terminated,
             step=step,

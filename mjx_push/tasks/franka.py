@@ -3,20 +3,19 @@ reset, step, non-finite guard; a task is a ``TaskSpec`` and a subclass of what d
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from mjx_push.quiet_mjx import import_mjx_quietly
-
-import_mjx_quietly()
-from mujoco import mjx  # noqa: E402
-
-from mjx_push.config import EnvConfig  # noqa: E402
-from mjx_push.goals import compute_reward, goal_distance, is_success  # noqa: E402
-from mjx_push.scene import TaskSpec, build_model, resolve_dynamics  # noqa: E402
-from mjx_push.types import EnvState  # noqa: E402
+from mjx_push.config import EnvConfig
+from mjx_push.goals import GoalTask, goal_distance
+from mjx_push.physics import make_engine, resolve_backend
+from mjx_push.physics.quiet import mjx
+from mjx_push.tasks.scene import TaskSpec, build_model, resolve_dynamics
+from mjx_push.types import EnvState
 
 NEUTRAL_QPOS = np.array([0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79])  # arm joints, rad
 DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # hand z axis down, hand x along world x
@@ -24,19 +23,6 @@ XY_LOW = np.array([0.45, -0.15])  # object sampling box (push: also the goal box
 XY_HIGH = np.array([0.75, 0.15])
 TARGET_Z_MIN = 0.0  # m, as the report env: mocap target z >= 0
 SETTLE_TIME = 2.0  # s of MuJoCo C that settles the fast-dynamics arm onto its weld
-
-
-def physics_backend(cfg: EnvConfig) -> str:
-    """The engine ``cfg.backend`` names. ``auto``: mujoco where JAX runs on the CPU, warp on an NVIDIA GPU where
-    MJX's Warp implementation imports, else mjx (the fastest there is on each, docs/BENCHMARKS.md)."""
-    if cfg.backend != "auto":
-        return cfg.backend
-    platform = jax.default_backend()
-    if platform == "cpu":
-        return "mujoco"
-    from mjx_push.warp_physics import available
-
-    return "warp" if platform == "gpu" and available() else "mjx"
 
 
 def quat_to_mat(q: jax.Array) -> jax.Array:
@@ -61,20 +47,14 @@ def mat_to_euler(mat: jax.Array) -> jax.Array:
     return jnp.stack([ex, ey, ez])
 
 
-def _no_overflow(physics):
-    """An engine that always holds the step: ``physics(data)`` with overflow False."""
-    return lambda data: (physics(data), jnp.bool_(False))
-
-
-class FrankaEnv:
+class FrankaEnv(GoalTask):
     """Single-instance, pure Franka goal task (batch it with ``mjx_push.wrappers.VecEnv``). observation: ee pos
     (3), ee linvel * dt (3), [task extras, ``robot_obs``], object pos (3), object xyz Euler (3), object linvel *
     dt (3), object angvel (world frame) * dt (3); dt = control period. achieved_goal = object pos (3);
     desired_goal = goal (3). action: ee displacement (3) in [-1, 1], then the task's extra entries."""
 
     task: TaskSpec
-    observation_size = 18
-    action_size = 3
+    action_size = 3  # ee displacement; a task with more actuators adds entries
     goal_size = 3
 
     def __init__(self, cfg: EnvConfig):
@@ -101,17 +81,14 @@ class FrankaEnv:
         self.ee0 = np.array(d.site_xpos[self._ee_site])  # neutral ee centre, m
         self.model = mjx.put_model(m, impl="jax")
         self._data0 = mjx.put_data(m, d, impl="jax")
-        self.backend = physics_backend(cfg)
-        if self.backend == "mujoco":
-            from mjx_push.c_physics import CPhysics
+        self.backend = resolve_backend(cfg.backend)
+        self._engine = make_engine(self.backend, m, self.n_substeps)
 
-            self._engine = jax.jit(_no_overflow(CPhysics(m, self.n_substeps)))
-        elif self.backend == "warp":
-            from mjx_push.warp_physics import WarpPhysics
-
-            self._engine = jax.jit(WarpPhysics(m, self.n_substeps))
-        else:
-            self._engine = jax.jit(_no_overflow(self._mjx_physics))
+    @functools.cached_property
+    def observation_size(self) -> int:
+        """Entries of ``obs["observation"]``: the robot's (``robot_obs``) and the object's 12."""
+        goal = jax.ShapeDtypeStruct((self.goal_size,), jnp.float32)
+        return int(jax.eval_shape(self._obs, self._data0, goal)["observation"].shape[0])
 
     def load_model(self) -> mujoco.MjModel:
         return build_model(self.cfg, self.task, self.edit_spec)
@@ -151,9 +128,6 @@ class FrankaEnv:
         """(``physics(data)``, overflow): overflow is True where the engine could not hold the step's contacts or
         constraints (the Warp engine's capacity; never for the others), so the step is not the model's physics."""
         return self._engine(data)
-
-    def _mjx_physics(self, data):
-        return jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(self.model, d), data)
 
     def _ee_linvel(self, data) -> jax.Array:
         """World linear velocity of the ee centre, from the last forward pass (cvel)."""
@@ -215,7 +189,7 @@ class FrankaEnv:
             truncated=jnp.bool_(False),
             step=jnp.int32(0),
             key=key,
-            info={"is_success": is_success(obs["achieved_goal"], goal, self.cfg), "nonfinite": jnp.bool_(False)},
+            info={"is_success": self.is_success(obs["achieved_goal"], goal), "nonfinite": jnp.bool_(False)},
             metrics={
                 "distance": goal_distance(obs["achieved_goal"], goal).astype(jnp.float32),
                 "nonfinite": jnp.float32(0.0),
@@ -253,8 +227,8 @@ class FrankaEnv:
         finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel)) & ~overflow
         data = jax.tree.map(lambda new, old: jnp.where(finite, new, old), data, state.data)
         obs = self._obs(data, goal)
-        success = is_success(obs["achieved_goal"], goal, self.cfg)
-        reward = jnp.where(finite, compute_reward(obs["achieved_goal"], goal, self.cfg), 0.0)
+        success = self.is_success(obs["achieved_goal"], goal)
+        reward = jnp.where(finite, self.compute_reward(obs["achieved_goal"], goal), 0.0)
         terminated = ~finite | (success & self.cfg.terminate_on_success)
         step = state.step + 1
         return state.replace(

@@ -15,11 +15,8 @@ import jax
 import jax.numpy as jnp
 import mujoco
 
-from mjx_push.c_physics import POSE_OUT, STATE_IN, STATE_OUT
-from mjx_push.quiet_mjx import import_mjx_quietly
-
-import_mjx_quietly()
-from mujoco import mjx  # noqa: E402
+from mjx_push.physics.mujoco_c import POSE_OUT, STATE_IN, STATE_OUT
+from mjx_push.physics.quiet import mjx
 
 # MuJoCo Warp's overflow bits that mean dropped contacts or constraints (mujoco_warp OverflowType: NEFC, NJMAX_NNZ,
 # BROADPHASE, NARROWPHASE, CCD, EPA_HORIZON); ITERATIONS / LS_ITERATIONS only say the solver used all its iterations,
@@ -29,7 +26,6 @@ CAPACITY_BITS = (1 << 0) | (1 << 1) | (1 << 2) | (1 << 3) | (1 << 4) | (1 << 8)
 
 def available() -> bool:
     """True where MJX's Warp implementation imports (the ``warp-lang`` package)."""
-    import_mjx_quietly()
     from mujoco.mjx import warp as mjx_warp
 
     return bool(mjx_warp.WARP_INSTALLED) and mjx_warp.mujoco_warp is not None

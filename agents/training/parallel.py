@@ -1,6 +1,6 @@
 """Data-parallel training over local devices with ``jax.shard_map``: each device its share of the envs and the
 buffer, parameters replicated; gradients averaged (``pmean`` over ``"dp"``) and the global batch (``batch_size``)
-merged into the normaliser, so parameters stay identical. Multi-host: ``init_distributed`` first."""
+merged into the normaliser, so parameters stay identical."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from jax.sharding import Mesh
 from jax.sharding import PartitionSpec as P
 
 from agents.config import TrainConfig
-from agents.replay.loop import make_train
+from agents.training.loop import make_train
 from mjx_push.fields import fail
 
 AXIS = "dp"
@@ -56,12 +56,7 @@ class ParallelTrainer(NamedTuple):
     evaluate: Callable  # (agent (D, S), keys (S, 2)) -> metrics (D, S)
     confirm: Callable  # the same with stop_confirm_episodes episodes
     mesh: Mesh
-    trainer: Any  # the per-device agents.replay.loop.Trainer (its venv and spec)
-
-
-def init_distributed(**kwargs) -> None:
-    """``jax.distributed.initialize(**kwargs)`` (else from the cluster environment, e.g. SLURM), before JAX work."""
-    jax.distributed.initialize(**kwargs)
+    trainer: Any  # the per-device agents.training.loop.Trainer (its venv and spec)
 
 
 def _squeeze(tree):

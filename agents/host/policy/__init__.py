@@ -16,9 +16,9 @@ from flax import serialization
 from agents.algos import Spec, common, ddpg, make_agent
 from agents.config import AgentConfig
 from agents.errors import UsageError
-from agents.host.checkpoint import Checkpointer
 from agents.host.program import state_template
-from agents.host.run_config import load_run_config
+from agents.host.rundir.checkpoint import Checkpointer
+from agents.host.rundir.config import load_run_config
 
 FORMAT = "mjx-push-policy-v1"  # files written before the env config was stored have no "env" entry
 
@@ -104,7 +104,7 @@ def export_onnx_policy(
     agent_state, agent_cfg: AgentConfig, path: str, seed_index: int | None = None, env_cfg=None
 ) -> None:
     """``export_policy``'s policy as an ONNX file (``pip install -e '.[onnx]'``)."""
-    from agents.host.onnx_policy import onnx_bytes
+    from agents.host.policy.onnx import onnx_bytes
 
     state = pick_seed(agent_state, seed_index)
     meta = {"spec": json.dumps(list(state.spec)), "agent": json.dumps(dataclasses.asdict(agent_cfg))}
@@ -183,11 +183,11 @@ class LoadedPolicy(NamedTuple):
 
 
 def read_policy(path: str) -> LoadedPolicy:
-    """Read a policy file: ONNX (``.onnx``, agents.host.onnx_policy) or msgpack (any other name)."""
+    """Read a policy file: ONNX (``.onnx``, agents.host.policy.onnx) or msgpack (any other name)."""
     if not os.path.isfile(path):
         raise UsageError(f"--policy={path} is not allowed; it must be a policy file (mjx-push export)")
     if path.lower().endswith(".onnx"):
-        from agents.host.onnx_policy import read_onnx
+        from agents.host.policy.onnx import read_onnx
 
         policy, meta = read_onnx(path)
         env_cfg = env_config_from_json(meta["env"]) if "env" in meta else None

@@ -13,8 +13,9 @@ from agents.algos.types import Spec
 from agents.config import TrainConfig
 from agents.replay import buffer as rb
 from agents.replay import her
+from mjx_push.rollout import rollout
 from mjx_push.types import EnvState
-from mjx_push.wrappers import VecEnv, select_slots
+from mjx_push.wrappers import VecEnv
 
 
 def chunk_steps(c: TrainConfig) -> int:
@@ -49,7 +50,6 @@ class Trainer(NamedTuple):
     train_chunk: Callable  # TrainState -> (TrainState, metrics): chunk_steps vector steps, each + its gradient steps
     evaluate: Callable  # (agent state, key) -> metrics: eval_episodes deterministic episodes
     confirm: Callable  # (agent state, key) -> metrics: stop_confirm_episodes deterministic episodes
-    update: Callable  # (agent state, buffer, key, relabel_prob) -> (agent state, metrics)
     venv: Any  # the VecEnv of train.num_envs slots
     spec: Spec  # the agent's input and action sizes
 
@@ -73,15 +73,13 @@ def param_health(agent_state) -> dict:
     return {"param_norm": jnp.sqrt(sum(sq)), "nonfinite_params": jnp.asarray(bad, jnp.float32)}
 
 
-def make_update(cfg: TrainConfig, env_cfg, agent, n_updates: int) -> Callable:
+def make_update(cfg: TrainConfig, env, agent, n_updates: int) -> Callable:
     """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics averaged): ``n_updates`` sequential
     HER batches and gradient steps in a ``lax.scan`` unrolled ``cfg.update_unroll`` times."""
 
     def step(a, k, buf, relabel_prob, cdf):
         k_batch, k_upd = jax.random.split(k)
-        batch, _ = her.sample(
-            buf, k_batch, cfg.batch_size, env_cfg, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal
-        )
+        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal)
         a, m = agent.update(a, batch, k_upd)
         return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
@@ -137,7 +135,7 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         ts, _ = jax.lax.scan(body, ts, None, length=prefill_steps(cfg, env.episode_length))
         return ts
 
-    update = make_update(cfg, env.cfg, agent, n_upd)
+    update = make_update(cfg, env, agent, n_upd)
 
     def train_step(ts: TrainState, _):
         key, k_act, k_upd = jax.random.split(ts.key, 3)
@@ -171,44 +169,17 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
 
     evaluate = make_evaluate(env, agent, cfg.eval_episodes)
     confirm = make_evaluate(env, agent, max(cfg.stop_confirm_episodes, 1))
-    return Trainer(init, prefill, train_chunk, evaluate, confirm, update, venv, spec)
+    return Trainer(init, prefill, train_chunk, evaluate, confirm, venv, spec)
 
 
 def make_evaluate(env, agent, episodes: int) -> Callable:
-    """``evaluate(agent state, key) -> metrics``: ``episodes`` episodes of the deterministic policy, each from its
-    own reset; an episode that ended stays frozen until the last step."""
-
-    def start(key):
-        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
-        return batched_like((state, jnp.zeros((episodes,), bool), jnp.zeros((episodes,), bool)), key)
-
-    def step(agent_state, ev, key):
-        state, done, success = ev
-        nxt = jax.vmap(env.step)(state, agent.act(agent_state, policy_input(state.obs), key, True))
-        success = success | (~done & nxt.info["is_success"])
-        return select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success
-
-    def metrics(ev):
-        state, _, success = ev
-        dist = jnp.linalg.norm(state.obs["achieved_goal"] - state.obs["desired_goal"], axis=-1)
-        return {"eval_success": jnp.mean(success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
+    """``evaluate(agent state, key) -> metrics``: ``episodes`` episodes of the deterministic policy
+    (``mjx_push.rollout``), their success rate and mean final distance to the goal."""
 
     def evaluate(agent_state, key):
-        ev = jax.lax.scan(
-            lambda ev, _: (step(agent_state, ev, key), None), start(key), None, length=env.episode_length
-        )[0]
-        return metrics(ev)
+        policy = lambda obs, k: agent.act(agent_state, policy_input(obs), k, True)
+        ep = rollout(env, policy, episodes, key)
+        dist = jnp.linalg.norm(ep.state.obs["achieved_goal"] - ep.state.obs["desired_goal"], axis=-1)
+        return {"eval_success": jnp.mean(ep.success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
 
     return evaluate
-
-
-def batched_like(tree, key: jax.Array):
-    """``tree`` unchanged in value, every leaf made to depend on ``key``: under a vmap over seeds, a reset leaf
-    that does not (the neutral pose) is unbatched, and a scan carry that starts so and ends batched makes JAX
-    re-trace the body (MJX's step) until the batching settles."""
-    zero = jnp.zeros((), jnp.int32) * jax.random.key_data(key).ravel()[0].astype(jnp.int32)
-
-    def tie(x):
-        return x | (zero != 0) if x.dtype == jnp.bool_ else x + zero.astype(x.dtype)
-
-    return jax.tree.map(tie, tree)

@@ -8,18 +8,18 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from mjx_push.franka import XY_HIGH, XY_LOW, FrankaEnv
-from mjx_push.scene import CUBE_HALF_SIZE, REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair
+from mjx_push.tasks.franka import XY_HIGH, XY_LOW, FrankaEnv
+from mjx_push.tasks.scene import CUBE_HALF_SIZE, REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair
 
 PICK_AND_PLACE = TaskSpec(
-    "pick_and_place",
-    "box",
-    (CUBE_HALF_SIZE,) * 3,
-    CUBE_HALF_SIZE,
-    1.0,
-    1.0,
-    tuple(XY_LOW),
-    tuple(XY_HIGH),
+    name="pick_and_place",
+    object_type="box",
+    object_size=(CUBE_HALF_SIZE,) * 3,
+    object_z=CUBE_HALF_SIZE,
+    floor_friction=1.0,
+    finger_friction=1.0,
+    goal_xy_low=tuple(XY_LOW),
+    goal_xy_high=tuple(XY_HIGH),
     reach_r_max=REACH_R_MAX,
     reach_z_max=REACH_Z_MAX,
     weld_damping=0.8,  # less weld overshoot: 0.6's jerks shake a held cube loose (docs/ENV.md)
@@ -80,7 +80,6 @@ class PickAndPlaceEnv(FrankaEnv):
     """FrankaPickAndPlace (observation 19, action 4)."""
 
     task = PICK_AND_PLACE
-    observation_size = 19
     action_size = 4
 
     def __init__(self, cfg):

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from mjx_push.franka import FrankaEnv
-from mjx_push.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec
+from mjx_push.tasks.franka import FrankaEnv
+from mjx_push.tasks.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec
 
 SLIDE = TaskSpec(
-    "slide",
-    "cylinder",
-    (0.03, 0.03),
-    0.03,
+    name="slide",
+    object_type="cylinder",
+    object_size=(0.03, 0.03),
+    object_z=0.03,
     floor_friction=0.04,
     finger_friction=1.0,
     goal_xy_low=(0.85, -0.15),

@@ -7,20 +7,17 @@ traced rollout per batch size (where the time goes).
 
 from __future__ import annotations
 
-import mjx_push.xla_flags
+import argparse
+import dataclasses
+import os
+import platform
+import time
 
-mjx_push.xla_flags.configure()  # before JAX initialises its backends
+import jax
+import jax.numpy as jnp
+import mujoco
 
-import argparse  # noqa: E402
-import dataclasses  # noqa: E402
-import platform  # noqa: E402
-import time  # noqa: E402
-
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import mujoco  # noqa: E402
-
-from mjx_push.config import BACKENDS, EnvConfig  # noqa: E402
+from mjx_push.config import BACKENDS, EnvConfig
 
 
 def _parse(argv=None):
@@ -82,20 +79,20 @@ def main(argv=None) -> None:
         if v is not None
     }
     cfg = dataclasses.replace(EnvConfig(task="push"), **overrides)
-    from mjx_push.push import PushEnv
+    from mjx_push.tasks.push import PushEnv
 
     env = PushEnv(cfg)
     if args.warp_graph_mode is not None:
         if env.backend != "warp":
             raise SystemExit("--warp-graph-mode needs --backend warp")
-        from mjx_push.warp_physics import WarpPhysics
+        from mjx_push.physics import make_engine
 
-        env._engine = jax.jit(WarpPhysics(env.mj_model, env.n_substeps, graph_mode=args.warp_graph_mode))
+        env._engine = make_engine("warp", env.mj_model, env.n_substeps, graph_mode=args.warp_graph_mode)
     dev = jax.devices()[0]
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(
         f"device: {dev.platform} {dev.device_kind}  ({jax.device_count()} device(s))  "
-        f"XLA_FLAGS={mjx_push.xla_flags.configure()!r}"
+        f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}"
     )
     print(
         f"backend={env.backend} dynamics={env.dynamics.name} timestep={env.timestep} s  n_substeps={env.n_substeps}  "
@@ -127,7 +124,7 @@ def main(argv=None) -> None:
             flush=True,
         )
         if args.kernels:
-            from mjx_push.gpu_trace import traced
+            from mjx_push.tools.gpu_trace import traced
 
             traces.append((batch, traced(fn, jax.random.PRNGKey(99), top=args.kernels)[1]))
     for batch, stats in traces:

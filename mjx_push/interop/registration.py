@@ -9,10 +9,12 @@ import difflib
 import gymnasium
 
 from mjx_push.config import EnvConfig
+from mjx_push.tasks import TASKS
 
 NAMESPACE = "mjx_push"
 EPISODE_STEPS = 50  # the report env's max_episode_steps
-TASK_NAMES = {"push": "Push", "slide": "Slide", "pick_and_place": "PickAndPlace"}  # EnvConfig.task -> id part
+# EnvConfig.task -> id part: the registry's title without "Franka", for the tasks Gymnasium registers
+TASK_NAMES = {t.name: t.title.removeprefix("Franka") for t in TASKS.values() if t.gymnasium}
 REWARD_NAMES = {"sparse": "Sparse", "dense": "Dense"}  # EnvConfig.reward_type -> id part
 
 
@@ -44,8 +46,8 @@ def register_envs() -> None:
                 continue
             gymnasium.register(
                 id=name,
-                entry_point="mjx_push.gym_env:MJXGoalEnv",
-                vector_entry_point="mjx_push.gym_env:make_vec",
+                entry_point="mjx_push.interop.gym_env:MJXGoalEnv",
+                vector_entry_point="mjx_push.interop.gym_env:make_vec",
                 max_episode_steps=EPISODE_STEPS,
                 kwargs={"task": task, "reward_type": reward_type},
             )

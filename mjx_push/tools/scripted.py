@@ -1,6 +1,7 @@
 """A stateless scripted pusher, the yardstick of FrankaPush's episode-level figures (docs/ENV.md): from behind
 the cube on its line to the goal, push along it at ``push_step`` m per control step (every move capped so),
-lift and re-align when off the line. Pure, batched over leading axes: ``action = scripted_push(obs, 0.03)``."""
+lift and re-align when off the line. Pure, batched over leading axes:
+``action = scripted_push(obs, 0.03, env.cfg.action_scale)``."""
 
 from __future__ import annotations
 
@@ -21,8 +22,9 @@ def _goal_line(ee, cube, goal):
     return u, perp, dist, jnp.sum(rel * u, -1, keepdims=True), jnp.sum(rel * perp, -1, keepdims=True)
 
 
-def scripted_push(obs: dict, push_step: float = 0.03, action_scale: float = 0.05):
-    """obs: the env's observation dict (leading axes allowed) -> action (..., 3) in [-1, 1]."""
+def scripted_push(obs: dict, push_step: float, action_scale: float):
+    """obs: the env's observation dict (leading axes allowed) -> action (..., 3) in [-1, 1], which the env scales
+    by ``action_scale`` (m per unit action, the env's ``cfg.action_scale``) into the ee's move."""
     o = obs["observation"]
     ee, cube, goal = o[..., :3], o[..., 6:9], obs["desired_goal"]
     u, perp, dist, along, lat = _goal_line(ee, cube, goal)

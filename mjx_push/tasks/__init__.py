@@ -1,0 +1,38 @@
+"""The tasks (one module each, on the ``FrankaEnv`` base of ``franka``) and the one registry every name of a task
+comes from: ``make_env``, ``EnvConfig.task``'s choices, the Gymnasium ids, Brax's names and plot titles. Imports no
+JAX: a task's module is imported when its env is made."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Task:
+    name: str  # env.task
+    title: str  # FrankaPush: plot titles, and the Gymnasium ids without "Franka" (mjx_push/FrankaPushSparse-v0)
+    env: str  # "module:Class" of the single-instance env
+    gymnasium: bool  # registered as Gymnasium ids (the report env's tasks)
+    brax_name: str  # its name in Brax's registry (import mjx_push.brax_env)
+
+
+TASKS = {
+    t.name: t
+    for t in (
+        Task(name="push", title="FrankaPush", env="mjx_push.tasks.push:PushEnv", gymnasium=True,
+             brax_name="mjx_push_franka_push"),
+        Task(name="slide", title="FrankaSlide", env="mjx_push.tasks.slide:SlideEnv", gymnasium=True,
+             brax_name="mjx_push_franka_slide"),
+        Task(name="pick_and_place", title="FrankaPickAndPlace", env="mjx_push.tasks.pick_and_place:PickAndPlaceEnv",
+             gymnasium=True, brax_name="mjx_push_franka_pick_and_place"),
+        Task(name="point", title="PointReach", env="mjx_push.tasks.point:PointReach", gymnasium=False,
+             brax_name="mjx_push_point"),
+    )
+}  # fmt: skip
+
+
+def env_class(name: str):
+    """The env class of task ``name`` (its module imported now)."""
+    module, cls = TASKS[name].env.split(":")
+    return getattr(importlib.import_module(module), cls)

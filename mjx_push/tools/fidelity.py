@@ -1,0 +1,320 @@
+"""How close FrankaPush's physics is to the report env's: replay its recorded transitions, and run
+its episode-level figures (scripted pusher, random actions) in our env.
+
+``python -m mjx_push.tools.fidelity [--every 10 --episodes 20 --env.dynamics fast]``; the reference data
+(``mjx_push/reference/``), the replay and its step classes: docs/ENV.md, "Fidelity"."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+from mjx_push.config import BACKENDS
+
+REFERENCE_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "reference")
+TRANSITIONS = os.path.join(REFERENCE_DIR, "franka_push_transitions.npz")
+FIGURES = os.path.join(REFERENCE_DIR, "reference_figures.json")
+CONTACT_MIN = 0.002  # m, reference cube displacement that makes a contact step
+FREE_MAX = 0.0005  # m, reference cube displacement below which a step is a free move
+MISSED_RATIO = 0.25  # our displacement / the reference's below which a push counts as missed
+TILT_LIMIT = 57.0  # deg, a cube tilted past this is falling onto a side face
+
+
+def load_transitions(every: int = 1) -> dict:
+    """Every ``every``-th reference transition, as numpy arrays."""
+    z = np.load(TRANSITIONS)
+    keys = ("cube_pos", "next_cube_pos", "next_cube_quat", "next_ee_pos", "target", "seed_qpos", "seed_qvel")
+    return {k: z[k][::every] for k in keys}
+
+
+def quat_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle between unit quaternions (..., 4), degrees."""
+    dot = np.abs(np.sum(a * b, axis=-1)) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
+    return np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0)))
+
+
+def tilt_deg(q: np.ndarray) -> np.ndarray:
+    """Angle between the cube's z axis and world z for w-x-y-z quaternions (..., 4), degrees."""
+    x, y = q[..., 1], q[..., 2]
+    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+
+
+def replay(env, ref: dict, batch: int = 256) -> dict:
+    """Our env's end-of-step ee position, cube pose and cube speed for each reference transition."""
+    import jax
+    import jax.numpy as jnp
+
+    d0 = env._data0
+    oq, ov = env._obj_qadr, env._obj_vadr
+
+    def one(qpos_ref, qvel_ref, target):
+        qpos = d0.qpos.at[:7].set(qpos_ref[:7]).at[oq : oq + 7].set(qpos_ref[9:16])
+        qvel = d0.qvel.at[:7].set(qvel_ref[:7]).at[ov : ov + 6].set(qvel_ref[9:15])
+        data = d0.replace(qpos=qpos, qvel=qvel, mocap_pos=d0.mocap_pos.at[env._target_mocap].set(target))
+        data = env.physics(data)
+        return data.site_xpos[env._ee_site], data.qpos[oq : oq + 3], data.qpos[oq + 3 : oq + 7], data.qvel[ov : ov + 3]
+
+    run = jax.jit(jax.vmap(one))
+    n = len(ref["target"])
+    cols = [ref["seed_qpos"], ref["seed_qvel"], ref["target"]]
+    outs = []
+    for s in range(0, n, batch):
+        part = [np.asarray(c[s : s + batch], np.float32) for c in cols]
+        pad = batch - len(part[0])
+        part = [np.concatenate([p, np.repeat(p[-1:], pad, 0)]) if pad else p for p in part]
+        outs.append([np.asarray(x)[: batch - pad] for x in run(*[jnp.asarray(p) for p in part])])
+    ee, cpos, cquat, cvel = (np.concatenate([o[i] for o in outs]) for i in range(4))
+    return {"ee": ee, "cube_pos": cpos, "cube_quat": cquat, "cube_speed": np.linalg.norm(cvel, axis=1)}
+
+
+def transition_metrics(ref: dict, ours: dict) -> dict:
+    """The replay's error figures over its contact steps and free moves (the target >= 0.01 m high)."""
+    rd = np.linalg.norm(ref["next_cube_pos"] - ref["cube_pos"], axis=1)
+    contact = rd > CONTACT_MIN
+    free = (rd < FREE_MAX) & (ref["target"][:, 2] >= 0.01)
+    od = np.linalg.norm(ours["cube_pos"] - ref["cube_pos"], axis=1)
+    disp = np.linalg.norm(ours["cube_pos"] - ref["next_cube_pos"], axis=1)[contact] * 1e3
+    ori = quat_angle_deg(ours["cube_quat"], ref["next_cube_quat"])[contact]
+    ratio = (od / np.maximum(rd, 1e-9))[contact]
+    ee = np.linalg.norm(ours["ee"] - ref["next_ee_pos"], axis=1)[free] * 1e3
+    return {
+        "transitions": int(len(rd)),
+        "contact_steps": int(contact.sum()),
+        "free_moves": int(free.sum()),
+        "cube_disp_err_mm_p50": float(np.median(disp)),
+        "cube_disp_err_mm_p90": float(np.percentile(disp, 90)),
+        "cube_ori_err_deg_p50": float(np.median(ori)),
+        "cube_ori_err_deg_p90": float(np.percentile(ori, 90)),
+        "disp_ratio_p50": float(np.median(ratio)),
+        "missed_push_share": float(np.mean(ratio < MISSED_RATIO)),
+        "free_ee_err_mm_p50": float(np.median(ee)),
+        "free_ee_err_mm_p90": float(np.percentile(ee, 90)),
+        "cube_speed_end_contact_mean": float(ours["cube_speed"][contact].mean()),
+    }
+
+
+def episodes(env, policy, n: int, key) -> dict:
+    """``n`` episodes (env semantics: end on success or at the episode length) of ``policy(obs, key)``;
+    returns per-episode success, length, max tilt (step ends), and per-step free-move tracking errors
+    and step-end speeds, as numpy arrays."""
+    import jax
+    import jax.numpy as jnp
+
+    from mjx_push.rollout import rollout
+
+    oq, ov = env._obj_qadr, env._obj_vadr
+    k_reset, k_act = jax.random.split(key)
+
+    def record(s, a, nxt, live):
+        target = s.obs["observation"][:, :3] + env.cfg.action_scale * jnp.clip(a, -1, 1)
+        target = target.at[:, 2].set(jnp.maximum(target[:, 2], 0.0))
+        cube0, cube1 = s.data.qpos[:, oq : oq + 3], nxt.data.qpos[:, oq : oq + 3]
+        return dict(
+            live=live,
+            ee_err=jnp.linalg.norm(nxt.obs["observation"][:, :3] - target, axis=1),
+            free=(jnp.linalg.norm(cube1 - cube0, axis=1) < FREE_MAX) & (target[:, 2] >= 0.01),
+            quat=nxt.data.qpos[:, oq + 3 : oq + 7],
+            cube_speed=jnp.linalg.norm(nxt.data.qvel[:, ov : ov + 3], axis=1),
+            cube_angspeed=jnp.linalg.norm(nxt.data.qvel[:, ov + 3 : ov + 6], axis=1),
+            ee_speed=jnp.linalg.norm(nxt.obs["observation"][:, 3:6], axis=1) / env.dt,
+            success=nxt.info["is_success"],
+        )
+
+    run = jax.jit(lambda: rollout(env, policy, n, k_reset, record, action_key=k_act).records)
+    r = {k: np.asarray(v) for k, v in run().items()}
+    live = r["live"]  # (T, n)
+    length = live.sum(0)
+    success = np.any(r["success"] & live, axis=0)
+    tilt = np.where(live, tilt_deg(r["quat"]), 0.0).max(0)
+    return {
+        "success": success,
+        "length": length,
+        "max_tilt_deg": tilt,
+        "free_ee_err": r["ee_err"][live & r["free"]],
+        "cube_speed": r["cube_speed"][live],
+        "cube_angspeed": r["cube_angspeed"][live],
+        "ee_speed": r["ee_speed"][live],
+    }
+
+
+def episode_figures(ep: dict) -> dict:
+    t, e = ep["max_tilt_deg"], ep["free_ee_err"] * 1e3
+    return {
+        "episodes": int(len(t)),
+        "success": float(ep["success"].mean()),
+        "mean_length": float(ep["length"].mean()),
+        "max_tilt_deg_p50": float(np.median(t)),
+        "max_tilt_deg_p90": float(np.percentile(t, 90)),
+        "max_tilt_deg_max": float(t.max()),
+        "frac_tilt_gt_10": float(np.mean(t > 10)),
+        "frac_tilt_gt_30": float(np.mean(t > 30)),
+        "frac_tilt_gt_57": float(np.mean(t > TILT_LIMIT)),
+        "free_ee_err_mm_p50": float(np.median(e)) if len(e) else float("nan"),
+        "free_ee_err_mm_p90": float(np.percentile(e, 90)) if len(e) else float("nan"),
+        "cube_speed_end_mean": float(ep["cube_speed"].mean()),
+        "cube_angspeed_end_mean": float(ep["cube_angspeed"].mean()),
+        "ee_speed_end_mean": float(ep["ee_speed"].mean()),
+    }
+
+
+def reference_episode_figures() -> dict:
+    """The report env's figures, in ``episode_figures``' keys."""
+    runs = json.load(open(FIGURES))["runs"]
+    out = {}
+    for name, r in runs.items():
+        t, e = r["max_tilt_deg"], r["free_track_err_mm"]
+        out[name] = {
+            "episodes": r["episodes"],
+            "success": r["success"],
+            "mean_length": r["mean_length"],
+            "max_tilt_deg_p50": t["p50"],
+            "max_tilt_deg_p90": t["p90"],
+            "max_tilt_deg_max": t["max"],
+            "frac_tilt_gt_10": t["frac_gt_10deg"],
+            "frac_tilt_gt_30": t["frac_gt_30deg"],
+            "frac_tilt_gt_57": t["frac_gt_57deg"],
+            "free_ee_err_mm_p50": e["p50"],
+            "free_ee_err_mm_p90": e["p90"],
+            "cube_speed_end_mean": r["cube_speed_end_mps"]["mean"],
+            "cube_angspeed_end_mean": r["cube_angspeed_end_radps"]["mean"],
+            "ee_speed_end_mean": r["ee_speed_end_mps"]["mean"],
+        }
+    return out
+
+
+def policies(env) -> dict:
+    import jax
+
+    from mjx_push.tools.scripted import scripted_push
+
+    def random(obs, key):
+        return jax.random.uniform(key, (obs["observation"].shape[0], env.action_size), minval=-1.0, maxval=1.0)
+
+    return {
+        "scripted_3cm": lambda obs, key: scripted_push(obs, 0.03, env.cfg.action_scale),
+        "scripted_5cm": lambda obs, key: scripted_push(obs, 0.05, env.cfg.action_scale),
+        "random": random,
+    }
+
+
+def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
+    """Replay every ``every``-th transition and run ``n_episodes`` per policy in the env of ``cfg``."""
+    import jax
+
+    from mjx_push import make_env
+
+    env = make_env(cfg)
+    t0 = time.time()
+    ref = load_transitions(every)
+    result = {
+        "env": {
+            "task": cfg.task,
+            "dynamics": env.dynamics.name,
+            "backend": env.backend,
+            "timestep": env.timestep,
+            "n_substeps": env.n_substeps,
+            "solver_iterations": cfg.solver_iterations,
+            "ls_iterations": cfg.ls_iterations,
+        }
+    }
+    result["transitions"] = transition_metrics(ref, replay(env, ref))
+    keys = jax.random.split(jax.random.PRNGKey(seed), 3)
+    result["episodes"] = {
+        name: episode_figures(episodes(env, pol, n_episodes, k)) for (name, pol), k in zip(policies(env).items(), keys)
+    }
+    result["seconds"] = time.time() - t0
+    return result
+
+
+TARGETS = {  # (key, bound, "<=" | ">=" | "in")
+    "transitions": [
+        ("cube_disp_err_mm_p50", 3.0, "<="),
+        ("cube_disp_err_mm_p90", 12.0, "<="),
+        ("cube_ori_err_deg_p50", 3.0, "<="),
+        ("cube_ori_err_deg_p90", 10.0, "<="),
+        ("disp_ratio_p50", (0.9, 1.1), "in"),
+        ("missed_push_share", 0.03, "<="),
+        ("free_ee_err_mm_p50", 2.0, "<="),
+    ],
+    "scripted_3cm": [("success", 0.97, ">="), ("frac_tilt_gt_57", 0.03, "<="), ("cube_speed_end_mean", 0.02, "<=")],
+    "scripted_5cm": [("success", 0.97, ">="), ("frac_tilt_gt_57", 0.08, "<="), ("cube_speed_end_mean", 0.02, "<=")],
+}
+
+
+def meets(value: float, bound, op: str) -> bool:
+    if op == "in":
+        return bound[0] <= value <= bound[1]
+    return value <= bound if op == "<=" else value >= bound
+
+
+def report(result: dict) -> str:
+    """Markdown tables: replay errors and episode figures next to the report env's, with the targets."""
+    lines = [f"env: {result['env']}", "", "| replay (contact / free steps) | ours | target |", "| --- | --- | --- |"]
+    tr = result["transitions"]
+    for key, bound, op in TARGETS["transitions"]:
+        b = f"{bound[0]}-{bound[1]}" if op == "in" else f"{op} {bound}"
+        lines.append(f"| {key} | {tr[key]:.3g} {'ok' if meets(tr[key], bound, op) else 'MISSED'} | {b} |")
+    lines.append(f"| contact / free steps | {tr['contact_steps']} / {tr['free_moves']} | |")
+    ref = reference_episode_figures()
+    lines += [
+        "",
+        "| episodes | " + " | ".join(f"{n} ours / report env" for n in result["episodes"]) + " |",
+        "| --- |" + " --- |" * len(result["episodes"]),
+    ]
+    for key in next(iter(result["episodes"].values())):
+        cells = [f"{result['episodes'][n][key]:.3g} / {ref[n][key]:.3g}" for n in result["episodes"]]
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--every", type=int, default=1, help="replay every N-th reference transition")
+    p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env.dynamics", dest="dynamics", choices=("report", "fast"), default=None)
+    p.add_argument("--env.backend", dest="backend", choices=BACKENDS, default=None)
+    for name, typ in (("timestep", float), ("n_substeps", int), ("solver_iterations", int), ("ls_iterations", int)):
+        p.add_argument(f"--env.{name}", dest=name, type=typ, default=None, help=f"override EnvConfig.{name}")
+    p.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    args = p.parse_args(argv)
+    if args.every < 1 or args.episodes < 1:
+        p.error("--every and --episodes must be >= 1")
+    from mjx_push import EnvConfig
+
+    names = ("dynamics", "backend", "timestep", "n_substeps", "solver_iterations", "ls_iterations")
+    env = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+    result = measure(EnvConfig(**env), args.every, args.episodes, args.seed)
+    print(report(result))
+    print(f"({result['seconds']:.0f} s)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+
+
+__all__ = [
+    "episode_figures",
+    "episodes",
+    "load_transitions",
+    "main",
+    "measure",
+    "policies",
+    "reference_episode_figures",
+    "replay",
+    "report",
+    "transition_metrics",
+    "CONTACT_MIN",
+    "FREE_MAX",
+    "TRANSITIONS",
+    "FIGURES",
+]
+
+
+if __name__ == "__main__":
+    main()
