@@ -71,7 +71,8 @@ def main(argv=None):
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0, help="PRNG seed of the evaluation episodes")
     p.add_argument(
-        "--backend",
+        "--env.backend",
+        dest="backend",
         choices=BACKENDS,
         default=None,
         help="physics engine to evaluate a --policy on (default: the one its env config names)",

@@ -2,13 +2,13 @@
 auto-reset) on JAX's default device, per batch size, compile time apart; ``--kernels`` adds the GPU kernels of one
 traced rollout per batch size (where the time goes).
 
-    mjx-push benchmark env --batch-sizes 1 16 64 --steps 50 [--dynamics fast] [--n-substeps 20] [--backend warp]
+    mjx-push benchmark env --batch-sizes 1 16 64 --steps 50 [--env.dynamics fast] [--env.n_substeps 20]
+    mjx-push benchmark env --env.backend warp --batch-sizes 320 65536 --kernels 12
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import platform
 import time
@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 
-from mjx_push.config import BACKENDS, EnvConfig
+from mjx_push.tools.cli import add_env_options, env_config
 
 
 def _parse(argv=None):
@@ -25,12 +25,7 @@ def _parse(argv=None):
     p.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 16, 64], help="envs stepped together")
     p.add_argument("--steps", type=int, default=50, help="control steps timed per batch size")
     p.add_argument("--repeats", type=int, default=3, help="timed runs per batch size; the best is reported")
-    p.add_argument("--dynamics", choices=("report", "fast"), default=None, help="override EnvConfig.dynamics")
-    p.add_argument("--n-substeps", type=int, default=None, help="override EnvConfig.n_substeps")
-    p.add_argument("--solver-iterations", type=int, default=None, help="override EnvConfig.solver_iterations")
-    p.add_argument("--ls-iterations", type=int, default=None, help="override EnvConfig.ls_iterations")
-    p.add_argument("--timestep", type=float, default=None, help="override EnvConfig.timestep")
-    p.add_argument("--backend", choices=BACKENDS, default=None, help="override EnvConfig.backend")
+    add_env_options(p)
     p.add_argument(
         "--warp-graph-mode",
         choices=("none", "jax", "warp"),
@@ -66,25 +61,13 @@ def make_rollout(env, batch: int, steps: int):
 
 def main(argv=None) -> None:
     args = _parse(argv)
-    overrides = {
-        k: v
-        for k, v in dict(
-            dynamics=args.dynamics,
-            n_substeps=args.n_substeps,
-            solver_iterations=args.solver_iterations,
-            ls_iterations=args.ls_iterations,
-            timestep=args.timestep,
-            backend=args.backend,
-        ).items()
-        if v is not None
-    }
-    cfg = dataclasses.replace(EnvConfig(task="push"), **overrides)
+    cfg = env_config(args, task="push")
     from mjx_push.tasks.push import PushEnv
 
     env = PushEnv(cfg)
     if args.warp_graph_mode is not None:
         if env.backend != "warp":
-            raise SystemExit("--warp-graph-mode needs --backend warp")
+            raise SystemExit("--warp-graph-mode needs --env.backend warp")
         from mjx_push.physics import make_engine
 
         env._engine = make_engine("warp", env.mj_model, env.n_substeps, graph_mode=args.warp_graph_mode)

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from mjx_push.config import BACKENDS
+from mjx_push.tools.cli import add_env_options, env_config
 
 REFERENCE_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "reference")
 TRANSITIONS = os.path.join(REFERENCE_DIR, "franka_push_transitions.npz")
@@ -278,19 +278,12 @@ def main(argv=None) -> None:
     p.add_argument("--every", type=int, default=1, help="replay every N-th reference transition")
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--env.dynamics", dest="dynamics", choices=("report", "fast"), default=None)
-    p.add_argument("--env.backend", dest="backend", choices=BACKENDS, default=None)
-    for name, typ in (("timestep", float), ("n_substeps", int), ("solver_iterations", int), ("ls_iterations", int)):
-        p.add_argument(f"--env.{name}", dest=name, type=typ, default=None, help=f"override EnvConfig.{name}")
+    add_env_options(p)
     p.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     if args.every < 1 or args.episodes < 1:
         p.error("--every and --episodes must be >= 1")
-    from mjx_push import EnvConfig
-
-    names = ("dynamics", "backend", "timestep", "n_substeps", "solver_iterations", "ls_iterations")
-    env = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
-    result = measure(EnvConfig(**env), args.every, args.episodes, args.seed)
+    result = measure(env_config(args), args.every, args.episodes, args.seed)
     print(report(result))
     print(f"({result['seconds']:.0f} s)")
     if args.json:

@@ -1,6 +1,6 @@
 """Where one MJX physics step of the push env spends its time, stage by stage:
 
-    python -m mjx_push.tools.step_profile --batch 64 [--dynamics fast] [--repeats 20]
+    python -m mjx_push.tools.step_profile --batch 64 [--env.dynamics fast] [--repeats 20]
 
 Each stage of ``mjx.step`` and each collision function jitted and vmapped alone over ``--batch`` envs mid-push,
 and the whole step jitted as one. Uses MJX's internal modules: a profiling aid, not an API."""
@@ -8,7 +8,6 @@ and the whole step jitted as one. Uses MJX's internal modules: a profiling aid, 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import jax
@@ -17,7 +16,7 @@ import mujoco
 from mujoco import mjx
 from mujoco.mjx._src import collision_driver, constraint, forward, passive, sensor, smooth, solver
 
-from mjx_push.config import EnvConfig
+from mjx_push.tools.cli import add_env_options, env_config
 
 
 def stages(m):
@@ -74,14 +73,11 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--batch", type=int, default=64, help="envs stepped together")
     p.add_argument("--repeats", type=int, default=20, help="timed calls per stage; the best is reported")
-    p.add_argument("--dynamics", choices=("report", "fast"), default=None, help="override EnvConfig.dynamics")
+    add_env_options(p, ("dynamics", "timestep", "n_substeps", "solver_iterations", "ls_iterations"))
     args = p.parse_args(argv)
     from mjx_push.tasks.push import PushEnv
 
-    cfg = EnvConfig(task="push")
-    if args.dynamics:
-        cfg = dataclasses.replace(cfg, dynamics=args.dynamics)
-    env = PushEnv(cfg)
+    env = PushEnv(env_config(args, task="push", backend="mjx"))
     m = env.model
     data = pushing_data(env, args.batch, jax.random.PRNGKey(0))
     dev = jax.devices()[0]

@@ -1,6 +1,6 @@
 """Why MJX's per-env results depend on the batch (docs/ENV.md, "Batch size and float rounding").
 
-    python docs/cpu/batch_sensitivity.py
+    python scripts/cpu/batch_sensitivity.py
 
 Steps copies of one FrankaPush state in batches of 1, 2, 4 and 8 with the same action. The copies
 in one batch stay identical; batches of other sizes differ from the batch of one, because XLA

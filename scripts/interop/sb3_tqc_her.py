@@ -1,11 +1,11 @@
 r"""SB3 TQC + HER at the report's Table 1 settings on a Gymnasium goal env, for a side-by-side of
 mjx_push's env and the report env (panda_mujoco_gym). Runs in either's environment:
 
-    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 \
+    python scripts/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 \
         --env-kwarg backend=mjx --steps 10000
-    python docs/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 \
+    python scripts/interop/sb3_tqc_her.py --module mjx_push --env-id mjx_push/FrankaPushSparse-v0 \
         --env-kwarg backend=mjx --num-envs 4 --steps 10000
-    python docs/interop/sb3_tqc_her.py --module panda_mujoco_gym --env-id FrankaPushSparse-v0 --steps 10000
+    python scripts/interop/sb3_tqc_her.py --module panda_mujoco_gym --env-id FrankaPushSparse-v0 --steps 10000
 
 Table 1: batch 512, buffer 1e6, Adam lr 1e-3, tau 0.05, gamma 0.95, MLP [256, 256, 256], HER future
 k = 4, one gradient step per env step; SB3's other defaults (learning_starts 100, TQC's 2 critics x

@@ -3,8 +3,8 @@
 # DDPG, SAC and TQC Table 2 runs (64 envs x 5 seeds, Table 1 settings, train.update_unroll=4) started
 # at once, per mode, stopped with SIGINT after SECONDS:
 #
-#   bash docs/gpu/table2_mps_rates.sh SECONDS plain mps
-#   T2_EXTRA="..." bash docs/gpu/table2_mps_rates.sh SECONDS mps   # extra overrides for all three
+#   bash scripts/gpu/table2_mps_rates.sh SECONDS plain mps
+#   T2_EXTRA="..." bash scripts/gpu/table2_mps_rates.sh SECONDS mps   # extra overrides for all three
 #
 # "plain": the three processes time-slice the GPU; "mps": through the CUDA Multi-Process Service,
 # whose clients' kernels can run at the same time on different SMs. Prints each process's median env

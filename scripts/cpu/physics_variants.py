@@ -1,8 +1,8 @@
 """Physics choices for the report dynamics, each measured for fidelity and speed.
 
-    python docs/cpu/physics_variants.py --fidelity mujoco --speed 64    # CPU: C-backend fidelity, MJX speed at 64
-    python docs/cpu/physics_variants.py --fidelity none --speed 16384 65536     # GPU: MJX speed only
-    python docs/cpu/physics_variants.py --only default iter2_ls3 --fidelity mjx
+    python scripts/cpu/physics_variants.py --fidelity mujoco --speed 64    # CPU: C-backend fidelity, MJX speed at 64
+    python scripts/cpu/physics_variants.py --fidelity none --speed 16384 65536     # GPU: MJX speed only
+    python scripts/cpu/physics_variants.py --only default iter2_ls3 --fidelity mjx
 
 A variant edits the push model's MjSpec (or EnvConfig) before the env is built; ``default`` is the
 shipped scene (condim 6 cube-floor, condim 3 at the fingers and hand). Fidelity: the

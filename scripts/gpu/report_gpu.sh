@@ -8,7 +8,7 @@
 #   table2    mjx-push table2 (resumable: run the part again on the same machine to continue)
 # Each part gets what is left of BUDGET seconds; tables go to stdout and $OUT/log.txt, small artefacts (metrics,
 # policies, fidelity JSON) to $OUT/artifacts.tgz.
-#   OUT=<dir> BUDGET=540 PARTS="env kernels gpu_fast" bash docs/gpu/report_gpu.sh
+#   OUT=<dir> BUDGET=540 PARTS="env kernels gpu_fast" bash scripts/gpu/report_gpu.sh
 set -u
 OUT=${OUT:-/tmp/out}; BUDGET=${BUDGET:-540}; RUNS=${RUNS:-/tmp/runs}; T2=${T2:-/tmp/table2}; ART=${ART:-/tmp/artifacts}
 PARTS=${PARTS:-env kernels gpu_fast}; ENGINES=${ENGINES:-mjx warp}; ALGOS=${ALGOS:-sac tqc}; SEEDS=${SEEDS:-3}
@@ -28,12 +28,12 @@ for part in $PARTS; do
   echo "== $part ($(left) s left)"
   case $part in
   env)
-    for e in $ENGINES; do timeout "$(cap 300)" $BENCH --backend "$e" --batch-sizes $BATCHES; done ;;
+    for e in $ENGINES; do timeout "$(cap 300)" $BENCH --env.backend "$e" --batch-sizes $BATCHES; done ;;
   kernels)
-    timeout "$(cap 120)" $BENCH --backend warp --batch-sizes 320 65536 --kernels 12 ;;
+    timeout "$(cap 120)" $BENCH --env.backend warp --batch-sizes 320 65536 --kernels 12 ;;
   variants)
-    V="timeout $(cap 60) $BENCH --backend warp --batch-sizes 65536"
-    $V --ls-iterations 3; $V --warp-graph-mode jax; $V --warp-graph-mode none ;;
+    V="timeout $(cap 60) $BENCH --env.backend warp --batch-sizes 65536"
+    $V --env.ls_iterations 3; $V --warp-graph-mode jax; $V --warp-graph-mode none ;;
   fidelity)
     timeout "$(cap 240)" python3 -m mjx_push.fidelity --episodes 200 --env.backend warp --json "$ART/fidelity_warp_gpu.json" ;;
   gpu_fast)

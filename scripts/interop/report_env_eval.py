@@ -1,7 +1,7 @@
 """Run an exported ONNX policy (``mjx-push export <run> --format onnx``) in the report's own env,
 panda_mujoco_gym's ``FrankaPushSparse-v0``, in that env's pinned environment (no mjx_push import):
 
-    PYTHONPATH=<panda_mujoco_gym checkout> python docs/interop/report_env_eval.py policy.onnx --episodes 200
+    PYTHONPATH=<panda_mujoco_gym checkout> python scripts/interop/report_env_eval.py policy.onnx --episodes 200
 
 Deterministic episodes; an episode succeeds if ``info["is_success"]`` is true at some step (the
 env ends it there, as ours does). The policy's input is [observation, desired_goal], as in
