@@ -88,6 +88,39 @@ def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monk
     assert "over 200 episodes per seed, below train.stop_at_success=0.01; training on" in capsys.readouterr().out
 
 
+def test_a_physics_overflow_stops_the_run_before_its_chunk_is_saved(tmp_path, monkeypatch):
+    """A chunk in which the engine could not hold a step's contacts (physics_overflows > 0) is not saved: the run
+    stops with one error that names the count, the engine and the last good checkpoint."""
+    import agents.host.runner as runner
+
+    wait = runner.Compiles.wait
+
+    def overflowing_after_two(self, poll=lambda: None):
+        compiled, calls = wait(self, poll), []
+
+        def chunk(ts):
+            ts, m = compiled.train_chunk(ts)
+            calls.append(1)
+            return ts, {**m, "physics_overflows": m["physics_overflows"] + (3.0 if len(calls) > 2 else 0.0)}
+
+        return compiled._replace(train_chunk=chunk)
+
+    monkeypatch.setattr(runner.Compiles, "wait", overflowing_after_two)
+    cfg = build_config(
+        {
+            "env": POINT_ENV,
+            "agent": dict(algo="sac", hidden_sizes=[64, 64]),
+            "train": {**POINT_TRAIN, "total_env_steps": 4800},
+            "checkpoint": {"every_chunks": 1},
+            "tensorboard": False,
+        }
+    )
+    with pytest.raises(RuntimeError, match=r"could not hold the contacts or constraint rows of 3 env steps at chunk 3"):
+        run(cfg, str(tmp_path))
+    assert sorted(int(n) for n in os.listdir(tmp_path / "checkpoints") if n.isdigit()) == [1, 2]
+    assert len(read_metrics(str(tmp_path))) == 3  # the chunk is recorded, not saved
+
+
 def _tiny_trainer(algo="sac", **train):
     cfg = build_config(
         {

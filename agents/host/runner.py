@@ -16,7 +16,15 @@ from agents.config import Config, run_dict
 from agents.host.compile import Compiled, Compiles, matmul_precision
 from agents.host.memory import check_fits
 from agents.host.program import Program, build_program, local_train, with_device_count
-from agents.host.report import chunk_record, closing_lines, mark_reached, nonfinite, opening_line, summary
+from agents.host.report import (
+    chunk_record,
+    closing_lines,
+    engine_name,
+    mark_reached,
+    nonfinite,
+    opening_line,
+    summary,
+)
 from agents.host.rundir.checkpoint import Checkpointer, last_complete
 from agents.host.rundir.config import holds_run, write_run_config
 from agents.host.rundir.metrics import RunLogger, RunWriteError, read_metrics, write_file
@@ -208,7 +216,7 @@ def _chunk(loop: _Loop, ts, i: int):
         loop.log.write(rec)
         loop.ckpt.wait()
         raise RuntimeError(
-            f"the physics engine ({cfg.env.backend}) could not hold the contacts or constraint rows of "
+            f"the physics engine ({engine_name(cfg.env)}) could not hold the contacts or constraint rows of "
             f"{overflows} env steps {where}; those steps were not the model's physics, so this chunk "
             f"is not saved (last good checkpoint: chunk {loop.ckpt.latest()} in {loop.ckpt.dir}). "
             f"Train it with env.backend=mjx, and report the scene: mjx_push.physics.mjx_warp.capacity "
