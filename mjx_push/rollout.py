@@ -18,6 +18,12 @@ class Episodes(NamedTuple):
     records: Any  # what ``record`` returned, stacked over the episode length: (T, N, ...); None without one
 
 
+def success_and_distance(ep: Episodes) -> tuple:
+    """(share of episodes that reached the goal, mean final distance to the goal in m), float32 scalars."""
+    dist = jnp.linalg.norm(ep.state.obs["achieved_goal"] - ep.state.obs["desired_goal"], axis=-1)
+    return jnp.mean(ep.success.astype(jnp.float32)), jnp.mean(dist)
+
+
 def rollout(
     env,
     policy: Callable,

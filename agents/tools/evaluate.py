@@ -45,15 +45,12 @@ def evaluate_policy(env, policy, episodes: int, seed: int = 0) -> dict:
     """Success rate (the goal reached before the episode ends) and mean final distance (m) of ``episodes``
     deterministic episodes of ``policy(obs (N, obs_size)) -> action (N, A)`` on ``env``, in one jitted rollout."""
     import jax
-    import jax.numpy as jnp
 
     from agents.training.loop import policy_input
-    from mjx_push.rollout import rollout
+    from mjx_push.rollout import rollout, success_and_distance
 
     def run(key):
-        ep = rollout(env, lambda obs, _: policy(policy_input(obs)), episodes, key)
-        dist = jnp.linalg.norm(ep.state.obs["achieved_goal"] - ep.state.obs["desired_goal"], axis=-1)
-        return jnp.mean(ep.success.astype(jnp.float32)), jnp.mean(dist)
+        return success_and_distance(rollout(env, lambda obs, _: policy(policy_input(obs)), episodes, key))
 
     success, dist = jax.device_get(jax.jit(run)(jax.random.PRNGKey(seed)))
     return {"episodes": episodes, "success": float(success), "final_distance": float(dist)}

@@ -13,7 +13,7 @@ from agents.algos.types import Spec
 from agents.config import TrainConfig
 from agents.replay import buffer as rb
 from agents.replay import her
-from mjx_push.rollout import rollout
+from mjx_push.rollout import rollout, success_and_distance
 from mjx_push.types import EnvState
 from mjx_push.wrappers import VecEnv
 
@@ -178,8 +178,7 @@ def make_evaluate(env, agent, episodes: int) -> Callable:
 
     def evaluate(agent_state, key):
         policy = lambda obs, k: agent.act(agent_state, policy_input(obs), k, True)
-        ep = rollout(env, policy, episodes, key)
-        dist = jnp.linalg.norm(ep.state.obs["achieved_goal"] - ep.state.obs["desired_goal"], axis=-1)
-        return {"eval_success": jnp.mean(ep.success.astype(jnp.float32)), "eval_final_distance": jnp.mean(dist)}
+        success, dist = success_and_distance(rollout(env, policy, episodes, key))
+        return {"eval_success": success, "eval_final_distance": dist}
 
     return evaluate

@@ -164,7 +164,7 @@ def policy_file_agent(path: str):
     """(AgentConfig, agent state, EnvConfig or None) of a msgpack policy file, for ``export_onnx_policy``."""
     payload = _read_msgpack(path)
     cfg, state = _state_from_payload(payload)
-    return cfg, state, env_config_from_json(payload["env"]) if "env" in payload else None
+    return cfg, state, stored_env_config(payload)
 
 
 def load_policy(path: str):
@@ -190,12 +190,17 @@ def read_policy(path: str) -> LoadedPolicy:
         from agents.host.policy.onnx import read_onnx
 
         policy, meta = read_onnx(path)
-        env_cfg = env_config_from_json(meta["env"]) if "env" in meta else None
+        env_cfg = stored_env_config(meta)
         return LoadedPolicy(policy, Spec(*json.loads(meta["spec"])), env_cfg, "onnx")
     payload = _read_msgpack(path)
     policy, spec = _policy_from_payload(payload)
-    env_cfg = env_config_from_json(payload["env"]) if "env" in payload else None
+    env_cfg = stored_env_config(payload)
     return LoadedPolicy(policy, spec, env_cfg, "msgpack")
+
+
+def stored_env_config(fields: dict):
+    """The EnvConfig a policy file's payload or metadata holds under "env"; None in files written before that."""
+    return env_config_from_json(fields["env"]) if "env" in fields else None
 
 
 def env_config_from_json(text: str):
