@@ -86,6 +86,16 @@ def all_finite(tree) -> bool:
 
 
 POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
+POINT_TRAIN = dict(
+    num_envs=8,
+    total_env_steps=6000,
+    batch_size=128,
+    buffer_size=20000,
+    learning_starts=400,
+    updates_per_env_step=0.25,
+    eval_every=800,
+    eval_episodes=64,
+)  # the point task learned to >= 90 % with HER (tests/test_train.py)
 TINY_TRAIN = dict(
     num_envs=4,
     total_env_steps=80 + 3 * 40,

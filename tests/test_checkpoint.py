@@ -7,7 +7,7 @@ import os
 import jax
 import numpy as np
 import pytest
-from conftest import POINT_ENV, checkpoint_steps
+from conftest import POINT_ENV, TINY_TRAIN, checkpoint_steps
 
 from agents.config import build as build_config
 from agents.host.rundir.checkpoint import Checkpointer
@@ -18,16 +18,7 @@ from agents.host.runner import run
 CFG = {
     "env": POINT_ENV,
     "agent": dict(algo="tqc", hidden_sizes=[16], n_quantiles=5, top_quantiles_to_drop=1),
-    "train": dict(
-        num_envs=4,
-        num_seeds=2,
-        total_env_steps=80 + 3 * 40,
-        batch_size=16,
-        buffer_size=400,
-        learning_starts=80,
-        eval_every=40,
-        eval_episodes=4,
-    ),
+    "train": {**TINY_TRAIN, "num_seeds": 2},
     "checkpoint": dict(every_chunks=1, keep=2),
     "tensorboard": False,
 }

@@ -6,27 +6,17 @@ import dataclasses
 import os
 
 import pytest
-from conftest import train_py
+from conftest import POINT_ENV, POINT_TRAIN, train_py
 
 from agents.config import AgentConfig, build
 from agents.errors import UsageError
 from agents.host.settings import compose, compose_config, from_hydra
 from mjx_push import EnvConfig
 
-POINT_ENV = dict(task="point", distance_threshold=0.1, episode_length=20, action_scale=0.15)
 BASE = {
     "env": dict(POINT_ENV),
     "agent": {"algo": "sac"},
-    "train": dict(
-        num_envs=8,
-        total_env_steps=6000,
-        batch_size=128,
-        buffer_size=20000,
-        learning_starts=400,
-        updates_per_env_step=0.25,
-        eval_every=800,
-        eval_episodes=64,
-    ),
+    "train": dict(POINT_TRAIN),
 }
 
 # (override, key named, value shown, what is allowed)

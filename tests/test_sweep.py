@@ -5,7 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import POINT_ENV, jit_quick
+from conftest import POINT_ENV, POINT_TRAIN, jit_quick
 
 from agents.algos import Spec, Transition, make_agent
 from agents.algos.common import HPARAMS, get_hparams, set_hparams
@@ -16,17 +16,6 @@ from agents.host.runner import run
 from agents.replay import buffer as rb
 from agents.replay import her
 from mjx_push.goals import GoalTask
-
-POINT_TRAIN = dict(
-    num_envs=8,
-    total_env_steps=6000,
-    batch_size=128,
-    buffer_size=20000,
-    learning_starts=400,
-    updates_per_env_step=0.25,
-    eval_every=800,
-    eval_episodes=64,
-)
 
 
 def _cfg(algo="sac", num_seeds=2, sweep=None, **train):

@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import POINT_ENV, jit_quick, tiny_point_cfg, train_py
+from conftest import POINT_ENV, POINT_TRAIN, ROOT, jit_quick, tiny_point_cfg, train_py
 
 from agents.algos import make_agent
 from agents.config import build as build_config
@@ -19,19 +19,6 @@ from agents.host.rundir.metrics import read_metrics
 from agents.host.runner import run
 from agents.training.loop import make_train
 from mjx_push import make_env
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-POINT_TRAIN = dict(
-    num_envs=8,
-    total_env_steps=6000,
-    batch_size=128,
-    buffer_size=20000,
-    learning_starts=400,
-    updates_per_env_step=0.25,
-    eval_every=800,
-    eval_episodes=64,
-)
 
 
 def _point_cfg(algo, her_strategy="future", **train):
