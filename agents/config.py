@@ -65,6 +65,12 @@ class AgentConfig(fields.Section):
     norm_eps: float = setting(0.01, "floor on the running std, input units", gt=0)
     max_grad_norm: Optional[float] = setting(None, "global-norm gradient clip per optimizer; null = off", gt=0)
     policy_delay: int = setting(1, "critic updates per actor (and alpha) update", ge=1)
+    update: str = setting(
+        "sequential",
+        "sequential: the actor's loss against the critic this step updated (SB3's order, the report's) | fused: "
+        "critic, actor and alpha losses of the step's starting parameters in one backward pass (Brax's SAC order)",
+        choices=("sequential", "fused"),
+    )
     log_std_min: float = setting(-20.0, "lower clip of the actor's log std", algos=SAC_TQC)
     log_std_max: float = setting(2.0, "upper clip of the actor's log std", algos=SAC_TQC)
 
@@ -95,6 +101,12 @@ class TrainConfig(fields.Section):
     updates_per_env_step: float = setting(1.0, "gradient steps per env transition (Table 1: 1)", gt=0)
     eval_every: int = setting(2000, "env steps per seed between evaluations: one compiled chunk (Table 1)", ge=1)
     eval_episodes: int = setting(100, "deterministic episodes per evaluation", ge=1)
+    evaluation: str = setting(
+        "auto",
+        "overlap: the evaluation's episodes ride in the next chunks' physics batch, reported when they end | "
+        "after: they run after the chunk | auto: overlap on an accelerator, after on the CPU",
+        choices=("auto", "overlap", "after"),
+    )
     her_strategy: str = setting("future", "where HER takes the goals it relabels with", choices=HER_STRATEGIES)
     n_sampled_goal: int = setting(4, "HER relabels per real transition, k (relabel probability k / (k + 1))", ge=0)
     stop_at_success: Optional[float] = setting(None, "end the run at this eval success; null: never", gt=0.0, le=1.0)
@@ -112,8 +124,9 @@ class TrainConfig(fields.Section):
     update_unroll: int = setting(1, "gradient steps per iteration of the compiled update loop (speed only)", ge=1)
     matmul_precision: str = setting(
         "default",
-        "float32 matmuls (default: TF32 on GPUs)",
-        choices=("default", "bfloat16", "tensorfloat32", "float32"),
+        "float32 matmuls: default (TF32 on an NVIDIA GPU) | bf16_f32 (bfloat16 inputs, float32 accumulation) | "
+        "tensorfloat32 | float32 (full precision)",
+        choices=("default", "bf16_f32", "tensorfloat32", "float32"),
     )
 
     def _relations(self):

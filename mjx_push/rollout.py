@@ -1,5 +1,6 @@
 """Episodes of a policy: the one rollout the training loop's evaluation, ``mjx-push evaluate``, ``video`` and
-``fidelity`` run. Pure and jittable."""
+``fidelity`` run, and its two halves (``start_episodes``, ``advance``) for episodes stepped inside another batch.
+Pure and jittable."""
 
 from __future__ import annotations
 
@@ -24,6 +25,22 @@ def success_and_distance(ep: Episodes) -> tuple:
     return jnp.mean(ep.success.astype(jnp.float32)), jnp.mean(dist)
 
 
+def start_episodes(env, episodes: int, key: jax.Array) -> Episodes:
+    """``episodes`` fresh episodes of the single-instance ``env``, reset from ``jax.random.split(key, episodes)``."""
+    start = jax.vmap(env.reset)(jax.random.split(key, episodes))
+    zeros = jnp.zeros((episodes,), bool)
+    state, done, success = batched_like((start, zeros, zeros), key)
+    return Episodes(state, done, success, None)
+
+
+def advance(ep: Episodes, nxt) -> Episodes:
+    """``ep`` after one step that reached ``nxt`` (N,): an episode that had ended stays as it ended; success counts
+    the steps of live episodes only."""
+    live = ~ep.done
+    success = ep.success | (live & nxt.info["is_success"])
+    return Episodes(select_slots(ep.done, ep.state, nxt), ep.done | nxt.terminated | nxt.truncated, success, None)
+
+
 def rollout(
     env,
     policy: Callable,
@@ -38,24 +55,18 @@ def rollout(
     ``record(state, action, next_state, live)`` returns what to keep of each step (``live``: (N,) bool, the
     episode had not ended before it)."""
 
-    def step(carry, k):
-        state, done, success = carry
-        action = policy(state.obs, k)
-        nxt = jax.vmap(env.step)(state, action)
-        live = ~done
-        rec = None if record is None else record(state, action, nxt, live)
-        success = success | (live & nxt.info["is_success"])
-        return (select_slots(done, state, nxt), done | nxt.terminated | nxt.truncated, success), rec
+    def step(ep: Episodes, k):
+        action = policy(ep.state.obs, k)
+        nxt = jax.vmap(env.step)(ep.state, action)
+        rec = None if record is None else record(ep.state, action, nxt, ~ep.done)
+        return advance(ep, nxt), rec
 
-    start = jax.vmap(env.reset)(jax.random.split(key, episodes))
-    zeros = jnp.zeros((episodes,), bool)
-    carry = batched_like((start, zeros, zeros), key)
     if action_key is None:
         body, keys = (lambda c, _: step(c, key)), None
     else:
         body, keys = step, jax.random.split(action_key, env.episode_length)
-    (state, done, success), records = jax.lax.scan(body, carry, keys, length=env.episode_length)
-    return Episodes(state, done, success, records)
+    ep, records = jax.lax.scan(body, start_episodes(env, episodes, key), keys, length=env.episode_length)
+    return ep._replace(records=records)
 
 
 def batched_like(tree, key: jax.Array):

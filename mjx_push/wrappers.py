@@ -33,9 +33,24 @@ class VecEnv:
         state = jax.vmap(self.env.reset)(jax.random.split(key, self.num_envs))
         return state.replace(info={**state.info, "final_obs": state.obs})
 
-    def step(self, state: EnvState, action: jax.Array) -> EnvState:
+    def step(self, state: EnvState, action: jax.Array, riders=None, merge: bool = True):
+        """The slots after ``action`` (N, A). ``riders``: (states (M, ...), actions (M, A)) of other episodes of the
+        single env, stepped with the slots and returned as they come out of ``env.step``, not reset: then ``(slots,
+        riders' next states)``. ``merge``: in one batch of N + M envs (one physics call, where the engine costs
+        about the same for more envs); else in a vmap of their own, which leaves the slots' arithmetic as it is
+        without riders (XLA's CPU code can round differently for another batch size)."""
         self._check(action)
-        return self._reset_finished(jax.vmap(self.env.step)(_raw(state), action))
+        if riders is None:
+            return self._reset_finished(jax.vmap(self.env.step)(_raw(state), action))
+        r_state, r_action = riders
+        if not merge:
+            return self._reset_finished(jax.vmap(self.env.step)(_raw(state), action)), jax.vmap(self.env.step)(
+                r_state, r_action
+            )
+        both = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), _raw(state), r_state)
+        out = jax.vmap(self.env.step)(both, jnp.concatenate([action, r_action]))
+        n = self.num_envs
+        return self._reset_finished(jax.tree.map(lambda x: x[:n], out)), jax.tree.map(lambda x: x[n:], out)
 
     def _check(self, action: jax.Array) -> None:
         if action.shape != (self.num_envs, self.action_size):

@@ -255,16 +255,15 @@ def test_discount_zero_and_one_targets(compiled):
     key = jax.random.key(5)
     nxt = common.normalize_input(normalizer.update(state.normalizer, batch.obs), batch.next_obs, cfg)
     zeros, ones = jnp.zeros(B), jnp.ones(B)
+    alg = {"ddpg": ddpg, "sac": sac, "tqc": tqc}[cfg.algo].algorithm(cfg)
+    actor, critic = alg.networks(cfg, SPEC)
+    next_action, next_log_prob = alg.next_action(state, actor, nxt, key)  # the TD target's a'
+    next_out = critic.apply(state.target_critic_params, nxt, next_action)
+    y0 = alg.target(state, next_out, next_log_prob, batch.reward, zeros)
+    y1 = alg.target(state, next_out, next_log_prob, batch.reward, ones)
     if cfg.algo == "ddpg":
-        y0 = ddpg.td_target(state, nxt, batch.reward, zeros, key, cfg)
-        y1 = ddpg.td_target(state, nxt, batch.reward, ones, key, cfg)
-        actor, critic = ddpg.networks(cfg, SPEC)
         boot = critic.apply(state.target_critic_params, nxt, actor.apply(state.target_actor_params, nxt))[0]
     else:
-        mod = sac if cfg.algo == "sac" else tqc
-        y0 = mod.td_target(state, nxt, batch.reward, zeros, key, cfg)
-        y1 = mod.td_target(state, nxt, batch.reward, ones, key, cfg)
-        actor, critic = common.gaussian_networks(cfg, SPEC, None if cfg.algo == "sac" else cfg.n_quantiles)
         a, logp = sample_tanh_gaussian(key, *actor.apply(state.actor_params, nxt))
         q = critic.apply(state.target_critic_params, nxt, a)
         alpha = math.exp(float(state.log_alpha))

@@ -44,8 +44,9 @@ def test_resume_is_exact(tmp_path, save_buffer):
         with open(os.path.join(b, name), "a") as f:
             f.write(text)
     from agents.config import run_dict
+    from agents.host.program import resolved
 
-    assert run_dict(load_run_config(b)) == run_dict(cfg)
+    assert run_dict(load_run_config(b)) == run_dict(resolved(cfg))  # train.evaluation=auto stored as it resolved
     resumed = run(load_run_config(b), b, resume=True)
     assert resumed["complete"] and full["complete"]
     ra, rb_ = _records(a), _records(b)
@@ -174,7 +175,7 @@ def test_state_template_is_the_state_after_prefill_and_chunks():
     cfg = build_config({**CFG, "sweep": {"critic_lr": [1e-3, 5e-4]}})
     program = build_program(cfg)
     after = jax.eval_shape(program.prefill, program.state_shapes())
-    after_chunk, _ = jax.eval_shape(program.train_chunk, after)
+    after_chunk, *_ = jax.eval_shape(program.train_chunk, after, program.eval_keys(0), np.int32(0))
     template = state_template(cfg)
     for other in (after, after_chunk):
         assert jax.tree.structure(template) == jax.tree.structure(other)

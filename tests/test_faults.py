@@ -91,7 +91,8 @@ def point_loop():
     env, agent = make_env(cfg.env), make_agent(cfg.agent)
     trainer = make_train(cfg.train, env, agent)
     ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(1)))
-    return cfg, trainer, jit_quick(trainer.train_chunk), ts
+    chunk = jit_quick(lambda ts: trainer.train_chunk(ts, jax.random.PRNGKey(2), 0)[:2])
+    return cfg, trainer, chunk, ts
 
 
 def test_nonfinite_state_ends_only_that_slot_point(point_loop):

@@ -89,8 +89,8 @@ def test_sac_with_her_learns_a_goal_env_of_its_own():
     ts = jax.jit(trainer.prefill)(jax.jit(trainer.init)(jax.random.PRNGKey(0)))
     chunk, evaluate = jax.jit(trainer.train_chunk), jax.jit(trainer.evaluate)
     before = float(evaluate(ts.agent, jax.random.PRNGKey(1))["eval_success"])
-    for _ in range(3):
-        ts, m = chunk(ts)
+    for i in range(3):
+        ts, m, _ = chunk(ts, jax.random.PRNGKey(2), i)
     after = float(evaluate(ts.agent, jax.random.PRNGKey(1))["eval_success"])
     assert float(m["batch_reward"]) < 0.0 and float(m["physics_overflows"]) == 0.0
     assert after >= 0.9 and after > before + 0.3, (before, after)

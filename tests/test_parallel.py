@@ -64,14 +64,15 @@ SCRIPT = textwrap.dedent(
     rc4 = dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=4, total_env_steps=160 + 3 * 64))
     program = build_program(rc4)
     ts = program.prefill(program.init(program.seed_keys()))
-    for _ in range(2):
-        ts, m = program.train_chunk(ts)  # metrics combined over the devices
+    for i in range(2):
+        ts, m, ev = program.train_chunk(ts, program.eval_keys(i), np.int32(i))  # metrics combined over the devices
+        assert ev["eval_success"].shape == (2,) and np.asarray(ev["eval_chunk"]).tolist() == [i, i]
     single = make_train(rc.train, env, make_agent(rc.agent))
     s0 = jax.jit(jax.vmap(single.init), compiler_options=Q)(seed_keys(0, 2))
     s1 = jax.jit(jax.vmap(single.prefill), compiler_options=Q)(s0)
-    single_chunk = jax.jit(jax.vmap(single.train_chunk), compiler_options=Q)
-    for _ in range(2):
-        s1, m1 = single_chunk(s1)
+    single_chunk = jax.jit(jax.vmap(single.train_chunk, in_axes=(0, 0, None)), compiler_options=Q)
+    for i in range(2):
+        s1, m1, _ = single_chunk(s1, seed_keys(9, 2), i)
     assert np.array_equal(np.asarray(m["env_steps"]), np.asarray(m1["env_steps"])), (m["env_steps"], m1["env_steps"])
     assert np.array_equal(np.asarray(m["grad_steps"]), np.asarray(m1["grad_steps"]))
     leaves = jax.tree.leaves((ts.agent.actor_params, ts.agent.critic_params, ts.agent.normalizer, ts.agent.log_alpha))

@@ -242,12 +242,15 @@ def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_pat
         ]
     )
     (r,) = [json.loads(l) for l in open(path)]
-    pieces = ("rollout", "update", "evaluate", "chunk")
+    pieces = ("rollout", "update", "evaluate", "chunk_none", "chunk_after", "chunk_overlap")
     assert all(r[f"{p}_s"] > 0 and r[f"{p}_compile_s"] > 0 for p in pieces), r
     S, N, n = r["num_seeds"], r["num_envs"], r["chunk_vector_steps"]
     assert (S, N, n) == (2, 4, 50)  # eval_every 200 over 4 envs
     assert np.isclose(r["rollout_env_steps_per_s"], S * N * n / r["rollout_s"])
     assert np.isclose(r["update_grad_steps_per_s"], S * n * r["updates_per_vector_step"] / r["update_s"])
-    assert np.isclose(r["run_env_steps_per_s"], S * N * n / (r["chunk_s"] + r["evaluate_s"]))
-
-    assert 0 < r["eval_share_of_run"] < 1 and r["overrides"][0] == "env=point" and "xla_flags" in r
+    for mode in ("none", "after", "overlap"):
+        assert np.isclose(r[f"chunk_{mode}_env_steps_per_s"], S * N * n / r[f"chunk_{mode}_s"])
+    for mode in ("after", "overlap"):
+        assert np.isclose(r[f"eval_share_{mode}"], max(0.0, 1 - r["chunk_none_s"] / r[f"chunk_{mode}_s"]))
+    assert r["overrides"][0] == "env=point" and "xla_flags" in r
+    assert r["overlap_training_identical"] is True  # the same training to the bit, evaluating after or overlapping

@@ -85,10 +85,10 @@ def test_a_physics_overflow_stops_the_run_before_its_chunk_is_saved(tmp_path, mo
     def overflowing_after_two(self, poll=lambda: None):
         compiled, calls = wait(self, poll), []
 
-        def chunk(ts):
-            ts, m = compiled.train_chunk(ts)
+        def chunk(ts, *args):
+            ts, m, ev = compiled.train_chunk(ts, *args)
             calls.append(1)
-            return ts, {**m, "physics_overflows": m["physics_overflows"] + (3.0 if len(calls) > 2 else 0.0)}
+            return ts, {**m, "physics_overflows": m["physics_overflows"] + (3.0 if len(calls) > 2 else 0.0)}, ev
 
         return compiled._replace(train_chunk=chunk)
 
@@ -123,17 +123,18 @@ def test_chunk_compiles_once_and_key_advances():
     trainer, _ = _tiny_trainer()
     traces = []
 
-    def counted(ts):
+    def counted(ts, eval_key, i):
         traces.append(1)
-        return trainer.train_chunk(ts)
+        return trainer.train_chunk(ts, eval_key, i)
 
     chunk = jit_quick(counted, donate_argnums=0)
     ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(0)))
     keys, steps = [], []
-    for _ in range(3):
+    for i in range(3):
         keys.append(np.asarray(ts.key))
-        ts, m = chunk(ts)
+        ts, m, ev = chunk(ts, jax.random.PRNGKey(9), np.int32(i))
         steps.append(int(m["env_steps"]))
+        assert int(ev["eval_chunk"]) == i
     assert len(traces) == 1
     assert len({k.tobytes() for k in keys}) == 3
     assert steps[1] - steps[0] == steps[2] - steps[1] == 16
@@ -144,7 +145,7 @@ def test_vmapped_seeds_equal_separate_runs_and_differ():
 
     def one(key):
         ts = trainer.prefill(trainer.init(key))
-        ts, m = trainer.train_chunk(ts)
+        ts, m, _ = trainer.train_chunk(ts, key, 0)
         return m["critic_loss"]
 
     keys = seed_keys(3, 2)
@@ -207,7 +208,8 @@ def test_train_py_push_cpu_smoke(tmp_path):
 
 
 def test_matmul_precision_reaches_the_traced_update():
-    """train.matmul_precision is applied while tracing: float32 marks every dot HIGHEST."""
+    """train.matmul_precision is applied while tracing: float32 marks every dot HIGHEST, bf16_f32 asks for bfloat16
+    inputs with float32 accumulation."""
     from agents.host.compile import matmul_precision
 
     trainer, cfg = _tiny_trainer()
@@ -215,11 +217,13 @@ def test_matmul_precision_reaches_the_traced_update():
 
     def lowered(name):
         with matmul_precision(name):
-            return jax.jit(trainer.train_chunk).lower(ts).as_text()
+            return jax.jit(trainer.train_chunk).lower(ts, jax.random.PRNGKey(0), 0).as_text()
 
     assert "HIGHEST" not in lowered("default")
     text = lowered("float32")
     assert text.count("dot_general") > 0 and "HIGHEST" in text
+    text = lowered("bf16_f32")
+    assert "lhs_precision_type = bf16, rhs_precision_type = bf16, accumulation_type = f32" in text
 
 
 def test_cpu_programs_compile_at_their_optimisation_levels(monkeypatch):
@@ -237,7 +241,7 @@ def test_cpu_programs_compile_at_their_optimisation_levels(monkeypatch):
     lowered = {
         "init": p.init.lower(p.seed_keys()),
         "prefill": p.prefill.lower(shapes),
-        "train_chunk": p.train_chunk.lower(shapes),
+        "train_chunk": p.train_chunk.lower(shapes, p.eval_keys(0), np.int32(0)),
         "evaluate": p.evaluate.lower(shapes.agent, p.eval_keys(0)),
     }
     kvs = {name: dict(low._lowering._compiler_options_kvs or ()) for name, low in lowered.items()}

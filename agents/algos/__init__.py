@@ -1,15 +1,17 @@
 """Pure-functional off-policy agents (DDPG, SAC, TQC) behind one interface: ``make_agent(cfg)`` -> ``Agent``
-(``init(key, spec)``, ``act(state, obs, key, deterministic)``, ``update(state, batch, key)``)."""
+(``init(key, spec)``, ``act(state, obs, key, deterministic)``, ``update(state, batch, key)``, and the deterministic
+``policy(policy_params(state), obs)``)."""
 
 from __future__ import annotations
 
 from typing import Callable, NamedTuple, Optional
 
 from agents.algos import common, ddpg, sac, tqc
-from agents.algos.types import AgentState, Spec, Transition
+from agents.algos.types import AgentState, PolicyParams, Spec, Transition
+from agents.algos.update import update as update_step
 from agents.config import ALGOS, AgentConfig
 
-__all__ = ["Agent", "AgentState", "Spec", "Transition", "make_agent"]
+__all__ = ["Agent", "AgentState", "PolicyParams", "Spec", "Transition", "make_agent"]
 
 _MODULES = {"ddpg": ddpg, "sac": sac, "tqc": tqc}
 
@@ -18,6 +20,8 @@ class Agent(NamedTuple):
     init: Callable  # (key, spec) -> AgentState
     act: Callable  # (state, obs (..., obs_size), key, deterministic) -> action (..., A) in [-1, 1]
     update: Callable  # (state, batch: Transition (B,), key) -> (state, metrics: dict of f32 scalars)
+    policy_params: Callable  # state -> PolicyParams: what the deterministic policy reads
+    policy: Callable  # (PolicyParams, obs (..., obs_size)) -> the deterministic action (..., A), no PRNG op
 
 
 def make_agent(cfg: AgentConfig, axis_name: Optional[str] = None) -> Agent:
@@ -33,6 +37,9 @@ def make_agent(cfg: AgentConfig, axis_name: Optional[str] = None) -> Agent:
         return alg.act(state, obs, key, deterministic, cfg)
 
     def update(state, batch, key):
-        return common.update(alg, state, batch, key, cfg, axis_name)
+        return update_step(alg, state, batch, key, cfg, axis_name)
 
-    return Agent(init=init, act=act, update=update)
+    def policy(params, obs):
+        return alg.policy(params, obs, cfg)
+
+    return Agent(init=init, act=act, update=update, policy_params=common.policy_params, policy=policy)

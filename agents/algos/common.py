@@ -13,7 +13,7 @@ import optax
 
 from agents.algos import normalizer
 from agents.algos.networks import CriticEnsemble, GaussianActor, sample_tanh_gaussian
-from agents.algos.types import AgentState, Spec, Transition
+from agents.algos.types import AgentState, PolicyParams, Spec, Transition
 from agents.config import ALGOS, AgentConfig, SweepConfig
 
 # every update returns exactly these f32 scalars (unused ones 0): the loop scans and logs any algorithm alike
@@ -56,15 +56,19 @@ def target_entropy(c: AgentConfig, action_size: int) -> float:
 
 
 class Algorithm(NamedTuple):
-    """What distinguishes one actor-critic algorithm from another."""
+    """What distinguishes one actor-critic algorithm from another: its networks, policies, TD target and losses."""
 
-    networks: Callable  # (cfg, spec) -> (actor, critic) flax modules
+    networks: Callable  # (cfg, spec, grad_rows=None) -> (actor, critic) flax modules (grad_rows: networks.Dense)
     act: Callable  # (state, obs (..., obs_size), key, deterministic, cfg) -> action (..., A) in [-1, 1]
-    td_target: Callable  # (state, next_obs, reward, discount, key, cfg) -> target (B,) or (B, K)
+    policy: Callable  # (PolicyParams, obs (..., obs_size), cfg) -> the deterministic action (..., A)
+    next_action: Callable  # (state, actor, next_obs (B, O), key) -> (a' (B, A), log pi(a'|s') (B,) or None)
+    target: Callable  # (state, target critic output at (s', a'), its log-prob, reward, discount) -> y (B,) | (B, K)
+    pi_action: Callable  # (actor, actor params, obs (B, O), key) -> (a ~ pi(.|s) (B, A), log-prob (B,) or None)
+    # (state, actor, actor params, obs, next_obs, actor key, target key) -> (pi_action, next_action) of both batches,
+    # in one actor forward where the two share the actor (the fused update); the next action not differentiated
+    actions: Callable
     critic_loss: Callable  # (critic values, target) -> scalar
-    # (actor, actor_params, critic values of (obs, a) as a function of a, obs, key, alpha)
-    #   -> (loss, log_prob (B,) or None)
-    actor_loss: Callable
+    pi_loss: Callable  # (critic output at (s, a ~ pi), its log-prob, alpha) -> the actor's loss
     critic_values: Callable = lambda out: out  # critic output -> what critic_loss takes (DDPG: its one member)
     entropy: bool = True  # an auto-tuned entropy coefficient alpha (SAC, TQC)
     target_actor: bool = False  # a Polyak-averaged target actor (DDPG)
@@ -189,10 +193,22 @@ def init_state(alg: Algorithm, key: jax.Array, spec: Spec, cfg: AgentConfig) -> 
     )
 
 
-def gaussian_networks(cfg: AgentConfig, spec, n_quantiles: Optional[int] = None):
+def gaussian_networks(cfg: AgentConfig, spec, n_quantiles: Optional[int] = None, grad_rows: Optional[int] = None):
     """SAC's and TQC's (actor, critic): tanh-Gaussian actor; n_critics-member ensemble, (N, B) or (N, B, M)."""
-    actor = GaussianActor(cfg.hidden_sizes, spec.action_size, cfg.log_std_min, cfg.log_std_max)
-    return actor, CriticEnsemble(cfg.hidden_sizes, cfg.n_critics, n_quantiles)
+    actor = GaussianActor(cfg.hidden_sizes, spec.action_size, cfg.log_std_min, cfg.log_std_max, grad_rows)
+    return actor, CriticEnsemble(cfg.hidden_sizes, cfg.n_critics, n_quantiles, grad_rows)
+
+
+def policy_params(state: AgentState) -> PolicyParams:
+    """The part of ``state`` the deterministic policy reads."""
+    return PolicyParams(state.actor_params, state.normalizer, state.spec)
+
+
+def gaussian_policy(params: PolicyParams, obs: jax.Array, cfg: AgentConfig) -> jax.Array:
+    """SAC's and TQC's deterministic policy: tanh of the pre-tanh Gaussian's mean. (..., A)."""
+    actor, _ = gaussian_networks(cfg, params.spec)
+    mean, _ = actor.apply(params.actor_params, normalize_input(params.normalizer, obs, cfg))
+    return jnp.tanh(mean)
 
 
 def gaussian_act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: AgentConfig) -> jax.Array:
@@ -205,92 +221,27 @@ def gaussian_act(state: AgentState, obs: jax.Array, key: jax.Array, deterministi
     return jnp.where(deterministic, jnp.tanh(mean), jnp.clip(sample + noise, -1.0, 1.0))
 
 
-def reparameterised_actor_loss(loss_fn):
-    """SAC's and TQC's actor step -> (loss, log_prob): ``loss_fn(critic values, log_prob, alpha)`` of a ~ pi(.|s)."""
+def gaussian_pi_action(actor, params, obs: jax.Array, key: jax.Array):
+    """a ~ pi(.|s), reparameterised, and its log-prob: ((B, A), (B,))."""
+    return sample_tanh_gaussian(key, *actor.apply(params, obs))
 
-    def actor_step_loss(actor, params, critic_of, obs, key, alpha):
-        action, log_prob = sample_tanh_gaussian(key, *actor.apply(params, obs))
-        return loss_fn(critic_of(action), log_prob, alpha), log_prob
 
-    return actor_step_loss
+def gaussian_next_action(state: AgentState, actor, next_obs: jax.Array, key: jax.Array):
+    """The TD target's a' ~ pi(.|s') from the current actor, and its log-prob."""
+    return gaussian_pi_action(actor, state.actor_params, next_obs, key)
+
+
+def gaussian_actions(state: AgentState, actor, params, obs, next_obs, actor_key, target_key):
+    """pi's actions at s and s' from one actor forward over both batches (2B rows); the next ones not
+    differentiated. ((a, log-prob), (a', log-prob'))."""
+    b = obs.shape[0]
+    mean, log_std = actor.apply(params, jnp.concatenate([obs, next_obs]))
+    next_mean, next_log_std = jax.lax.stop_gradient((mean[b:], log_std[b:]))
+    return sample_tanh_gaussian(actor_key, mean[:b], log_std[:b]), sample_tanh_gaussian(
+        target_key, next_mean, next_log_std
+    )
 
 
 def alpha_loss(log_alpha: jax.Array, log_prob: jax.Array, target_entropy: float) -> jax.Array:
     """-mean_B log_alpha * (log pi(a|s) + target_entropy), log-prob not differentiated."""
     return -jnp.mean(log_alpha * jax.lax.stop_gradient(log_prob + target_entropy))
-
-
-def update(
-    alg: Algorithm,
-    state: AgentState,
-    batch: Transition,
-    key: jax.Array,
-    cfg: AgentConfig,
-    axis_name: Optional[str] = None,
-) -> Tuple[AgentState, Dict[str, jax.Array]]:
-    """Normaliser merge, critic step, actor and alpha steps (every policy_delay updates) against the updated
-    critic, Polyak averaging of the targets."""
-    target_key, actor_key = jax.random.split(key)
-    actor, critic = alg.networks(cfg, state.spec)
-    stats, obs, next_obs = preprocess(state, batch, cfg, axis_name)
-    alpha = jnp.exp(state.log_alpha) if alg.entropy else None
-    hp = state.hparams
-
-    target = alg.td_target(state, next_obs, batch.reward, batch.discount, target_key, cfg)
-
-    def c_loss_fn(params):
-        q = alg.critic_values(critic.apply(params, obs, batch.action))  # (B,), (N, B) or (N, B, M)
-        return alg.critic_loss(q, target), q
-
-    (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
-    critic_params, critic_opt_state = apply_gradients(
-        make_optimizer(cfg.critic_lr, cfg.max_grad_norm),
-        state.critic_params,
-        state.critic_opt_state,
-        c_grads,
-        axis_name,
-    )
-
-    def a_loss_fn(params):
-        return alg.actor_loss(actor, params, lambda a: critic.apply(critic_params, obs, a), obs, actor_key, alpha)
-
-    (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
-    actor_params, actor_opt_state = apply_gradients(
-        make_optimizer(cfg.actor_lr, cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads, axis_name
-    )
-    new = {"actor_params": actor_params, "actor_opt_state": actor_opt_state}
-    old = {"actor_params": state.actor_params, "actor_opt_state": state.actor_opt_state}
-
-    extra = {}
-    if alg.entropy:  # alpha step, with the log-probs of the actor step's samples
-        ent_target = target_entropy(cfg, state.spec.action_size)
-        al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
-        new["log_alpha"], new["alpha_opt_state"] = apply_gradients(
-            make_optimizer(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, axis_name
-        )
-        old["log_alpha"], old["alpha_opt_state"] = state.log_alpha, state.alpha_opt_state
-        extra = {"alpha_loss": al_loss, "alpha": alpha, "log_prob": jnp.mean(log_prob)}
-
-    if cfg.policy_delay > 1:
-        new = select_tree(state.step % cfg.policy_delay == 0, new, old)
-
-    if alg.target_actor:
-        new["target_actor_params"] = polyak(state.target_actor_params, new["actor_params"], hp["tau"])
-    new_state = state.replace(
-        **new,
-        critic_params=critic_params,
-        target_critic_params=polyak(state.target_critic_params, critic_params, hp["tau"]),
-        critic_opt_state=critic_opt_state,
-        normalizer=stats,
-        step=state.step + 1,
-    )
-    metrics = metrics_dict(
-        critic_loss=c_loss,
-        actor_loss=a_loss,
-        q_mean=jnp.mean(q),
-        target_mean=jnp.mean(target),
-        critic_grad_norm=optax.tree.norm(c_grads),
-        actor_grad_norm=optax.tree.norm(a_grads),
-        **extra,
-    )
-    return new_state, metrics

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 
 from agents.algos import common
 from agents.algos.networks import CriticEnsemble, DeterministicActor
-from agents.algos.types import AgentState
+from agents.algos.types import AgentState, PolicyParams
 from agents.config import AgentConfig
 
 
@@ -27,9 +27,11 @@ def actor_loss(q: jax.Array) -> jax.Array:
     return -jnp.mean(q)
 
 
-def networks(cfg: AgentConfig, spec):
+def networks(cfg: AgentConfig, spec, grad_rows=None):
     """(actor, critic) modules; the critic is a 1-member ensemble with output (1, B)."""
-    return DeterministicActor(cfg.hidden_sizes, spec.action_size), CriticEnsemble(cfg.hidden_sizes, 1)
+    return DeterministicActor(cfg.hidden_sizes, spec.action_size, grad_rows), CriticEnsemble(
+        cfg.hidden_sizes, 1, None, grad_rows
+    )
 
 
 def act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: AgentConfig) -> jax.Array:
@@ -40,21 +42,39 @@ def act(state: AgentState, obs: jax.Array, key: jax.Array, deterministic, cfg: A
     return jnp.where(deterministic, mu, jnp.clip(mu + noise, -1.0, 1.0))
 
 
-def td_target(
-    state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array, key: jax.Array, cfg: AgentConfig
-) -> jax.Array:
-    """Eq. (6) from the target networks; next_obs already normalised; ``key`` unused. (B,)."""
+def policy(params: PolicyParams, obs: jax.Array, cfg: AgentConfig) -> jax.Array:
+    """The deterministic policy mu(s). (..., A)."""
+    actor, _ = networks(cfg, params.spec)
+    return actor.apply(params.actor_params, common.normalize_input(params.normalizer, obs, cfg))
+
+
+def next_action(state: AgentState, actor, next_obs: jax.Array, key: jax.Array):
+    """The TD target's a' = mu_targ(s') of the target actor (deterministic: ``key`` unused), no log-prob."""
     del key
-    actor, critic = networks(cfg, state.spec)
-    next_action = actor.apply(state.target_actor_params, next_obs)
-    next_q = critic.apply(state.target_critic_params, next_obs, next_action)[0]  # (B,)
-    return critic_target(reward, discount, next_q, state.hparams["gamma"])
+    return actor.apply(state.target_actor_params, next_obs), None
 
 
-def _actor_step_loss(actor, params, critic_of, obs, key, alpha):
-    """Eq. (7) of mu(s) under the updated critic; no log-probs."""
-    del key, alpha
-    return actor_loss(critic_of(actor.apply(params, obs))[0]), None
+def target(state: AgentState, next_q: jax.Array, next_log_prob, reward: jax.Array, discount: jax.Array):
+    """Eq. (6) of the target critic's value next_q (1, B) at (s', mu_targ(s')). (B,)."""
+    del next_log_prob  # None: a deterministic target action
+    return critic_target(reward, discount, next_q[0], state.hparams["gamma"])
+
+
+def pi_action(actor, params, obs: jax.Array, key: jax.Array):
+    """mu(s), differentiable; no log-prob (``key`` unused)."""
+    del key
+    return actor.apply(params, obs), None
+
+
+def actions(state: AgentState, actor, params, obs, next_obs, actor_key, target_key):
+    """(mu(s), None) and (mu_targ(s'), None): two networks, two forwards."""
+    return pi_action(actor, params, obs, actor_key), next_action(state, actor, next_obs, target_key)
+
+
+def pi_loss(q: jax.Array, log_prob, alpha) -> jax.Array:
+    """Eq. (7) of the critic's value q (1, B) at (s, mu(s)); no entropy term (log_prob and alpha are None)."""
+    del log_prob, alpha
+    return actor_loss(q[0])
 
 
 def algorithm(cfg: AgentConfig) -> common.Algorithm:
@@ -63,9 +83,13 @@ def algorithm(cfg: AgentConfig) -> common.Algorithm:
     return common.Algorithm(
         networks=networks,
         act=act,
-        td_target=td_target,
+        policy=policy,
+        next_action=next_action,
+        target=target,
+        pi_action=pi_action,
+        actions=actions,
         critic_loss=critic_loss,
-        actor_loss=_actor_step_loss,
+        pi_loss=pi_loss,
         critic_values=lambda out: out[0],
         entropy=False,
         target_actor=True,

@@ -7,7 +7,6 @@ import jax
 import jax.numpy as jnp
 
 from agents.algos import common
-from agents.algos.networks import sample_tanh_gaussian
 from agents.algos.types import AgentState
 from agents.config import AgentConfig
 
@@ -31,19 +30,13 @@ def actor_loss(q: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> jax.Array
     return jnp.mean(jax.lax.stop_gradient(alpha) * log_prob - jnp.min(q, axis=0))
 
 
-def networks(cfg: AgentConfig, spec):
+def networks(cfg: AgentConfig, spec, grad_rows=None):
     """(actor, critic): tanh-Gaussian actor; n_critics-member ensemble of scalar critics, (N, B)."""
-    return common.gaussian_networks(cfg, spec, None)
+    return common.gaussian_networks(cfg, spec, None, grad_rows)
 
 
-def td_target(
-    state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array, key: jax.Array, cfg: AgentConfig
-) -> jax.Array:
-    """Eq. (10) with a' ~ pi(.|s') from the current actor; next_obs already normalised. (B,)."""
-    actor, critic = networks(cfg, state.spec)
-    mean, log_std = actor.apply(state.actor_params, next_obs)
-    next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
-    next_q = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B)
+def target(state: AgentState, next_q: jax.Array, next_log_prob: jax.Array, reward, discount) -> jax.Array:
+    """Eq. (10) of the target critics' values next_q (N, B) at (s', a'), a' ~ pi(.|s'). (B,)."""
     return critic_target(reward, discount, next_q, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
 
 
@@ -52,7 +45,11 @@ def algorithm(cfg: AgentConfig) -> common.Algorithm:
     return common.Algorithm(
         networks=networks,
         act=common.gaussian_act,
-        td_target=td_target,
+        policy=common.gaussian_policy,
+        next_action=common.gaussian_next_action,
+        target=target,
+        pi_action=common.gaussian_pi_action,
+        actions=common.gaussian_actions,
         critic_loss=critic_loss,
-        actor_loss=common.reparameterised_actor_loss(actor_loss),
+        pi_loss=actor_loss,
     )

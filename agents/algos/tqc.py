@@ -12,7 +12,6 @@ import jax
 import jax.numpy as jnp
 
 from agents.algos import common
-from agents.algos.networks import sample_tanh_gaussian
 from agents.algos.types import AgentState
 from agents.config import AgentConfig
 
@@ -47,31 +46,28 @@ def actor_loss(quantiles: jax.Array, log_prob: jax.Array, alpha: jax.Array) -> j
     return jnp.mean(jax.lax.stop_gradient(alpha) * log_prob - jnp.mean(quantiles, axis=(1, 2)))
 
 
-def networks(cfg: AgentConfig, spec):
+def networks(cfg: AgentConfig, spec, grad_rows=None):
     """SAC's tanh-Gaussian actor; n_critics critics of n_quantiles outputs each, (N, B, M)."""
-    return common.gaussian_networks(cfg, spec, cfg.n_quantiles)
-
-
-def td_target(
-    state: AgentState, next_obs: jax.Array, reward: jax.Array, discount: jax.Array, key: jax.Array, cfg: AgentConfig
-) -> jax.Array:
-    """Eq. (13) with a' ~ pi(.|s') from the current actor and the target critics. (B, K)."""
-    actor, critic = networks(cfg, state.spec)
-    mean, log_std = actor.apply(state.actor_params, next_obs)
-    next_action, next_log_prob = sample_tanh_gaussian(key, mean, log_std)
-    next_quantiles = critic.apply(state.target_critic_params, next_obs, next_action)  # (N, B, M)
-    atoms = truncated_target_atoms(jnp.moveaxis(next_quantiles, 0, 1), cfg.top_quantiles_to_drop)
-    return critic_target(reward, discount, atoms, next_log_prob, jnp.exp(state.log_alpha), state.hparams["gamma"])
+    return common.gaussian_networks(cfg, spec, cfg.n_quantiles, grad_rows)
 
 
 def algorithm(cfg: AgentConfig) -> common.Algorithm:
-    """TQC's target and losses on the (N, B, M) critic output (the Huber threshold from cfg)."""
+    """TQC's target and losses on the (N, B, M) critic output (the truncation and Huber threshold from cfg)."""
+
+    def target(state: AgentState, next_quantiles: jax.Array, next_log_prob: jax.Array, reward, discount):
+        """Eq. (13) of the target critics' quantiles (N, B, M) at (s', a'), a' ~ pi(.|s'). (B, K)."""
+        atoms = truncated_target_atoms(jnp.moveaxis(next_quantiles, 0, 1), cfg.top_quantiles_to_drop)
+        alpha = jnp.exp(state.log_alpha)
+        return critic_target(reward, discount, atoms, next_log_prob, alpha, state.hparams["gamma"])
+
     return common.Algorithm(
         networks=networks,
         act=common.gaussian_act,
-        td_target=td_target,
+        policy=common.gaussian_policy,
+        next_action=common.gaussian_next_action,
+        target=target,
+        pi_action=common.gaussian_pi_action,
+        actions=common.gaussian_actions,
         critic_loss=lambda q, y: quantile_huber_loss(jnp.moveaxis(q, 0, 1), y, cfg.huber_kappa),
-        actor_loss=common.reparameterised_actor_loss(
-            lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha)
-        ),
+        pi_loss=lambda q, logp, alpha: actor_loss(jnp.moveaxis(q, 0, 1), logp, alpha),
     )

@@ -44,3 +44,13 @@ class AgentState:
     step: jax.Array  # int32 number of update() calls so far
     hparams: Any  # {name: f32 scalar} traced gamma, tau, exploration_noise (learning rates: in the opt states)
     spec: Spec = struct.field(pytree_node=False)
+
+
+@struct.dataclass
+class PolicyParams:
+    """What an agent's deterministic policy reads (``Agent.policy``): the actor and the input statistics, a
+    frozen copy of which the loop's evaluation runs while training goes on."""
+
+    actor_params: Any
+    normalizer: NormalizerState
+    spec: Spec = struct.field(pytree_node=False)

@@ -52,29 +52,35 @@ def compiler_options(platform: str, program: str) -> Optional[Dict[str, int]]:
 class Compiled(NamedTuple):
     init: Callable  # seed keys -> TrainState
     prefill: Callable  # TrainState -> TrainState (donated)
-    train_chunk: Callable  # TrainState -> (TrainState, metrics) (donated)
-    evaluate: Callable  # (agent states, eval keys) -> metrics
+    train_chunk: Callable  # (TrainState, eval keys, chunk) -> (TrainState, metrics, evaluation) (donated)
+    drain: Optional[Callable]  # TrainState -> evaluation of the lanes in flight; None unless overlap
+
+
+PRECISIONS = {"bf16_f32": "BF16_BF16_F32"}  # train.matmul_precision -> jax.default_matmul_precision's name
 
 
 def matmul_precision(name: str):
-    """Context to trace under a float32 matmul precision; "default" keeps JAX's."""
+    """Context to trace under a float32 matmul precision (train.matmul_precision); "default" keeps JAX's."""
     import jax
 
-    return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(name)
+    return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(PRECISIONS.get(name, name))
 
 
 class Compiles:
-    """A run's four programs compiled side by side, each in a daemon thread (XLA releases the GIL), against
+    """A run's programs compiled side by side, each in a daemon thread (XLA releases the GIL), against
     ``shapes`` (init's state, which the others keep); ``wait(poll)`` returns them compiled."""
 
     def __init__(self, program):
-        self._out: dict = {}
+        import jax.numpy as jnp
+
+        self._out: dict = {"drain": None}
         self._errors: list = []
         self._threads: list = []
         self._submit("init", program.init.lower(program.seed_keys()))
         self.shapes = program.state_shapes()
-        self._submit("train_chunk", program.train_chunk.lower(self.shapes))
-        self._submit("evaluate", program.evaluate.lower(self.shapes.agent, program.eval_keys(0)))
+        self._submit("train_chunk", program.train_chunk.lower(self.shapes, program.eval_keys(0), jnp.int32(0)))
+        if program.drain is not None:
+            self._submit("drain", program.drain.lower(self.shapes))
         self._submit("prefill", program.prefill.lower(self.shapes))
 
     def _submit(self, name: str, lowered) -> None:

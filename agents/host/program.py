@@ -1,5 +1,6 @@
 """The one doorway from a Config to a training program: ``build_program(cfg)``; its jitted ``init``, ``prefill``,
-``train_chunk`` and ``evaluate`` see (S,) seeds whether they run on one device or data-parallel on several."""
+``train_chunk``, ``drain`` and ``evaluate`` see (S,) seeds whether they run on one device or data-parallel on
+several."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from agents.algos.common import set_hparams
 from agents.config import Config, TrainConfig, swept
 from agents.host.compile import compiler_options
 from agents.replay.her import relabel_prob
+from agents.training.evaluation import lanes_for
 from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps
 from agents.training.parallel import AXIS, combine_metrics, make_parallel_train, per_device
 from mjx_push import make_env
@@ -33,10 +35,13 @@ class Program(NamedTuple):
     spec: Spec
     init: Callable  # jitted: seed keys (S, 2) -> TrainState
     prefill: Callable  # jitted, donating: TrainState -> TrainState
-    train_chunk: Callable  # jitted, donating: TrainState -> (TrainState, metrics (S,))
+    # jitted, donating: (TrainState, eval keys (S, 2), chunk) -> (TrainState, metrics (S,), evaluation (S,) or None)
+    train_chunk: Callable
+    drain: Callable  # jitted: TrainState -> evaluation (S, L) of the lanes in flight; None unless overlap
     evaluate: Callable  # jitted: (agent states, eval keys (S, 2)) -> metrics (S,)
     confirm: Callable  # jitted: the same with train.stop_confirm_episodes episodes (compiled where a stop needs it)
     state_sharding: Any  # how init lays out every TrainState leaf on the devices
+    evaluation: str  # the loop's evaluation: overlap | after (train.evaluation resolved)
 
     def state_shapes(self):
         """ShapeDtypeStructs, shardings included, of ``init(seed_keys())``: what the other programs take."""
@@ -56,6 +61,12 @@ class Program(NamedTuple):
     def confirm_keys(self, chunk: int) -> jax.Array:
         """The keys of the evaluation that confirms a stop after chunk ``chunk``: other episodes than eval_keys'."""
         return jax.vmap(lambda k: jax.random.fold_in(k, CONFIRM_FOLD))(self.eval_keys(chunk))
+
+    def eval_lag(self) -> int:
+        """Chunks between a policy and the chunk whose end reports its evaluation (0: after; lanes: overlap)."""
+        if self.evaluation != "overlap":
+            return 0
+        return lanes_for(chunk_steps(local_train(self.cfg)), self.env.episode_length)
 
     def chunk_env_steps(self) -> int:
         return chunk_steps(local_train(self.cfg)) * self.cfg.train.num_envs
@@ -104,11 +115,23 @@ def resolve_devices(cfg: Config) -> list:
     return available[:n]
 
 
-def with_device_count(cfg: Config) -> Config:
-    """``train.num_devices=0`` as the count it means here (the state's layout depends on it)."""
-    if cfg.train.num_devices != 0:
+def resolve_evaluation(cfg: Config, platform: str) -> str:
+    """The loop's evaluation ``train.evaluation`` means on ``platform``: auto is overlap on an accelerator, where a
+    batch of more envs costs little more than the training envs' own, and after on the CPU, where it costs as
+    many more env steps either way and ``after`` reports each evaluation at once."""
+    e = cfg.train.evaluation
+    return e if e != "auto" else ("after" if platform == "cpu" else "overlap")
+
+
+def resolved(cfg: Config) -> Config:
+    """``train.num_devices=0`` as the count it means here, ``train.evaluation=auto`` as the mode (the state's layout
+    depends on both; config.json stores them so)."""
+    t = cfg.train
+    n = t.num_devices or len(resolve_devices(cfg))
+    mode = resolve_evaluation(cfg, jax.devices()[0].platform)
+    if (n, mode) == (t.num_devices, t.evaluation):
         return cfg
-    return dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, num_devices=len(resolve_devices(cfg))))
+    return dataclasses.replace(cfg, train=dataclasses.replace(t, num_devices=n, evaluation=mode))
 
 
 def _by_device(ts, mesh):
@@ -126,7 +149,8 @@ def state_template(cfg: Config, trainer: Trainer | None = None):
             "run trained with (runs store it in config.json)"
         )
     if trainer is None or d != 1:
-        trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent, AXIS if d > 1 else None))
+        mode = resolve_evaluation(cfg, jax.devices()[0].platform)
+        trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent, AXIS if d > 1 else None), mode)
     keys = seed_keys(cfg.seed, cfg.train.num_seeds)
     shapes = jax.eval_shape(lambda k: apply_sweep(jax.vmap(trainer.init)(k), cfg), keys)
     dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
@@ -138,13 +162,15 @@ def build_program(cfg: Config, env=None) -> Program:
     """The jitted pieces of a run (``env``: the single-instance env, where the caller built it)."""
     env = env if env is not None else make_env(cfg.env)
     devices = resolve_devices(cfg)
+    mode = resolve_evaluation(cfg, devices[0].platform)
+    merge = devices[0].platform != "cpu"  # lanes in the training envs' physics batch: nearly free off the CPU
 
     def jit(name, fn, **kw):
         return jax.jit(fn, compiler_options=compiler_options(devices[0].platform, name), **kw)
 
     if len(devices) == 1:
         agent = make_agent(cfg.agent)
-        trainer = make_train(local_train(cfg), env, agent)
+        trainer = make_train(local_train(cfg), env, agent, mode, merge)
         return Program(
             cfg,
             devices,
@@ -154,17 +180,19 @@ def build_program(cfg: Config, env=None) -> Program:
             trainer.spec,
             init=jit("init", lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg)),
             prefill=jit("prefill", jax.vmap(trainer.prefill), donate_argnums=0),
-            train_chunk=jit("train_chunk", jax.vmap(trainer.train_chunk), donate_argnums=0),
+            train_chunk=jit("train_chunk", jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)), donate_argnums=0),
+            drain=None if trainer.drain is None else jit("evaluate", jax.vmap(trainer.drain)),
             evaluate=jit("evaluate", jax.vmap(trainer.evaluate)),
             confirm=jit("evaluate", jax.vmap(trainer.confirm)),
             state_sharding=jax.sharding.SingleDeviceSharding(devices[0]),
+            evaluation=mode,
         )
     agent = make_agent(cfg.agent, axis_name=AXIS)
-    pt = make_parallel_train(cfg.train, env, agent, devices)
+    pt = make_parallel_train(cfg.train, env, agent, devices, mode, merge)
 
-    def chunk(ts):
-        ts, m = pt.train_chunk(ts)
-        return ts, combine_metrics(m)
+    def chunk(ts, keys, i):
+        ts, m, ev = pt.train_chunk(ts, keys, i)
+        return ts, combine_metrics(m), combine_metrics(ev)
 
     return Program(
         cfg,
@@ -176,7 +204,9 @@ def build_program(cfg: Config, env=None) -> Program:
         init=jit("init", lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh)),
         prefill=jit("prefill", pt.prefill, donate_argnums=0),
         train_chunk=jit("train_chunk", chunk, donate_argnums=0),
+        drain=None if pt.drain is None else jit("evaluate", lambda ts: combine_metrics(pt.drain(ts))),
         evaluate=jit("evaluate", lambda a, k: combine_metrics(pt.evaluate(a, k))),
         confirm=jit("evaluate", lambda a, k: combine_metrics(pt.confirm(a, k))),
         state_sharding=NamedSharding(pt.mesh, PartitionSpec(AXIS)),
+        evaluation=mode,
     )

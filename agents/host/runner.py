@@ -15,7 +15,7 @@ import numpy as np
 from agents.config import Config, run_dict
 from agents.host.compile import Compiled, Compiles, matmul_precision
 from agents.host.memory import check_fits
-from agents.host.program import Program, build_program, local_train, with_device_count
+from agents.host.program import Program, build_program, local_train, resolved
 from agents.host.report import (
     chunk_record,
     closing_lines,
@@ -33,8 +33,9 @@ from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 @dataclasses.dataclass(frozen=True)
 class _Loop:
-    """What the chunk loop reads; to ``first`` (when success first reached each level) and ``confirmation`` (the
-    last stop check's evaluation) it adds."""
+    """What the chunk loop reads; to ``first`` (when success first reached each level), ``confirmation`` (the
+    last stop check's evaluation), ``pending`` (chunk -> its training metrics, rate and wall-clock, while its
+    evaluation is in flight) and ``last`` (the newest record and the streak above stop_at_success) it adds."""
 
     program: Program
     compiled: Compiled
@@ -43,6 +44,8 @@ class _Loop:
     first: Dict[str, Any]
     wall_s: Callable[[], float]  # the run's wall-clock so far, a resumed run's earlier time included
     confirmation: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    pending: Dict[int, Dict[str, Any]] = dataclasses.field(default_factory=dict)
+    last: Dict[str, Any] = dataclasses.field(default_factory=lambda: {"rec": {}, "streak": 0})
 
 
 def run(
@@ -66,7 +69,7 @@ def run(
 
 
 def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Optional[int]) -> Dict[str, Any]:
-    cfg = with_device_count(cfg)
+    cfg = resolved(cfg)
     with matmul_precision(cfg.train.matmul_precision):
         program = build_program(cfg)
         check_fits(dataclasses.replace(cfg, train=local_train(cfg)), program.trainer.venv, program.spec)
@@ -86,8 +89,10 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
             log.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
             compiled, ts, meta = _start(program, ckpt, resume, log.say, interrupt.raise_if_hit)
         start, offset = (int(meta["chunk"]), float(meta["wall_s"])) if meta else (0, 0.0)
+        pending = {int(k): _from_json(v) for k, v in meta.get("pending", {}).items()} if meta else {}
         if meta or resume:
-            log.truncate(start)
+            # records written after the checkpoint go: those of its pending chunks (0-based) and of later chunks
+            log.truncate(min(pending) if pending else start)
             log.say(
                 f"resumed {run_dir} from the checkpoint after chunk {start}"
                 if meta
@@ -95,12 +100,18 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
             )
         compile_s = time.time() - t0
         loop = _Loop(
-            program, compiled, ckpt, log, dict(meta["first"]) if meta else {}, lambda: offset + time.time() - t0
+            program,
+            compiled,
+            ckpt,
+            log,
+            dict(meta["first"]) if meta else {},
+            lambda: offset + time.time() - t0,
+            pending=pending,
         )
         with StopRequest(log.stream).installed() as stop:  # also over the wait for the last checkpoint write
             try:
                 log.say(opening_line(cfg, program.n_chunks(), program.chunk_env_steps(), compile_s))
-                last, rec, learned, train_s = _train(loop, ts, start, stop_after_chunks, stop)
+                last, learned, train_s = _train(loop, ts, start, stop_after_chunks, stop)
             except BaseException:
                 ckpt.close(quiet=True)  # the error that ends the run is the one told
                 log.close(quiet=True)
@@ -110,6 +121,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
             finally:
                 log.close(quiet=ckpt.failed)
     n = program.n_chunks()
+    rec = loop.last["rec"]
     if start >= n:  # a finished run, resumed
         rec = (read_metrics(run_dir) or [{}])[-1]
     stopped_by = (stop.name or ("stop_at_success" if learned else None)) if last < n else None
@@ -146,25 +158,28 @@ def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
     return compiled, ts, meta
 
 
-def _confirmed(loop: _Loop, ts, i: int, rec: Dict[str, Any]) -> bool:
-    """Whether an evaluation of train.stop_confirm_episodes other episodes holds stop_at_success too (True where
-    the chunk's own evaluation has at least as many); the line it prints says what it found."""
+def _confirmed(loop: _Loop, ts, i: int, env_steps: int) -> bool:
+    """Whether an evaluation of train.stop_confirm_episodes other episodes of the policy after chunk ``i`` holds
+    stop_at_success too (True where the chunk's own evaluation has at least as many); the line it prints says what
+    it found."""
     tc = loop.program.cfg.train
-    if tc.stop_confirm_episodes <= tc.eval_episodes:
+    if tc.stop_confirm_episodes <= tc.eval_episodes and loop.program.eval_lag() == 0:
         return True
-    ev = jax.device_get(loop.program.confirm(ts.agent, loop.program.confirm_keys(i)))
+    episodes = max(tc.stop_confirm_episodes, tc.eval_episodes)
+    confirm = loop.program.confirm if tc.stop_confirm_episodes > tc.eval_episodes else loop.program.evaluate
+    ev = jax.device_get(confirm(ts.agent, loop.program.confirm_keys(i)))
     success = float(np.mean(ev["eval_success"]))
     held = success >= tc.stop_at_success
     loop.confirmation.update(
         {
-            "env_steps": rec["env_steps"],
-            "episodes": tc.stop_confirm_episodes,
+            "env_steps": env_steps,
+            "episodes": episodes,
             "success": np.asarray(ev["eval_success"]).tolist(),
             "held": held,
         }
     )
     loop.log.say(
-        f"stop check at {rec['env_steps']:,} env steps: success {success:.3f} over {tc.stop_confirm_episodes} "
+        f"stop check at {env_steps:,} env steps: success {success:.3f} over {episodes} "
         f"episodes per seed, {'at or above' if held else 'below'} train.stop_at_success="
         f"{tc.stop_at_success:g}; {'stopping' if held else 'training on'}"
     )
@@ -172,49 +187,69 @@ def _confirmed(loop: _Loop, ts, i: int, rec: Dict[str, Any]) -> bool:
 
 
 def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopRequest):
-    """Train chunks start..; (chunks done, last record, whether stop_at_success ended it, seconds training)."""
+    """Train chunks start..; (chunks done, whether stop_at_success ended it, seconds training). Every chunk gets its
+    record once its evaluation ends; the run's last chunks' evaluations are drained when it stops."""
     tc, n, t_train = loop.program.cfg.train, loop.program.n_chunks(), time.time()
-    last, rec, streak, learned = start, {}, 0, False
+    last, learned, save_all = start, False, not loop.program.cfg.checkpoint.save_buffer
     for i in range(start, n):
-        ts, rec = _chunk(loop, ts, i)
+        ts, m, reported = _chunk(loop, ts, i)
         last = i + 1
+        env_steps = int(np.asarray(m["env_steps"])[0])
         if i == start:
-            steps0 = rec["env_steps"] - loop.program.chunk_env_steps()
-        loop.log.progress(rec, tc.total_env_steps, t_train, steps0)
-        above = tc.stop_at_success is not None and rec["eval_success_mean"] >= tc.stop_at_success
-        streak = streak + 1 if above else 0
-        learned = streak >= tc.stop_patience and last < n and _confirmed(loop, ts, i, rec)
+            steps0 = env_steps - loop.program.chunk_env_steps()
+        loop.log.progress(_progress_record(loop, m), tc.total_env_steps, t_train, steps0, tc.stop_at_success)
+        patient = reported and loop.last["streak"] >= tc.stop_patience
+        learned = patient and last < n and _confirmed(loop, ts, i, env_steps)
         stopping = (stop_after is not None and last >= stop_after) or stop.signum is not None or learned
-        if loop.ckpt.should_save(last, last == n or stopping):
-            loop.ckpt.save(last, ts, {"chunk": last, "first": loop.first, "wall_s": rec["wall_s"]})
+        saving = loop.ckpt.should_save(last, last == n or stopping)
+        if last == n or stopping or (saving and save_all):  # a checkpoint without env states keeps no lanes
+            _drain(loop, ts)
+        if saving:
+            meta = {"chunk": last, "first": loop.first, "wall_s": loop.wall_s(), "pending": _to_json(loop.pending)}
+            loop.ckpt.save(last, ts, meta)
         if stopping:
             break
-    return last, rec, learned, time.time() - t_train
+    return last, learned, time.time() - t_train
+
+
+def _progress_record(loop: _Loop, m) -> Dict[str, Any]:
+    """What the progress line shows after a chunk: its env steps, rate and training success, and the newest
+    evaluation (of an earlier chunk's policy where evaluations overlap)."""
+    rec, cur = loop.last["rec"], loop.pending[max(loop.pending)] if loop.pending else None
+    out = dict(rec)
+    if cur is not None:  # the newest chunk's own numbers
+        out.update(
+            env_steps=int(np.asarray(cur["m"]["env_steps"])[0]),
+            env_steps_per_s=cur["rate"],
+            train_success_mean=float(np.mean(cur["m"]["train_success"])),
+            eval_env_steps=rec.get("env_steps"),
+        )
+    return out
 
 
 def _chunk(loop: _Loop, ts, i: int):
-    """(ts, record) of chunk ``i`` and its evaluation; FloatingPointError, before it is saved, where not finite."""
+    """(ts, training metrics, whether an evaluation was reported) of chunk ``i``: its record waits for its
+    evaluation; FloatingPointError or RuntimeError, before the chunk is saved, where it went wrong."""
     t, cfg = time.time(), loop.program.cfg
-    ts, m = loop.compiled.train_chunk(ts)
-    ev = loop.compiled.evaluate(ts.agent, loop.program.eval_keys(i))
+    ts, m, ev = loop.compiled.train_chunk(ts, loop.program.eval_keys(i), np.int32(i))
     wait_ready((m, ev))  # a signal's handler speaks while the chunk runs
     m, ev = jax.device_get((m, ev))
     rate = loop.program.chunk_env_steps() * cfg.train.num_seeds / max(time.time() - t, 1e-9)
-    rec = chunk_record(i, m, ev, loop.wall_s(), rate)
-    where = f"at chunk {i + 1} (env step {rec['env_steps']}); the run stops here"
+    loop.pending[i] = {"m": m, "wall_s": loop.wall_s(), "rate": rate}
+    where = f"at chunk {i + 1} (env step {int(np.asarray(m['env_steps'])[0])}); the run stops here"
     todo = "Lower the learning rates or set agent.max_grad_norm, then resume"
-    if nonfinite(m):
-        loop.log.write(rec)
+    overflows = int(np.sum(m.get("physics_overflows", 0)))
+    if nonfinite(m) or overflows:
+        reported = _report(loop, ev, strict=False)
+        _drain(loop, ts, strict=False)  # every chunk up to this one gets its record
         loop.ckpt.wait()  # an earlier chunk's save completes first
+    if nonfinite(m):
         raise FloatingPointError(
             f"non-finite training metrics or parameters {nonfinite(m)} {where} and this chunk is "
             f"not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
             f"{loop.ckpt.latest()}). {todo} from it with resume=<run dir>."
         )
-    overflows = int(np.sum(m.get("physics_overflows", 0)))
     if overflows:
-        loop.log.write(rec)
-        loop.ckpt.wait()
         raise RuntimeError(
             f"the physics engine ({engine_name(cfg.env)}) could not hold the contacts or constraint rows of "
             f"{overflows} env steps {where}; those steps were not the model's physics, so this chunk "
@@ -222,11 +257,49 @@ def _chunk(loop: _Loop, ts, i: int):
             f"Train it with env.backend=mjx, and report the scene: mjx_push.physics.mjx_warp.capacity "
             f"is meant to hold every contact it can make."
         )
+    reported = _report(loop, ev)
+    return ts, m, reported
+
+
+def _report(loop: _Loop, ev, strict: bool = True) -> bool:
+    """Write the record of the chunk whose evaluation ``ev`` is (host arrays, per seed), if it waits for one;
+    whether it did. ``strict``: FloatingPointError where the evaluation is not finite."""
+    tag = int(np.asarray(ev["eval_chunk"]).reshape(-1)[0])
+    if tag not in loop.pending:  # a placeholder lane, or a chunk a drain reported
+        return False
+    p = loop.pending.pop(tag)
+    ev = {k: v for k, v in ev.items() if k != "eval_chunk"}
+    rec = chunk_record(tag, p["m"], ev, p["wall_s"], p["rate"])
+    cfg = loop.program.cfg
     mark_reached(loop.first, rec, cfg)
     loop.log.write(rec)
-    if nonfinite(ev):
+    above = cfg.train.stop_at_success is not None and rec["eval_success_mean"] >= cfg.train.stop_at_success
+    loop.last.update(rec=rec, streak=loop.last["streak"] + 1 if above else 0)
+    if strict and nonfinite(ev):
         raise FloatingPointError(
-            f"non-finite evaluation metrics {nonfinite(ev)} {where}. {todo} from its last "
+            f"non-finite evaluation metrics {nonfinite(ev)} at chunk {tag + 1} (env step {rec['env_steps']}); the "
+            f"run stops here. Lower the learning rates or set agent.max_grad_norm, then resume from its last "
             f"checkpoint with resume=<run dir>."
         )
-    return ts, rec
+    return True
+
+
+def _drain(loop: _Loop, ts, strict: bool = True) -> None:
+    """Report the evaluations still in flight (their lanes run whole again), oldest first."""
+    if not loop.pending or loop.compiled.drain is None:
+        return
+    evs = jax.device_get(loop.compiled.drain(ts))  # (S, L) leaves
+    for j in np.argsort(np.asarray(evs["eval_chunk"])[0]):
+        _report(loop, {k: np.asarray(v)[:, j] for k, v in evs.items()}, strict)
+
+
+def _to_json(pending: Dict[int, Dict[str, Any]]) -> Dict[str, Any]:
+    """The pending chunks as checkpoint metadata (JSON)."""
+    return {
+        str(i): {"m": {k: np.asarray(v).tolist() for k, v in p["m"].items()}, "wall_s": p["wall_s"], "rate": p["rate"]}
+        for i, p in pending.items()
+    }
+
+
+def _from_json(p: Dict[str, Any]) -> Dict[str, Any]:
+    return {"m": {k: np.asarray(v) for k, v in p["m"].items()}, "wall_s": float(p["wall_s"]), "rate": float(p["rate"])}

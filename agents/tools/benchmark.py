@@ -1,10 +1,12 @@
 """Training-throughput benchmark (not a test).
 
-    mjx-push benchmark train algo=sac env=push train.num_envs=64 --chunks 3
+    mjx-push benchmark train algo=sac env=push train.num_envs=64 --chunks 3 [--evaluations after overlap]
 
 For one config (``mjx-push train`` overrides): compile times, env steps/s of pure rollouts (policy + env), grad
-steps/s of pure updates (HER + update), the training chunk, one evaluation and its share of a run's time;
-``--trace`` adds each piece's GPU kernels, kernel time and busy fraction."""
+steps/s of pure updates (HER + update), one evaluation on its own, and the training chunk without evaluation
+(``chunk_none``) and with each of ``--evaluations`` (``chunk_after``, ``chunk_overlap``: train.evaluation), whose
+extra time over ``chunk_none`` is that evaluation's share of a run; ``--trace`` adds each piece's GPU kernels, kernel
+time and busy fraction."""
 
 from __future__ import annotations
 
@@ -14,11 +16,14 @@ import os
 import time
 
 import jax
+import jax.numpy as jnp
+import numpy as np
 
 from agents.host.compile import compiler_options
-from agents.host.program import build_program, seed_keys
+from agents.host.program import build_program, local_train, seed_keys
 from agents.host.settings import compose_config
-from agents.training.loop import chunk_steps, make_update, policy_input, updates_per_step
+from agents.training.evaluation import MODES, policy_input
+from agents.training.loop import chunk_steps, make_train, make_update, updates_per_step
 from mjx_push.tools.gpu_trace import traced
 
 
@@ -66,8 +71,9 @@ def _compile(res, name, fn, *args, program: str = "train_chunk", donate: bool = 
     return f
 
 
-def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
-    """Times of each piece of one device's program for ``cfg`` (train.num_devices=1)."""
+def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=MODES):
+    """Times of each piece of one device's program for ``cfg`` (train.num_devices=1); the chunk with each of
+    ``evaluations`` (train.evaluation modes) and without evaluation."""
     tc = cfg.train
     program = build_program(cfg)
     env, agent, trainer = program.env, program.agent, program.trainer
@@ -119,16 +125,28 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True):
     res["evaluate_env_steps_per_s"] = S * tc.eval_episodes * env.episode_length / dt
     _trace_into(res, "evaluate", trace, f, ts.agent, keys)
 
-    f = _compile(res, "chunk", trainer.train_chunk, ts, donate=True)
-    dt, (ts, _) = _time_chunks(f, ts, reps=chunks)
-    res["chunk_s"] = dt
-    res["train_env_steps_per_s"] = S * N * n_chunk / dt
-    res["train_grad_steps_per_s"] = S * n_chunk * n_upd / dt
-    res["eval_share_of_run"] = res["evaluate_s"] / (dt + res["evaluate_s"])
-    res["run_env_steps_per_s"] = S * N * n_chunk / (dt + res["evaluate_s"])
-    if trace:
-        (ts, _), k, _ = traced(f, ts)
-        _put_stats(res, "chunk", k)
+    chunk = jnp.zeros((S,), jnp.int32)  # the chunk index, the same for every seed
+    merge = jax.devices()[0].platform != "cpu"  # as build_program steps the lanes
+    last = {}  # each mode's training metrics after the same chunks from the same state
+    for mode in ("none", *evaluations):
+        tr = make_train(local_train(cfg), env, agent, mode, merge)
+        # a state of this mode's layout (overlap's carries the lanes), prefilled
+        st = jax.jit(jax.vmap(tr.prefill))(jax.jit(jax.vmap(tr.init))(seed_keys(0, S)))
+        name = f"chunk_{mode}"
+        f = _compile(res, name, tr.train_chunk, st, keys, chunk, donate=True)
+        dt, (st, m, _) = _time_chunks(f, st, keys, chunk, reps=chunks)
+        last[mode] = jax.device_get(m)
+        res[f"{name}_s"] = dt
+        res[f"{name}_env_steps_per_s"] = S * N * n_chunk / dt
+        if mode != "none":
+            res[f"eval_share_{mode}"] = max(0.0, 1.0 - res["chunk_none_s"] / dt)
+        if trace:
+            _, k, _ = traced(f, st, keys, chunk)
+            _put_stats(res, name, k)
+    res["train_grad_steps_per_s"] = S * n_chunk * n_upd / res["chunk_none_s"]
+    if {"after", "overlap"} <= set(last):  # the same training, to the bit, whichever way it evaluates
+        a, o = last["after"], last["overlap"]
+        res["overlap_training_identical"] = all(np.array_equal(a[k], o[k]) for k in a)
 
     res["device"] = str(jax.devices()[0])
     res["jax"] = jax.__version__
@@ -153,8 +171,15 @@ def main(argv=None):
         action="store_true",
         help="leave out the pure rollout and pure update pieces (time only what a run does per chunk)",
     )
+    p.add_argument(
+        "--evaluations",
+        nargs="*",
+        default=list(MODES),
+        choices=MODES,
+        help="train.evaluation modes whose chunk is timed beside the chunk without evaluation",
+    )
     a = p.parse_args(argv)
-    res = bench(compose_config(a.overrides), a.chunks, a.trace, not a.no_pure)
+    res = bench(compose_config(a.overrides), a.chunks, a.trace, not a.no_pure, a.evaluations)
     import mujoco
 
     res["mujoco"] = mujoco.__version__

@@ -175,7 +175,7 @@ def main(argv=None):
     p.add_argument(
         "--matmul-precision",
         default="default",
-        choices=["default", "bfloat16", "tensorfloat32", "float32"],
+        choices=["default", "bf16_f32", "tensorfloat32", "float32"],
         help="jax.default_matmul_precision while tracing (train.matmul_precision)",
     )
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")

@@ -1,5 +1,6 @@
-"""One training loop for every algorithm: rollouts, buffer, HER and gradient steps in one compiled chunk.
-``make_train(cfg, env, agent)`` returns a ``Trainer`` of pure functions; the caller jits (and vmaps over seeds)."""
+"""One training loop for every algorithm: rollouts, buffer, HER, gradient steps and the evaluation in one compiled
+chunk. ``make_train(cfg, env, agent, evaluation)`` returns a ``Trainer`` of pure functions; the caller jits (and vmaps
+over seeds)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from agents.algos.types import Spec
 from agents.config import TrainConfig
 from agents.replay import buffer as rb
 from agents.replay import her
-from mjx_push.rollout import rollout, success_and_distance
+from agents.training import evaluation as ev
+from agents.training.evaluation import policy_input
 from mjx_push.types import EnvState
 from mjx_push.wrappers import VecEnv
 
@@ -42,21 +44,21 @@ class TrainState:
     env_steps: jax.Array  # int32 transitions collected (this seed)
     grad_steps: jax.Array  # int32 gradient steps taken
     relabel_prob: jax.Array  # f32 HER relabel probability k / (k + 1), traced (per-seed sweeps)
+    lanes: Any = None  # evaluation.Lanes in flight (evaluation overlap), else None
 
 
 class Trainer(NamedTuple):
     init: Callable  # key -> TrainState
     prefill: Callable  # TrainState -> TrainState: random actions until learning_starts transitions
-    train_chunk: Callable  # TrainState -> (TrainState, metrics): chunk_steps vector steps, each + its gradient steps
+    # (TrainState, eval key, chunk index) -> (TrainState, metrics, evaluation metrics or None): chunk_steps vector
+    # steps, each with its gradient steps, and the evaluation that ends in this chunk (agents.training.evaluation)
+    train_chunk: Callable
     evaluate: Callable  # (agent state, key) -> metrics: eval_episodes deterministic episodes
     confirm: Callable  # (agent state, key) -> metrics: stop_confirm_episodes deterministic episodes
+    drain: Callable  # TrainState -> metrics (L,): the evaluations in flight run whole (None unless overlap)
     venv: Any  # the VecEnv of train.num_envs slots
     spec: Spec  # the agent's input and action sizes
-
-
-def policy_input(obs: dict) -> jax.Array:
-    """The agent's input: [observation, desired_goal] concatenated. (..., obs_size)."""
-    return jnp.concatenate([obs["observation"], obs["desired_goal"]], axis=-1)
+    evaluation: str  # overlap | after | none (no evaluation: for tools that time the training alone)
 
 
 def param_health(agent_state) -> dict:
@@ -97,11 +99,17 @@ def make_update(cfg: TrainConfig, env, agent, n_updates: int) -> Callable:
     return update
 
 
-def make_train(cfg: TrainConfig, env, agent) -> Trainer:
-    """The pure functions of one seed's training on one device (the caller jits and vmaps them)."""
+def make_train(cfg: TrainConfig, env, agent, evaluation: str = "after", merge_lanes: bool = True) -> Trainer:
+    """The pure functions of one seed's training on one device (the caller jits and vmaps them); ``evaluation``:
+    overlap | after | none (agents.training.evaluation); ``merge_lanes``: overlap's lanes step in the training
+    envs' physics batch (``VecEnv.step``'s merge: for an accelerator), else in a batch of their own."""
+    if evaluation not in ev.MODES + ("none",):
+        raise ValueError(f"evaluation={evaluation!r} is not allowed; choose one of {ev.MODES + ('none',)}")
     venv = VecEnv(env, cfg.num_envs)
     spec = Spec(env.observation_size + env.goal_size, env.action_size)
     n_chunk, n_upd = chunk_steps(cfg), updates_per_step(cfg)
+    n_lanes = ev.lanes_for(n_chunk, env.episode_length)
+    episodes = cfg.eval_episodes
 
     def init(key):
         k_env, k_agent, k_loop = jax.random.split(key, 3)
@@ -110,7 +118,13 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
         )
         zero = jnp.zeros((), jnp.int32)
         p = jnp.asarray(her.relabel_prob(cfg.n_sampled_goal), jnp.float32)
-        return TrainState(venv.reset(k_env), buf, agent.init(k_agent, spec), k_loop, zero, zero, p)
+        agent_state = agent.init(k_agent, spec)
+        lanes = None
+        if evaluation == "overlap":  # placeholders (chunk -1): real episodes of a zero policy, never reported
+            params = jax.tree.map(jnp.zeros_like, agent.policy_params(agent_state))
+            one = ev.start_lane(env, episodes, params, jax.random.fold_in(key, LANE_FOLD), -1)
+            lanes = jax.tree.map(lambda x: jnp.concatenate([x] * n_lanes), one)
+        return TrainState(venv.reset(k_env), buf, agent_state, k_loop, zero, zero, p, lanes)
 
     def env_step(ts: TrainState, action, nxt):
         """ts after the vector env step ``action``, which reached ``nxt``: buffer, counters, stats."""
@@ -137,13 +151,25 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
 
     update = make_update(cfg, env, agent, n_upd)
 
-    def train_step(ts: TrainState, _):
+    def train_step(ts: TrainState, lanes):
+        """One vector env step and its gradient steps; ``lanes`` (or None) ride in the step's physics batch."""
         key, k_act, k_upd = jax.random.split(ts.key, 3)
         action = agent.act(ts.agent, policy_input(ts.env.obs), k_act, False)
-        ts, stats = env_step(ts.replace(key=key), action, venv.step(ts.env, action))
-        agent_state, m = update(ts.agent, ts.buffer, k_upd, ts.relabel_prob)
+        if lanes is None:
+            nxt = venv.step(ts.env, action)
+        else:
+            nxt, rode = venv.step(ts.env, action, ev.riders(agent, lanes), merge_lanes)
+            lanes = ev.ride(lanes, rode)
+        ts, stats = env_step(ts.replace(key=key), action, nxt)
+        ts = jax.lax.optimization_barrier(ts)
+        agent_state, m = jax.lax.optimization_barrier(update(ts.agent, ts.buffer, k_upd, ts.relabel_prob))
         ts = ts.replace(agent=agent_state, grad_steps=ts.grad_steps + n_upd)
-        return ts, {**m, **stats}
+        return (ts, lanes), {**m, **stats}
+
+    def steps(ts: TrainState, lanes, length: int):
+        """``length`` train steps with ``lanes`` riding: (ts, lanes, per-step metrics (length, ...))."""
+        (ts, lanes), m = jax.lax.scan(lambda c, _: train_step(*c), (ts, lanes), None, length=length)
+        return ts, lanes, m
 
     def chunk_metrics(ts: TrainState, m):
         sums = {
@@ -163,22 +189,31 @@ def make_train(cfg: TrainConfig, env, agent) -> Trainer:
             "buffer_size": rb.size(ts.buffer),
         }
 
-    def train_chunk(ts: TrainState):
-        ts, m = jax.lax.scan(train_step, ts, None, length=n_chunk)
-        return ts, chunk_metrics(ts, m)
+    evaluate_policy = ev.make_evaluate_policy(env, agent, episodes)
 
-    evaluate = make_evaluate(env, agent, cfg.eval_episodes)
-    confirm = make_evaluate(env, agent, max(cfg.stop_confirm_episodes, 1))
-    return Trainer(init, prefill, train_chunk, evaluate, confirm, venv, spec)
-
-
-def make_evaluate(env, agent, episodes: int) -> Callable:
-    """``evaluate(agent state, key) -> metrics``: ``episodes`` episodes of the deterministic policy
-    (``mjx_push.rollout``), their success rate and mean final distance to the goal."""
+    def train_chunk(ts: TrainState, eval_key, chunk):
+        ts, lanes, m = steps(ts, ts.lanes, n_chunk)  # every lane rides every step (an ended episode stays ended)
+        m = jax.lax.optimization_barrier(chunk_metrics(ts, m))
+        if evaluation != "overlap":
+            done = None if evaluation == "none" else evaluate_policy(agent.policy_params(ts.agent), eval_key, chunk)
+            return ts, m, done
+        done = jax.tree.map(lambda x: x[-1], ev.lane_metrics(lanes))  # the oldest lane has ridden its T steps
+        new = ev.start_lane(env, episodes, agent.policy_params(ts.agent), eval_key, chunk)
+        return ts.replace(lanes=ev.join(new, ev.take(lanes, 0, n_lanes - 1))), m, done
 
     def evaluate(agent_state, key):
-        policy = lambda obs, k: agent.act(agent_state, policy_input(obs), k, True)
-        success, dist = success_and_distance(rollout(env, policy, episodes, key))
-        return {"eval_success": success, "eval_final_distance": dist}
+        return evaluate_policy(agent.policy_params(agent_state), key, -1)
 
-    return evaluate
+    confirm_policy = ev.make_evaluate_policy(env, agent, max(cfg.stop_confirm_episodes, 1))
+
+    def confirm(agent_state, key):
+        return confirm_policy(agent.policy_params(agent_state), key, -1)
+
+    drain = None
+    if evaluation == "overlap":
+        run_lanes = ev.make_drain(env, agent, episodes)
+        drain = lambda ts: run_lanes(ts.lanes)
+    return Trainer(init, prefill, train_chunk, evaluate, confirm, drain, venv, spec, evaluation)
+
+
+LANE_FOLD = 104729  # the placeholder lanes' resets: the seed key folded with this (no training key is used)

@@ -52,9 +52,11 @@ def per_device(c: TrainConfig, n: int) -> TrainConfig:
 class ParallelTrainer(NamedTuple):
     init: Callable  # (keys (S, 2)) -> state with leading (D, S) axes
     prefill: Callable
-    train_chunk: Callable  # state -> (state, metrics (D, S))
+    # (state, eval keys (S, 2), chunk) -> (state, metrics (D, S), evaluation metrics (D, S) or None)
+    train_chunk: Callable
     evaluate: Callable  # (agent (D, S), keys (S, 2)) -> metrics (D, S)
     confirm: Callable  # the same with stop_confirm_episodes episodes
+    drain: Callable  # state -> metrics (D, S, L) of the evaluations in flight (None unless overlap)
     mesh: Mesh
     trainer: Any  # the per-device agents.training.loop.Trainer (its venv and spec)
 
@@ -67,11 +69,19 @@ def _expand(tree):
     return jax.tree.map(lambda x: x[None], tree)
 
 
-def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | None = None) -> ParallelTrainer:
-    """The loop sharded over ``devices`` (default: all local), vmapped over seeds; ``agent`` has ``axis_name=AXIS``."""
+def make_parallel_train(
+    cfg: TrainConfig,
+    env,
+    agent,
+    devices: Sequence[Any] | None = None,
+    evaluation: str = "after",
+    merge_lanes: bool = True,
+) -> ParallelTrainer:
+    """The loop sharded over ``devices`` (default: all local), vmapped over seeds; ``agent`` has ``axis_name=AXIS``.
+    Each device evaluates its share of the episodes from the evaluation key folded with its index."""
     devices = list(devices if devices is not None else jax.devices())
     n = len(devices)
-    trainer = make_train(per_device(cfg, n), env, agent)
+    trainer = make_train(per_device(cfg, n), env, agent, evaluation, merge_lanes)
     mesh = Mesh(devices, (AXIS,))
 
     def sharded(f, nargs=1):
@@ -95,8 +105,13 @@ def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | N
     def prefill(ts):
         return sharded(jax.vmap(trainer.prefill))(ts)
 
-    def train_chunk(ts):
-        return sharded(jax.vmap(trainer.train_chunk))(ts)
+    def train_chunk(ts, keys, chunk):
+        def on_device(t, k, c):  # t, k: this device's (S, ...); c: the chunk index, ()
+            idx = jax.lax.axis_index(AXIS)
+            return jax.vmap(lambda t1, k1: trainer.train_chunk(t1, jax.random.fold_in(k1, idx), c))(t, k)
+
+        keys = jnp.broadcast_to(keys, (n,) + keys.shape)
+        return sharded(on_device, nargs=3)(ts, keys, jnp.broadcast_to(jnp.asarray(chunk, jnp.int32), (n,)))
 
     def on_devices(evaluate):
         def run(agent_state, keys):
@@ -107,16 +122,21 @@ def make_parallel_train(cfg: TrainConfig, env, agent, devices: Sequence[Any] | N
 
         return run
 
-    return ParallelTrainer(
-        init, prefill, train_chunk, on_devices(trainer.evaluate), on_devices(trainer.confirm), mesh, trainer
-    )
+    drain = None if trainer.drain is None else sharded(jax.vmap(trainer.drain))
+    evaluate, confirm = on_devices(trainer.evaluate), on_devices(trainer.confirm)
+    return ParallelTrainer(init, prefill, train_chunk, evaluate, confirm, drain, mesh, trainer)
 
 
 def combine_metrics(m: dict) -> dict:
-    """(D, S) per-device metrics -> (S,) global ones: counts summed, the rest averaged."""
+    """(D, S, ...) per-device metrics -> (S, ...) global ones: counts summed, the evaluation's chunk as it is (the
+    same on every device), the rest averaged."""
+    if m is None:
+        return None
     out = {}
     for k, v in m.items():
-        if k in SUMMED:
+        if k == "eval_chunk":
+            out[k] = v[0]
+        elif k in SUMMED:
             out[k] = jnp.sum(v, axis=0)
         elif k == "train_success":
             eps = jnp.maximum(jnp.sum(m["train_episodes"], 0), 1.0)

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import serialization
 
-from agents.algos import Spec, common, ddpg, make_agent
+from agents.algos import Spec, make_agent
 from agents.config import AgentConfig
 from agents.errors import UsageError
 from agents.host.program import state_template
@@ -67,14 +67,10 @@ def checkpoint_policy(run_dir: str, seed_index: int = 0):
 
 
 def deterministic_policy(agent_cfg: AgentConfig, state):
-    """``policy(obs (..., obs_size)) -> action (..., A)``: ``agent.act(..., True)`` with no PRNG op (for ONNX)."""
-    if agent_cfg.algo == "ddpg":
-        actor, _ = ddpg.networks(agent_cfg, state.spec)
-        return lambda obs: actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))
-    actor, _ = common.gaussian_networks(agent_cfg, state.spec)
-    return lambda obs: jnp.tanh(
-        actor.apply(state.actor_params, common.normalize_input(state.normalizer, obs, agent_cfg))[0]
-    )
+    """``policy(obs (..., obs_size)) -> action (..., A)``: the algorithm's deterministic policy, no PRNG op (ONNX)."""
+    agent = make_agent(agent_cfg)
+    params = agent.policy_params(state)
+    return lambda obs: agent.policy(params, obs)
 
 
 def pick_seed(agent_state, seed_index: int | None):

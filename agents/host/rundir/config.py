@@ -48,10 +48,12 @@ def flat(d: Mapping[str, Any], prefix: str = "") -> dict:
 
 
 def config_differences(given: Config, stored: Config, only=None) -> list:
-    """'section.key: stored X, given Y' where two configs differ (in ``only``); a given num_devices=0 matches any."""
+    """'section.key: stored X, given Y' where two configs differ (in ``only``); a given num_devices=0 or
+    evaluation=auto matches any (config.json stores what they resolved to)."""
     a, b = flat(run_dict(given)), flat(run_dict(stored))
-    if a.get("train.num_devices") == 0:
-        a["train.num_devices"] = b.get("train.num_devices")
+    for key, auto in (("train.num_devices", 0), ("train.evaluation", "auto")):
+        if a.get(key) == auto:
+            a[key] = b.get(key)
     keys = sorted(set(a) | set(b)) if only is None else sorted((set(a) | set(b)) & set(only))
     return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in keys if a.get(k) != b.get(k)]
 

@@ -233,8 +233,12 @@ class RunLogger:
     def say(self, msg: str) -> None:
         print(msg, file=self.stream, flush=True)
 
-    def progress(self, rec: Dict[str, Any], total: int, start: float, start_steps: int = 0) -> None:
-        """One progress line; the ETA from the rate since ``start`` and ``start_steps`` (this process's start)."""
+    def progress(
+        self, rec: Dict[str, Any], total: int, start: float, start_steps: int = 0, stop_at: float | None = None
+    ) -> None:
+        """One progress line of ``rec`` (env_steps, env_steps_per_s, train_success_mean, and the newest evaluation:
+        eval_success_mean, of the policy at eval_env_steps where that is earlier); the ETA to ``total`` from the rate
+        since ``start`` and ``start_steps`` (this process's start), and that ``stop_at`` may end the run sooner."""
         done = int(rec["env_steps"])
         frac = min(done / max(total, 1), 1.0)
         elapsed = time.time() - start
@@ -242,10 +246,15 @@ class RunLogger:
         eta = max(total - done, 0) / rate if rate > 0 else float("nan")
         width = 20
         bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        success, at = rec.get("eval_success_mean"), rec.get("eval_env_steps")
+        evaluated = "eval success -" if success is None else f"eval success {success:.3f}"
+        if success is not None and at is not None and at != done:
+            evaluated += f" (at {at:,})"
+        sooner = "" if stop_at is None else f", sooner at eval success {stop_at:g}"
         msg = (
-            f"[{bar}] {done:>9,}/{total:,} env steps | eval success {rec['eval_success_mean']:.3f}"
+            f"[{bar}] {done:>9,}/{total:,} env steps | {evaluated}"
             f" | train success {rec['train_success_mean']:.3f} | {rec['env_steps_per_s']:,.0f} env steps/s"
-            f" | {elapsed:6.0f}s training, ETA {_fmt(eta)}"
+            f" | {elapsed:6.0f}s training, ETA {_fmt(eta)}{sooner}"
         )
         print(msg, file=self.stream, flush=True)
 

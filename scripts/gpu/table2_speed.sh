@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# docs/BENCHMARKS.md's Table 2 speed figures on one GPU, in parts chosen by PARTS (any of: update train table2
+# gpu_fast main); each part gets what is left of BUDGET seconds, and a part run again on the same machine runs again:
+#   update    mjx-push benchmark update: DDPG, SAC, TQC x agent.update sequential | fused (5 seeds, Table 1, unroll 4),
+#             fused with train.matmul_precision=bf16_f32, and a kernel trace of SAC in each order (JAX only: no Warp)
+#   train     mjx-push benchmark train at Table 2's shape (SAC, 5 seeds x 64 envs): the chunk without evaluation, with
+#             the evaluation after it and with it overlapping, for each order; whether overlap's training is bit-identical
+#   table2    DDPG, SAC and TQC at Table 2's shape as three processes under CUDA MPS for T2_SECONDS: env steps/s each
+#   gpu_fast  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95: time to 95 %
+#   main      python train.py algo=sac (Table 1, one seed) for MAIN_SECONDS at 16 and at 64 envs: env steps/s, success
+# Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
+#   OUT=<dir> BUDGET=540 PARTS="train table2" EXTRA="agent.update=fused" bash scripts/gpu/table2_speed.sh
+set -u
+OUT=${OUT:-/tmp/out}; BUDGET=${BUDGET:-540}; RUNS=${RUNS:-/tmp/runs}; ART=${ART:-/tmp/artifacts}
+PARTS=${PARTS:-update}; EXTRA=${EXTRA:-}; T2_SECONDS=${T2_SECONDS:-200}; MAIN_SECONDS=${MAIN_SECONDS:-100}
+export PYTHONUNBUFFERED=1
+start=$(date +%s)
+left() { echo $(( BUDGET - ($(date +%s) - start) )); }
+cap() { local l; l=$(left); echo $(( l < $1 ? l : $1 )); }
+mkdir -p "$OUT" "$RUNS" "$ART"
+exec > >(tee -a "$OUT/log.txt") 2>&1
+nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
+python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
+python3 -c "import warp; print('warp', warp.__version__)" 2>/dev/null || echo "warp: not installed"
+git log -1 --format='commit %h' 2>/dev/null || true
+T2="algo=sac train.num_envs=64 train.num_seeds=5 train.update_unroll=4"
+for part in $PARTS; do
+  [ "$(left)" -lt 40 ] && { echo "skipped $part: $(left) s left"; continue; }
+  echo "== $part ($(left) s left)"
+  case $part in
+  update)
+    U="python3 -m agents benchmark update --seeds 5 --unroll 4 --steps 512 --json $OUT/update.jsonl"
+    for order in sequential fused; do
+      timeout "$(cap 150)" $U --algos sac tqc ddpg --label "$order" agent.update=$order
+    done
+    timeout "$(cap 90)" $U --algos sac tqc --matmul-precision bf16_f32 --label fused_bf16 agent.update=fused
+    for order in sequential fused; do
+      timeout "$(cap 60)" $U --algos sac --trace --label "${order}_trace" agent.update=$order
+    done ;;
+  train)
+    B="python3 -m agents benchmark train $T2 --chunks 3 --no-pure --json $OUT/train.jsonl"
+    timeout "$(cap 300)" $B agent.update=fused --evaluations after overlap | tail -40
+    timeout "$(cap 200)" $B agent.update=sequential --evaluations after | tail -30 ;;
+  table2)
+    T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2 timeout "$(cap $((T2_SECONDS + 60)))" \
+      bash scripts/gpu/table2_mps_rates.sh "$(cap "$T2_SECONDS")" mps ;;
+  gpu_fast)
+    timeout -s INT -k 30 "$(cap 150)" python3 train.py algo=sac preset=gpu_fast train.stop_at_success=0.95 \
+      hydra.run.dir="$RUNS/gpu_fast" $EXTRA 2>&1 | grep -v "^\[#"
+    mkdir -p "$ART/gpu_fast_sac"; cp "$RUNS/gpu_fast"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/gpu_fast_sac/" ;;
+  main)
+    for n in 16 64; do
+      rm -rf "$RUNS/main_$n"
+      timeout -s INT -k 30 "$(cap "$MAIN_SECONDS")" python3 train.py algo=sac train.num_envs=$n \
+        hydra.run.dir="$RUNS/main_$n" $EXTRA 2>&1 | grep -v "^\[#" | tail -4
+      mkdir -p "$ART/main_$n"; cp "$RUNS/main_$n"/{metrics.jsonl,config.json,train.log} "$ART/main_$n/" 2>/dev/null
+    done ;;
+  esac
+done
+tar czf "$OUT/artifacts.tgz" -C "$ART" . 2>/dev/null
+echo "done in $(( $(date +%s) - start )) s"
