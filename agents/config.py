@@ -66,10 +66,10 @@ class AgentConfig(fields.Section):
     max_grad_norm: Optional[float] = setting(None, "global-norm gradient clip per optimizer; null = off", gt=0)
     policy_delay: int = setting(1, "critic updates per actor (and alpha) update", ge=1)
     update: str = setting(
-        "sequential",
-        "sequential: the actor's loss against the critic this step updated (SB3's order, the report's) | fused: "
-        "critic, actor and alpha losses of the step's starting parameters in one backward pass (Brax's SAC order)",
-        choices=("sequential", "fused"),
+        "fused",
+        "fused: critic, actor and alpha losses of the step's starting parameters in one backward pass (Brax's SAC "
+        "order) | sequential: the actor's loss against the critic this step updated (SB3's order, the report's)",
+        choices=("fused", "sequential"),
     )
     log_std_min: float = setting(-20.0, "lower clip of the actor's log std", algos=SAC_TQC)
     log_std_max: float = setting(2.0, "upper clip of the actor's log std", algos=SAC_TQC)

@@ -13,6 +13,8 @@ import numpy as np
 from agents.algos import make_agent
 from agents.errors import UsageError
 from agents.replay import buffer as rb
+from agents.training.evaluation import lanes_for
+from agents.training.loop import chunk_steps
 
 # The device memory a run may plan for: XLA's scratch space and orbax's host copy take the rest.
 HEADROOM = 0.8
@@ -45,7 +47,10 @@ def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
     buffer_bytes = _nbytes(buf)
     rows = int(buf.length.shape[0])
     base_env = getattr(env, "env", env)
-    keys = jax.ShapeDtypeStruct((tc.num_envs, 2), jnp.uint32)
+    envs = tc.num_envs
+    if tc.evaluation == "overlap":  # the evaluation's lanes in flight hold episodes too
+        envs += lanes_for(chunk_steps(tc), base_env.episode_length) * tc.eval_episodes
+    keys = jax.ShapeDtypeStruct((envs, 2), jnp.uint32)
     env_bytes = _nbytes(jax.eval_shape(jax.vmap(base_env.reset), keys))
     agent = make_agent(cfg.agent)
     agent_bytes = _nbytes(jax.eval_shape(lambda k: agent.init(k, spec), jax.ShapeDtypeStruct((2,), jnp.uint32)))
