@@ -113,8 +113,9 @@ class TrainConfig(fields.Section):
     stop_patience: int = setting(3, "evaluations in a row at or above stop_at_success that end it", ge=1)
     stop_confirm_episodes: int = setting(
         200,
-        "episodes of the evaluation that must confirm a stop_at_success stop "
-        "(run only where more than eval_episodes; 0: none)",
+        "episodes of the evaluation of the stopping policy that must confirm a stop_at_success stop (after: "
+        "run only where more than eval_episodes, 0: none; overlap, whose evaluations are of earlier chunks: always, "
+        "with at least eval_episodes)",
         ge=0,
     )
     her_terminal: str = setting(

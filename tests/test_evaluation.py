@@ -159,3 +159,35 @@ def test_a_checkpoint_keeps_the_chunks_whose_evaluation_is_in_flight(tmp_path):
         assert json.load(f)["complete"]
     resumed = run(cfg, d, resume=True)
     assert resumed["complete"] and _stable(d) == _stable(full)
+
+
+def test_an_overlapping_run_stops_on_a_confirmed_policy_with_every_record(tmp_path):
+    """stop_at_success with overlap: the streak is of earlier chunks' policies, so the stopping policy is always
+    checked; the run then drains its lanes, so the last record is the stopping chunk's, each chunk's written once."""
+    from conftest import POINT_ENV, POINT_TRAIN
+
+    from agents.config import build
+
+    cfg = build(
+        {
+            "env": POINT_ENV,
+            "agent": {"algo": "sac", "hidden_sizes": [64, 64]},
+            "train": {
+                **POINT_TRAIN,
+                "total_env_steps": 24000,
+                "stop_at_success": 0.9,
+                "stop_patience": 2,
+                "stop_confirm_episodes": 0,  # with overlap a check of eval_episodes runs anyway
+                "evaluation": "overlap",
+            },
+            "tensorboard": False,
+        }
+    )
+    summary = run(cfg, str(tmp_path))
+    recs = read_metrics(str(tmp_path))
+    assert summary["stopped_by"] == "stop_at_success" and not summary["complete"], summary
+    assert [r["chunk"] for r in recs] == list(range(1, summary["chunks"] + 1))
+    confirmation = summary["stop_confirmation"]
+    assert confirmation["held"] and confirmation["episodes"] == cfg.train.eval_episodes
+    assert confirmation["env_steps"] == recs[-1]["env_steps"] == summary["env_steps"]
+    assert summary["final_eval_success"] == recs[-1]["eval_success"]
