@@ -8,6 +8,7 @@ import pytest
 from conftest import jit_quick, tiny_point_cfg
 
 from agents.algos import make_agent
+from agents.host.compile import compiler_options
 from agents.host.rundir.metrics import read_metrics
 from agents.host.runner import run
 from agents.training import evaluation as ev
@@ -23,15 +24,18 @@ def test_lanes_span_the_chunks_an_episode_spans():
 
 
 def _chunks(cfg, mode, n, merge=False, seed=0):
-    """``n`` chunks of the loop in ``mode`` (one seed): [(metrics, evaluation)], the last state, the trainer."""
+    """``n`` chunks of the loop in ``mode``, compiled as build_program compiles them (vmapped over one seed, the
+    chunk at its CPU optimisation level): [(metrics, evaluation)], the last state, the trainer."""
     trainer = make_train(cfg.train, make_env(cfg.env), make_agent(cfg.agent), mode, merge)
-    ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(seed)))
-    chunk = jit_quick(trainer.train_chunk, donate_argnums=0)
+    one = lambda t: jax.tree.map(lambda x: x[0], t)
+    ts = jit_quick(jax.vmap(trainer.prefill))(jit_quick(jax.vmap(trainer.init))(jax.random.PRNGKey(seed)[None]))
+    options = compiler_options("cpu", "train_chunk")
+    chunk = jax.jit(jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)), donate_argnums=0, compiler_options=options)
     out = []
     for i in range(n):
-        ts, m, e = chunk(ts, jax.random.fold_in(jax.random.PRNGKey(7), i), np.int32(i))
-        out.append(jax.device_get((m, e)))
-    return out, ts, trainer
+        ts, m, e = chunk(ts, jax.random.fold_in(jax.random.PRNGKey(7), i)[None], np.int32(i))
+        out.append(one(jax.device_get((m, e))))
+    return out, one(ts), trainer
 
 
 def _same_training(a, b, rtol=0.0):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 
 import jax
@@ -68,7 +69,13 @@ def _compile(res, name, fn, *args, program: str = "train_chunk", donate: bool = 
     options = compiler_options(jax.devices()[0].platform, program)
     f = jax.jit(jax.vmap(fn), donate_argnums=0 if donate else (), compiler_options=options).lower(*args).compile()
     res[f"{name}_compile_s"] = time.perf_counter() - t
+    _note(f"{name}: compiled in {res[f'{name}_compile_s']:.1f} s")
     return f
+
+
+def _note(msg: str) -> None:
+    """A progress line on stderr (what a timed-out benchmark had measured is not lost)."""
+    print(f"# {msg}", file=sys.stderr, flush=True)
 
 
 def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=MODES):
@@ -112,6 +119,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
         f = _compile(res, name, fn, ts)
         dt, _ = _time(f, ts, reps=chunks)
         res[f"{name}_s"] = dt
+        _note(f"{name}: {dt:.4f} s per call")
         if name == "rollout":
             res["rollout_env_steps_per_s"] = S * N * n_chunk / dt
         else:
@@ -138,6 +146,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
         last[mode] = jax.device_get(m)
         res[f"{name}_s"] = dt
         res[f"{name}_env_steps_per_s"] = S * N * n_chunk / dt
+        _note(f"{name}: {dt:.4f} s per chunk, {res[f'{name}_env_steps_per_s']:,.0f} env steps/s")
         if mode != "none":
             res[f"eval_share_{mode}"] = max(0.0, 1.0 - res["chunk_none_s"] / dt)
         if trace:

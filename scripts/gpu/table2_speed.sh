@@ -9,6 +9,8 @@
 #   gpu_fast  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95: time to 95 %
 #   main      python train.py algo=sac (Table 1, one seed) for MAIN_SECONDS at 16 and at 64 envs: env steps/s, success
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
+# The GPU image lacks gymnasium too: ../shared/device/wheels.sh gymnasium==1.2.2 farama-notifications. Warp's
+# kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
 #   OUT=<dir> BUDGET=540 PARTS="train table2" EXTRA="agent.update=fused" bash scripts/gpu/table2_speed.sh
 set -u
 OUT=${OUT:-/tmp/out}; BUDGET=${BUDGET:-540}; RUNS=${RUNS:-/tmp/runs}; ART=${ART:-/tmp/artifacts}
@@ -39,8 +41,8 @@ for part in $PARTS; do
     done ;;
   train)
     B="python3 -m agents benchmark train $T2 --chunks 3 --no-pure --json $OUT/train.jsonl"
-    timeout "$(cap 300)" $B agent.update=fused --evaluations after overlap | tail -40
-    timeout "$(cap 200)" $B agent.update=sequential --evaluations after | tail -30 ;;
+    timeout "$(cap 420)" $B agent.update=fused --evaluations after overlap 2>&1 | grep -E '^#|chunk_|eval_share|ident'
+    timeout "$(cap 200)" $B agent.update=sequential --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
   table2)
     T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2 timeout "$(cap $((T2_SECONDS + 60)))" \
       bash scripts/gpu/table2_mps_rates.sh "$(cap "$T2_SECONDS")" mps ;;
