@@ -36,6 +36,27 @@ def chunk_record(i: int, m, ev, wall_s: float, env_steps_per_s: float) -> Dict[s
     return rec
 
 
+def pending_to_json(pending: Dict[int, Dict[str, Any]]) -> Dict[str, Any]:
+    """The chunks whose evaluation is in flight (chunk -> its training metrics, wall-clock and rate), as a
+    checkpoint's JSON."""
+    return {
+        str(i): {"m": {k: np.asarray(v).tolist() for k, v in p["m"].items()}, "wall_s": p["wall_s"], "rate": p["rate"]}
+        for i, p in pending.items()
+    }
+
+
+def pending_from_json(d: Dict[str, Any]) -> Dict[int, Dict[str, Any]]:
+    """``pending_to_json``'s inverse."""
+    return {
+        int(i): {
+            "m": {k: np.asarray(v) for k, v in p["m"].items()},
+            "wall_s": float(p["wall_s"]),
+            "rate": float(p["rate"]),
+        }
+        for i, p in d.items()
+    }
+
+
 def nonfinite(m: Dict[str, Any]) -> list:
     """The float metrics with a non-finite value, and nonfinite_params where a parameter is."""
     bad = [k for k in m if np.asarray(m[k]).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(m[k])))]

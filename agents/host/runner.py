@@ -23,6 +23,8 @@ from agents.host.report import (
     mark_reached,
     nonfinite,
     opening_line,
+    pending_from_json,
+    pending_to_json,
     summary,
 )
 from agents.host.rundir.checkpoint import Checkpointer, last_complete
@@ -89,7 +91,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
             log.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
             compiled, ts, meta = _start(program, ckpt, resume, log.say, interrupt.raise_if_hit)
         start, offset = (int(meta["chunk"]), float(meta["wall_s"])) if meta else (0, 0.0)
-        pending = {int(k): _from_json(v) for k, v in meta.get("pending", {}).items()} if meta else {}
+        pending = pending_from_json(meta.get("pending", {})) if meta else {}
         if meta or resume:
             # records written after the checkpoint go: those of its pending chunks (0-based) and of later chunks
             log.truncate(min(pending) if pending else start)
@@ -205,7 +207,12 @@ def _train(loop: _Loop, ts, start: int, stop_after: Optional[int], stop: StopReq
         if last == n or stopping or (saving and save_all):  # a checkpoint without env states keeps no lanes
             _drain(loop, ts)
         if saving:
-            meta = {"chunk": last, "first": loop.first, "wall_s": loop.wall_s(), "pending": _to_json(loop.pending)}
+            meta = {
+                "chunk": last,
+                "first": loop.first,
+                "wall_s": loop.wall_s(),
+                "pending": pending_to_json(loop.pending),
+            }
             loop.ckpt.save(last, ts, meta)
         if stopping:
             break
@@ -291,15 +298,3 @@ def _drain(loop: _Loop, ts, strict: bool = True) -> None:
     evs = jax.device_get(loop.compiled.drain(ts))  # (S, L) leaves
     for j in np.argsort(np.asarray(evs["eval_chunk"])[0]):
         _report(loop, {k: np.asarray(v)[:, j] for k, v in evs.items()}, strict)
-
-
-def _to_json(pending: Dict[int, Dict[str, Any]]) -> Dict[str, Any]:
-    """The pending chunks as checkpoint metadata (JSON)."""
-    return {
-        str(i): {"m": {k: np.asarray(v).tolist() for k, v in p["m"].items()}, "wall_s": p["wall_s"], "rate": p["rate"]}
-        for i, p in pending.items()
-    }
-
-
-def _from_json(p: Dict[str, Any]) -> Dict[str, Any]:
-    return {"m": {k: np.asarray(v) for k, v in p["m"].items()}, "wall_s": float(p["wall_s"]), "rate": float(p["rate"])}
