@@ -3,7 +3,6 @@ imported only when it runs, so ``--help`` and a bad command line cost no JAX imp
 
 from __future__ import annotations
 
-import difflib
 import importlib
 import os
 import sys
@@ -68,9 +67,11 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
         return 0
     name, rest = argv[0], argv[1:]
     if name not in table:
-        near = difflib.get_close_matches(name, table, n=1)
+        from mjx_push.fields import did_you_mean  # no JAX import
+
+        hint = did_you_mean(name, table)
         print(
-            f"{prog}: {name!r} is not a command; {f'did you mean {near[0]}? ' if near else ''}choose one of "
+            f"{prog}: {name!r} is not a command; {hint + ' ' if hint else ''}choose one of "
             f"{', '.join(table)} ({prog} --help)",
             file=sys.stderr,
         )

@@ -6,7 +6,6 @@ layers. A value derived for one reader is a function of that reader's module (ag
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from typing import Any, List, Mapping, Optional, Tuple
 
 from mjx_push import fields
@@ -32,9 +31,9 @@ def unknown(key: str) -> str:
     section, _, name = key.partition(".")
     cls = SECTIONS.get(section) if name else None
     names = [f.name for f in dataclasses.fields(cls or Config)]
-    near = difflib.get_close_matches(name if cls else section, names, n=3, cutoff=0.6)
     prefix = f"{section}." if cls else ""
-    hint = f"; did you mean {' or '.join(prefix + n for n in near)}?" if near else ""
+    hint = fields.did_you_mean(name if cls else section, names, n=3, prefix=prefix)
+    hint = f"; {hint}" if hint else ""
     return f"{key} is not a setting{hint} (the {prefix + '*' if cls else 'top-level'} keys are {names})"
 
 

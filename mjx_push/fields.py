@@ -18,6 +18,15 @@ def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, **ex
     return dataclasses.field(default=default, metadata=meta)
 
 
+def did_you_mean(name: str, names, n: int = 1, quote: bool = False, prefix: str = "") -> str:
+    """'did you mean <the nearest of names>?' (up to ``n``, ``prefix`` before each, repr'd where ``quote``), or ''
+    where none is near: the one hint every unknown name gets (settings, commands, env fields)."""
+    import difflib
+
+    near = [prefix + m for m in difflib.get_close_matches(name, list(names), n=n, cutoff=0.6)]
+    return f"did you mean {' or '.join(repr(m) if quote else m for m in near)}?" if near else ""
+
+
 def message(key: str, value, allowed: str) -> str:
     return f"{key}={list(value) if isinstance(value, tuple) else value!r} is not allowed; {allowed}"
 

@@ -48,14 +48,14 @@ def test_batched_steps_equal_sequential_mujoco_c(c_env):
     for i in range(batch):
         np.testing.assert_allclose(qpos[:, i], _sequential_c(c_env, s0, targets, i), atol=2e-6)
     # the observation is read from the forward-pass fields the callback returns
-    np.testing.assert_allclose(np.asarray(s.obs["observation"][:, :3]), np.asarray(s.data.site_xpos[:, c_env._ee_site]))
+    np.testing.assert_allclose(np.asarray(s.obs["observation"][:, :3]), np.asarray(jax.vmap(c_env.ee_pos)(s.data)))
 
 
 def test_any_batch_shape_and_thread_split(c_env):
     """Nested vmaps (seeds x envs) and 1 or 3 threads give the same result as one env at a time."""
     keys = jax.random.split(jax.random.PRNGKey(2), 6)
     s = jax.vmap(c_env.reset)(keys)
-    data = s.data.replace(mocap_pos=s.data.mocap_pos.at[:, c_env._target_mocap].add(jnp.array([0.03, -0.02, -0.1])))
+    data = jax.vmap(c_env.set_target)(s.data, jax.vmap(c_env.ee_pos)(s.data) + jnp.array([0.03, -0.02, -0.1]))
     one = [jax.jit(c_env.physics)(jax.tree.map(lambda x: x[i], data)).qpos for i in range(6)]
     nested = jax.jit(jax.vmap(jax.vmap(c_env.physics)))(jax.tree.map(lambda x: x.reshape((2, 3) + x.shape[1:]), data))
     np.testing.assert_array_equal(np.asarray(nested.qpos).reshape(6, -1), np.array(one))

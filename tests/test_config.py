@@ -197,3 +197,14 @@ def test_train_py_prints_the_composed_config():
     p = train_py("--cfg", "job", "env=slide", "agent.max_grad_norm=1", timeout=120)
     assert p.returncode == 0, p.stderr
     assert "task: slide" in p.stdout and "max_grad_norm: 1" in p.stdout and "n_quantiles: 25" in p.stdout
+
+
+def test_a_multiruns_jobs_are_the_product_of_its_sweeps_in_hydras_order():
+    from agents.host.settings import sweep_jobs
+
+    jobs = sweep_jobs(["algo=ddpg,sac", "env=point", "seed=range(0,3)", "train.num_envs=4"])
+    assert jobs == [
+        [f"algo={a}", "env=point", f"seed={s}", "train.num_envs=4"] for a in ("ddpg", "sac") for s in (0, 1, 2)
+    ]
+    assert sweep_jobs(["agent.hidden_sizes=[8,8]"]) == [["agent.hidden_sizes=[8,8]"]]  # a list is one value
+    assert sweep_jobs(["algo=choice(tqc,ddpg)", "seed=3"]) == [["algo=tqc", "seed=3"], ["algo=ddpg", "seed=3"]]

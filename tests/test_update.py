@@ -68,12 +68,8 @@ def _three_steps(alg, state, batch, key, cfg):
         return alg.pi_loss(critic.apply(state.critic_params, obs, action), log_prob, alpha), log_prob
 
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
-    critic_p, critic_o = common.apply_gradients(
-        common.make_optimizer(cfg.critic_lr), state.critic_params, state.critic_opt_state, c_grads
-    )
-    actor_p, actor_o = common.apply_gradients(
-        common.make_optimizer(cfg.actor_lr), state.actor_params, state.actor_opt_state, a_grads
-    )
+    critic_p, critic_o = common.apply_gradients(state.critic_params, state.critic_opt_state, c_grads)
+    actor_p, actor_o = common.apply_gradients(state.actor_params, state.actor_opt_state, a_grads)
     al = upd.alpha_step(alg, state, log_prob, cfg, None)
     metrics = dict(
         critic_loss=c_loss,

@@ -22,6 +22,7 @@ class Agent(NamedTuple):
     update: Callable  # (state, batch: Transition (B,), key) -> (state, metrics: dict of f32 scalars)
     policy_params: Callable  # state -> PolicyParams: what the deterministic policy reads
     policy: Callable  # (PolicyParams, obs (..., obs_size)) -> the deterministic action (..., A), no PRNG op
+    q_values: Callable  # (state, obs (B, obs_size), action (B, A)) -> the critics' output (N, B) or (N, B, M)
 
 
 def make_agent(cfg: AgentConfig, axis_name: Optional[str] = None) -> Agent:
@@ -42,4 +43,9 @@ def make_agent(cfg: AgentConfig, axis_name: Optional[str] = None) -> Agent:
     def policy(params, obs):
         return alg.policy(params, obs, cfg)
 
-    return Agent(init=init, act=act, update=update, policy_params=common.policy_params, policy=policy)
+    def q_values(state, obs, action):
+        return alg.networks(cfg, state.spec)[1].apply(state.critic_params, obs, action)
+
+    return Agent(
+        init=init, act=act, update=update, policy_params=common.policy_params, policy=policy, q_values=q_values
+    )

@@ -87,10 +87,12 @@ def make_optimizer(lr: float, max_grad_norm: Optional[float] = None) -> optax.Gr
     )
 
 
-def apply_gradients(optimizer: optax.GradientTransformation, params, opt_state, grads, axis_name=None):
-    """One optimizer step -> (params, opt_state); gradients averaged over mesh axis ``axis_name`` first, if given."""
+def apply_gradients(params, opt_state, grads, max_grad_norm: Optional[float] = None, axis_name=None):
+    """One optimizer step -> (params, opt_state), at the learning rate ``opt_state`` holds (traced per seed:
+    ``make_optimizer``); gradients averaged over mesh axis ``axis_name`` first, if given."""
     if axis_name is not None:
         grads = jax.lax.pmean(grads, axis_name)
+    optimizer = make_optimizer(opt_state.hyperparams["learning_rate"], max_grad_norm)
     updates, opt_state = optimizer.update(grads, opt_state, params)
     return optax.apply_updates(params, updates), opt_state
 

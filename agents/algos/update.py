@@ -14,7 +14,6 @@ from agents.algos.common import (
     Algorithm,
     alpha_loss,
     apply_gradients,
-    make_optimizer,
     metrics_dict,
     polyak,
     preprocess,
@@ -63,11 +62,7 @@ def sequential_update(
 
     (c_loss, q), c_grads = jax.value_and_grad(c_loss_fn, has_aux=True)(state.critic_params)
     critic_params, critic_opt_state = apply_gradients(
-        make_optimizer(cfg.critic_lr, cfg.max_grad_norm),
-        state.critic_params,
-        state.critic_opt_state,
-        c_grads,
-        axis_name,
+        state.critic_params, state.critic_opt_state, c_grads, cfg.max_grad_norm, axis_name
     )
 
     def a_loss_fn(params):
@@ -76,7 +71,7 @@ def sequential_update(
 
     (a_loss, log_prob), a_grads = jax.value_and_grad(a_loss_fn, has_aux=True)(state.actor_params)
     actor_params, actor_opt_state = apply_gradients(
-        make_optimizer(cfg.actor_lr, cfg.max_grad_norm), state.actor_params, state.actor_opt_state, a_grads, axis_name
+        state.actor_params, state.actor_opt_state, a_grads, cfg.max_grad_norm, axis_name
     )
     al = alpha_step(alg, state, log_prob, cfg, axis_name)
     return finish(
@@ -139,24 +134,12 @@ def fused_update(
     if alg.entropy:
         params["log_alpha"] = state.log_alpha
     grads, (c_loss, a_loss, al_loss, q, target, log_prob) = jax.grad(losses, has_aux=True)(params)
-    critic = apply_gradients(
-        make_optimizer(cfg.critic_lr, cfg.max_grad_norm),
-        state.critic_params,
-        state.critic_opt_state,
-        grads["critic"],
-        axis_name,
-    )
-    actor = apply_gradients(
-        make_optimizer(cfg.actor_lr, cfg.max_grad_norm),
-        state.actor_params,
-        state.actor_opt_state,
-        grads["actor"],
-        axis_name,
-    )
+    critic = apply_gradients(state.critic_params, state.critic_opt_state, grads["critic"], cfg.max_grad_norm, axis_name)
+    actor = apply_gradients(state.actor_params, state.actor_opt_state, grads["actor"], cfg.max_grad_norm, axis_name)
     al = None
     if alg.entropy:
         log_alpha, alpha_opt_state = apply_gradients(
-            make_optimizer(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, grads["log_alpha"], axis_name
+            state.log_alpha, state.alpha_opt_state, grads["log_alpha"], axis_name=axis_name
         )
         al = (log_alpha, alpha_opt_state, al_loss)
     return finish(
@@ -187,9 +170,7 @@ def alpha_step(alg: Algorithm, state: AgentState, log_prob, cfg: AgentConfig, ax
         return None
     ent_target = target_entropy(cfg, state.spec.action_size)
     al_loss, al_grad = jax.value_and_grad(alpha_loss)(state.log_alpha, log_prob, ent_target)
-    log_alpha, alpha_opt_state = apply_gradients(
-        make_optimizer(cfg.alpha_lr), state.log_alpha, state.alpha_opt_state, al_grad, axis_name
-    )
+    log_alpha, alpha_opt_state = apply_gradients(state.log_alpha, state.alpha_opt_state, al_grad, axis_name=axis_name)
     return log_alpha, alpha_opt_state, al_loss
 
 

@@ -32,6 +32,10 @@ def _sizes(env):
     return env.observation_size, env.goal_size, env.action_size, env.episode_length
 
 
+def _f32(*shape):
+    return jax.ShapeDtypeStruct(shape, jnp.float32)
+
+
 def buffer_shapes(cfg, env):
     """ShapeDtypeStructs of one seed's replay buffer, exactly as ``agents.replay.buffer.init`` makes it."""
     o, g, a, t = _sizes(env)
@@ -53,14 +57,15 @@ def estimate_bytes(cfg, env, spec) -> Dict[str, Any]:
     keys = jax.ShapeDtypeStruct((envs, 2), jnp.uint32)
     env_bytes = _nbytes(jax.eval_shape(jax.vmap(base_env.reset), keys))
     agent = make_agent(cfg.agent)
-    agent_bytes = _nbytes(jax.eval_shape(lambda k: agent.init(k, spec), jax.ShapeDtypeStruct((2,), jnp.uint32)))
+    state = jax.eval_shape(lambda k: agent.init(k, spec), jax.ShapeDtypeStruct((2,), jnp.uint32))
+    agent_bytes = _nbytes(state)
     # a gradient step: the HER batch and, for the actor and every critic pass, each layer's activations and grads
     b = tc.batch_size
     batch = b * (2 * spec.obs_size + spec.action_size + 8) * 4
     width = sum(cfg.agent.hidden_sizes) + spec.obs_size + spec.action_size
-    n_nets = 1 + 2 * max(1, cfg.agent.n_critics)
-    quant = cfg.agent.n_quantiles if cfg.agent.algo == "tqc" else 1
-    activations = 3 * b * width * 4 * n_nets + 4 * b * quant * max(1, cfg.agent.n_critics) * 4 * 4
+    q = jax.eval_shape(agent.q_values, state, _f32(b, spec.obs_size), _f32(b, spec.action_size))  # (N, B[, M])
+    critics, outputs = q.shape[0], int(np.prod(q.shape[2:], dtype=int))
+    activations = 3 * b * width * 4 * (1 + 2 * critics) + 4 * b * outputs * critics * 4 * 4
     work = batch + activations
     per_seed = buffer_bytes + env_bytes + agent_bytes + work
     return {

@@ -95,16 +95,28 @@ class CheckJobs(Callback):
         _refuse_if_bad(lambda: config)
 
     def on_multirun_start(self, config, **kwargs) -> None:
-        from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
         from hydra.core.global_hydra import GlobalHydra
-        from hydra.core.override_parser.overrides_parser import OverridesParser
 
         if not config.hydra.sweeper._target_.endswith(".BasicSweeper"):
             return  # another sweeper's jobs are each checked as they start
         loader = GlobalHydra.instance().hydra.config_loader
-        overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.task))
-        for job in BasicSweeper.split_arguments(overrides, None)[0]:
+        for job in sweep_jobs(list(config.hydra.overrides.task)):
             _refuse_if_bad(lambda: loader.load_sweep_config(config, job), f"job {' '.join(job)}: ")
+
+
+def sweep_jobs(overrides) -> list:
+    """Each job's overrides of a multirun, in the order Hydra's basic sweeper runs them: the product of every
+    swept key's values (``a=1,2``, ``range(...)``, ``choice(...)``), the other overrides in each job as given."""
+    import itertools
+
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    options = []
+    for o in OverridesParser.create().parse_overrides(list(overrides)):
+        key = o.get_key_element()
+        values = o.sweep_string_iterator() if o.is_sweep_override() else [o.get_value_element_as_str()]
+        options.append([f"{key}={v}" for v in values])
+    return [list(job) for job in itertools.product(*options)]
 
 
 def compose(overrides, config_dir: str = CONFIG_DIR):

@@ -4,11 +4,11 @@ by ``import mjx_push`` without JAX work; their keyword arguments are ``EnvConfig
 from __future__ import annotations
 
 import dataclasses
-import difflib
 
 import gymnasium
 
 from mjx_push.config import EnvConfig
+from mjx_push.fields import did_you_mean
 from mjx_push.tasks import TASKS
 
 NAMESPACE = "mjx_push"
@@ -23,9 +23,10 @@ def env_config(**fields) -> EnvConfig:
     names = [f.name for f in dataclasses.fields(EnvConfig)]
     for k in fields:
         if k not in names:
-            near = difflib.get_close_matches(k, names, n=1)
-            hint = f"did you mean {near[0]!r}? " if near else ""
-            raise ValueError(f"{k}={fields[k]!r} is not an env setting; {hint}the settings are {names}")
+            hint = did_you_mean(k, names, quote=True)
+            raise ValueError(
+                f"{k}={fields[k]!r} is not an env setting; {hint + ' ' if hint else ''}the settings are {names}"
+            )
     return EnvConfig(**fields)
 
 

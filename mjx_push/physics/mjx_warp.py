@@ -2,12 +2,12 @@
 
 ``WarpPhysics(model, n_substeps)(data)`` has ``CPhysics``'s contract and returns ``(data, overflow)``: the env's
 ``STATE_IN`` go into a Warp ``mjx.Data`` made inside the traced step, ``n_substeps`` ``mjx.step`` calls on the Warp
-model run, and ``STATE_OUT`` and ``POSE_OUT`` come back into the env's (JAX-layout) Data; every other field keeps its
-input value. MuJoCo Warp steps all worlds of a batch together and keeps one contact array for all of them, so the
-step counts the worlds of every ``vmap`` around it (``jax.custom_batching``) and sizes that array for them: the
-scene's most contacts per world (MJX's collision functions' own bound, ``capacity``) times the worlds.
-``overflow`` is True for a world whose contacts or constraint rows did not fit (MuJoCo Warp's overflow bits):
-its step is not the model's physics."""
+model run, and ``CURRENT`` (``mjx_push.physics.contract``) comes back into the env's (JAX-layout) Data; every other
+field keeps its input value. MuJoCo Warp steps all worlds of a batch together and keeps one contact array for all
+of them, so the step counts the worlds of every ``vmap`` around it (``jax.custom_batching``) and sizes that array
+for them: the scene's most contacts per world (MJX's collision functions' own bound, ``capacity``) times the
+worlds. ``overflow`` is True for a world whose contacts or constraint rows did not fit (MuJoCo Warp's overflow
+bits): its step is not the model's physics."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 
-from mjx_push.physics.mujoco_c import POSE_OUT, STATE_IN, STATE_OUT
+from mjx_push.physics.contract import CURRENT, STATE_IN
 from mjx_push.physics.quiet import mjx
 
 # MuJoCo Warp's overflow bits that mean dropped contacts or constraints (mujoco_warp OverflowType: NEFC, NJMAX_NNZ,
@@ -82,7 +82,7 @@ class WarpPhysics:
         def world(x):
             d = template.replace(**{k: v.astype(getattr(template, k).dtype) for k, v in x.items()})
             d = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: mjx.step(self.model, d), d)
-            return {k: getattr(d, k) for k in STATE_OUT + POSE_OUT}, (d._impl.overflow & CAPACITY_BITS) != 0
+            return {k: getattr(d, k) for k in CURRENT}, (d._impl.overflow & CAPACITY_BITS) != 0
 
         return jax.vmap(world)(ins)
 

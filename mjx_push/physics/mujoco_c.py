@@ -1,7 +1,7 @@
 """MuJoCo C as the physics of a control step, called from jitted code (``env.backend=mujoco``; docs/ENV.md,
 "Engines"). ``CPhysics(model, n_substeps)(data)`` has ``FrankaEnv.physics``'s contract: a ``jax.pure_callback``
 hands the batch's ``STATE_IN`` to host threads, each stepping its share with ``mj_step`` in float64 on its own
-``MjData``, and writes back ``STATE_OUT`` and ``POSE_OUT``; every other Data field keeps its input value. A
+``MjData``, and writes back ``CURRENT`` (``mjx_push.physics.contract``); every other Data field keeps its input value. A
 state MuJoCo resets (BADQPOS / BADQVEL / BADQACC) comes back as NaN qpos and qvel, for the env's guard."""
 
 from __future__ import annotations
@@ -15,11 +15,9 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-STATE_IN = ("qpos", "qvel", "act", "ctrl", "mocap_pos", "mocap_quat", "qacc_warmstart", "time")
-STATE_OUT = ("qpos", "qvel", "act", "qacc_warmstart", "time")
+from mjx_push.physics.contract import CURRENT, STATE_IN
+
 BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
-# forward-pass fields of the last substep, as mjx.step leaves them (positions before its integration)
-POSE_OUT = ("xpos", "xquat", "xmat", "xipos", "site_xpos", "site_xmat", "geom_xpos", "geom_xmat", "cvel", "subtree_com")
 
 
 def default_threads() -> int:
@@ -54,7 +52,7 @@ class CPhysics:
             for w in BAD_STATE:
                 d.warning[w].number = 0
             mujoco.mj_step(m, d, nstep=n)
-            for k in STATE_OUT + POSE_OUT:
+            for k in CURRENT:
                 outs[k][i] = d.time if k == "time" else getattr(d, k).reshape(outs[k].shape[1:])
             if any(d.warning[w].number for w in BAD_STATE):
                 outs["qpos"][i], outs["qvel"][i] = np.nan, np.nan
@@ -81,7 +79,7 @@ class CPhysics:
 
     def __call__(self, data):
         """``data`` after ``n_substeps`` MuJoCo C steps (one env's Data; vmap batches it)."""
-        names = STATE_OUT + POSE_OUT
+        names = CURRENT
         specs = {k: jax.ShapeDtypeStruct(getattr(data, k).shape, getattr(data, k).dtype) for k in names}
         # "time" is a scalar per env: a trailing axis puts the batch dims of every input in front
         ins = [jnp.reshape(data.time, (1,)) if k == "time" else getattr(data, k) for k in STATE_IN]

@@ -3,6 +3,7 @@ reset, step, non-finite guard; a task is a ``TaskSpec`` and a subclass of what d
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import jax
@@ -13,6 +14,7 @@ import numpy as np
 from mjx_push.config import EnvConfig
 from mjx_push.goals import GoalTask, goal_distance
 from mjx_push.physics import make_engine, resolve_backend
+from mjx_push.physics.contract import Current
 from mjx_push.physics.quiet import mjx
 from mjx_push.tasks.scene import TaskSpec, build_model, resolve_dynamics
 from mjx_push.types import EnvState
@@ -79,8 +81,7 @@ class FrankaEnv(GoalTask):
         d = self._settled_data(m)
         self.mj_data0 = d
         self.ee0 = np.array(d.site_xpos[self._ee_site])  # neutral ee centre, m
-        self.model = mjx.put_model(m, impl="jax")
-        self._data0 = mjx.put_data(m, d, impl="jax")
+        self._data0 = mjx.put_data(m, d, impl="jax")  # the reset template, in the JAX layout every engine takes
         self.backend = resolve_backend(cfg.backend)
         self._engine = make_engine(self.backend, m, self.n_substeps)
 
@@ -120,6 +121,33 @@ class FrankaEnv(GoalTask):
         mujoco.mj_forward(m, d)
         return d
 
+    def with_engine(self, **options) -> FrankaEnv:
+        """This env with its engine rebuilt with ``options`` (e.g. the Warp engine's ``graph_mode``)."""
+        env = copy.copy(self)
+        env._engine = make_engine(self.backend, self.mj_model, self.n_substeps, **options)
+        return env
+
+    def data_at(self, arm_qpos, arm_qvel, object_qpos, object_qvel, target):
+        """The reset template with the arm's 7 joint positions and velocities, the object's free joint (7 qpos, 6
+        qvel) and the mocap target (3) set: a state to step from (``physics``), one env's Data."""
+        d0, a, v = self._data0, self._obj_qadr, self._obj_vadr
+        qpos = d0.qpos.at[:7].set(arm_qpos).at[a : a + 7].set(object_qpos)
+        qvel = d0.qvel.at[:7].set(arm_qvel).at[v : v + 6].set(object_qvel)
+        return self.set_target(d0.replace(qpos=qpos, qvel=qvel), target)
+
+    def set_target(self, data, target):
+        """``data`` with the mocap target the ee follows at ``target`` (3,), m."""
+        return data.replace(mocap_pos=data.mocap_pos.at[self._target_mocap].set(target))
+
+    def ee_pos(self, data) -> jax.Array:
+        """(3,) the ee centre of one env's Data, m."""
+        return Current(data).site_xpos[self._ee_site]
+
+    def object_state(self, data) -> tuple:
+        """(pos (3), wxyz quat (4), linvel (3), angvel (3, local frame)) of one env's object, from its free joint."""
+        data, a, v = Current(data), self._obj_qadr, self._obj_vadr
+        return data.qpos[a : a + 3], data.qpos[a + 3 : a + 7], data.qvel[v : v + 3], data.qvel[v + 3 : v + 6]
+
     def physics(self, data):
         """One control period, ``n_substeps`` physics steps; one ``jax.jit`` per env, so programs share one trace."""
         return self._engine(data)[0]
@@ -140,11 +168,10 @@ class FrankaEnv(GoalTask):
         return [data.site_xpos[self._ee_site], self._ee_linvel(data) * self.dt]
 
     def _obs(self, data, goal: jax.Array) -> dict:
-        a, v = self._obj_qadr, self._obj_vadr
-        obj_pos = data.qpos[a : a + 3]
-        obj_mat = quat_to_mat(data.qpos[a + 3 : a + 7])
-        obj_linvel = data.qvel[v : v + 3]  # world frame (free joint)
-        obj_angvel = obj_mat @ data.qvel[v + 3 : v + 6]  # local -> world frame
+        data = Current(data)  # the fields every engine keeps current, and no other
+        obj_pos, obj_quat, obj_linvel, obj_angvel = self.object_state(data)  # linvel in the world frame (free joint)
+        obj_mat = quat_to_mat(obj_quat)
+        obj_angvel = obj_mat @ obj_angvel  # local -> world frame
         observation = jnp.concatenate(
             self.robot_obs(data) + [obj_pos, mat_to_euler(obj_mat), obj_linvel * self.dt, obj_angvel * self.dt]
         ).astype(jnp.float32)
@@ -209,7 +236,8 @@ class FrankaEnv(GoalTask):
         return target
 
     def set_controls(self, data, prev_data, action: jax.Array):
-        """A task's actuator commands from its extra action entries (none here)."""
+        """A task's actuator commands from its extra action entries (none here); ``prev_data``: the last step's
+        Data as a ``Current`` view."""
         return data
 
     def step(self, state: EnvState, action: jax.Array) -> EnvState:
@@ -221,8 +249,8 @@ class FrankaEnv(GoalTask):
         action = jnp.clip(jnp.where(jnp.isfinite(action), action, 0.0), -1.0, 1.0)
         goal = state.obs["desired_goal"]
         target = self._target(state.obs["observation"][:3], action)
-        data = state.data.replace(mocap_pos=state.data.mocap_pos.at[self._target_mocap].set(target))
-        data, overflow = self.physics_overflow(self.set_controls(data, state.data, action))
+        data = self.set_target(state.data, target)
+        data, overflow = self.physics_overflow(self.set_controls(data, Current(state.data), action))
         # a physics fault (non-finite state, or an engine out of capacity) keeps the previous data and ends the episode
         finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel)) & ~overflow
         data = jax.tree.map(lambda new, old: jnp.where(finite, new, old), data, state.data)

@@ -68,9 +68,7 @@ def main(argv=None) -> None:
     if args.warp_graph_mode is not None:
         if env.backend != "warp":
             raise SystemExit("--warp-graph-mode needs --env.backend warp")
-        from mjx_push.physics import make_engine
-
-        env._engine = make_engine("warp", env.mj_model, env.n_substeps, graph_mode=args.warp_graph_mode)
+        env = env.with_engine(graph_mode=args.warp_graph_mode)
     dev = jax.devices()[0]
     print(f"python {platform.python_version()}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(

@@ -48,15 +48,10 @@ def replay(env, ref: dict, batch: int = 256) -> dict:
     import jax
     import jax.numpy as jnp
 
-    d0 = env._data0
-    oq, ov = env._obj_qadr, env._obj_vadr
-
     def one(qpos_ref, qvel_ref, target):
-        qpos = d0.qpos.at[:7].set(qpos_ref[:7]).at[oq : oq + 7].set(qpos_ref[9:16])
-        qvel = d0.qvel.at[:7].set(qvel_ref[:7]).at[ov : ov + 6].set(qvel_ref[9:15])
-        data = d0.replace(qpos=qpos, qvel=qvel, mocap_pos=d0.mocap_pos.at[env._target_mocap].set(target))
-        data = env.physics(data)
-        return data.site_xpos[env._ee_site], data.qpos[oq : oq + 3], data.qpos[oq + 3 : oq + 7], data.qvel[ov : ov + 3]
+        data = env.physics(env.data_at(qpos_ref[:7], qvel_ref[:7], qpos_ref[9:16], qvel_ref[9:15], target))
+        pos, quat, linvel, _ = env.object_state(data)
+        return env.ee_pos(data), pos, quat, linvel
 
     run = jax.jit(jax.vmap(one))
     n = len(ref["target"])
@@ -106,20 +101,20 @@ def episodes(env, policy, n: int, key) -> dict:
 
     from mjx_push.rollout import rollout
 
-    oq, ov = env._obj_qadr, env._obj_vadr
     k_reset, k_act = jax.random.split(key)
+    objects = jax.vmap(env.object_state)
 
     def record(s, a, nxt, live):
         target = s.obs["observation"][:, :3] + env.cfg.action_scale * jnp.clip(a, -1, 1)
         target = target.at[:, 2].set(jnp.maximum(target[:, 2], 0.0))
-        cube0, cube1 = s.data.qpos[:, oq : oq + 3], nxt.data.qpos[:, oq : oq + 3]
+        (cube0, *_), (cube1, quat, linvel, angvel) = objects(s.data), objects(nxt.data)
         return dict(
             live=live,
             ee_err=jnp.linalg.norm(nxt.obs["observation"][:, :3] - target, axis=1),
             free=(jnp.linalg.norm(cube1 - cube0, axis=1) < FREE_MAX) & (target[:, 2] >= 0.01),
-            quat=nxt.data.qpos[:, oq + 3 : oq + 7],
-            cube_speed=jnp.linalg.norm(nxt.data.qvel[:, ov : ov + 3], axis=1),
-            cube_angspeed=jnp.linalg.norm(nxt.data.qvel[:, ov + 3 : ov + 6], axis=1),
+            quat=quat,
+            cube_speed=jnp.linalg.norm(linvel, axis=1),
+            cube_angspeed=jnp.linalg.norm(angvel, axis=1),
             ee_speed=jnp.linalg.norm(nxt.obs["observation"][:, 3:6], axis=1) / env.dt,
             success=nxt.info["is_success"],
         )

@@ -61,9 +61,8 @@ def checkpoint_policy(run_dir: str, seed_index: int = 0):
     """(EnvConfig, deterministic policy(obs) -> action) of vmapped seed ``seed_index`` of a run."""
     cfg, agent_state, _ = load_agent(run_dir, seed_index)
     agent = make_agent(cfg.agent)
-    state = jax.tree.map(lambda x: x[seed_index], agent_state)
-    key = jax.random.PRNGKey(0)
-    return cfg.env, (lambda obs: agent.act(state, obs, key, True))
+    params = agent.policy_params(jax.tree.map(lambda x: x[seed_index], agent_state))
+    return cfg.env, (lambda obs: agent.policy(params, obs))
 
 
 def deterministic_policy(agent_cfg: AgentConfig, state):
