@@ -30,7 +30,7 @@ def _main(cfg) -> None:
         run_cfg, run_dir, resuming = choose_run(settings.from_hydra(cfg), job_dir, named)
         from agents.host.program import resolve_devices
 
-        resolve_devices(run_cfg)
+        devices = resolve_devices(run_cfg)  # once per command: a setting that cannot be split is told here
     except ValueError as e:
         remove_if_empty(job_dir)
         settings.exit_config_error(str(e))
@@ -38,7 +38,8 @@ def _main(cfg) -> None:
         remove_if_empty(job_dir)
     from agents.errors import UsageError
     from agents.host.rundir import lock as run_lock
-    from agents.host.rundir.metrics import RunWriteError, is_complete, tee
+    from agents.host.rundir.files import RunWriteError
+    from agents.host.rundir.metrics import is_complete, tee
 
     try:
         if resuming and is_complete(run_dir):
@@ -50,7 +51,7 @@ def _main(cfg) -> None:
                 )
             return
         with run_lock.held(run_dir), tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
-            _train(run_cfg, run_dir, resuming, stream)
+            _train(run_cfg, run_dir, resuming, stream, devices)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr, flush=True)
         sys.exit(2)
@@ -60,7 +61,7 @@ def _main(cfg) -> None:
         os._exit(2)  # without the teardown: TensorBoard's and orbax's writers would retry what they could not write
 
 
-def _train(run_cfg, run_dir: str, resuming: bool, stream) -> None:
+def _train(run_cfg, run_dir: str, resuming: bool, stream, devices) -> None:
     """Train (or continue) the run, and exit as a signal would where one stopped it."""
     from agents.host import compile as compilation
     from agents.host.runner import run
@@ -68,7 +69,7 @@ def _train(run_cfg, run_dir: str, resuming: bool, stream) -> None:
     print(f"run directory: {run_dir}", file=stream, flush=True)
     compilation.enable_cache(run_cfg.compile_cache, stream=stream)
     try:
-        summary = run(run_cfg, run_dir, resume=resuming, stream=stream)
+        summary = run(run_cfg, run_dir, resume=resuming, stream=stream, devices=devices)
     except KeyboardInterrupt:  # Ctrl-C before the first chunk (compile, prefill): nothing to save yet
         print(
             f"interrupted before the first chunk; nothing was trained. Start again with the same command"

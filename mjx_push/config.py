@@ -6,6 +6,7 @@ import dataclasses
 from typing import Optional
 
 from mjx_push.fields import Section, setting
+from mjx_push.tasks import DEFAULT as _DEFAULT
 from mjx_push.tasks import TASKS as _REGISTRY
 
 TASKS = tuple(_REGISTRY)  # the registry's names (mjx_push.tasks)
@@ -16,7 +17,7 @@ BACKENDS = ("auto", "mjx", "warp", "mujoco")
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig(Section):
-    task: str = setting("push", " | ".join(f"{t.name} ({t.title})" for t in _REGISTRY.values()), choices=TASKS)
+    task: str = setting(_DEFAULT, " | ".join(f"{t.name} ({t.title})" for t in _REGISTRY.values()), choices=TASKS)
     reward_type: str = setting("sparse", "sparse (0 / -1) | dense (-distance)", choices=REWARD_TYPES)
     distance_threshold: float = setting(0.05, "success radius, m", gt=0)
     episode_length: int = setting(50, "control steps per episode", ge=1)

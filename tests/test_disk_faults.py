@@ -16,7 +16,8 @@ from conftest import ROOT, all_finite, restore_step, train_py, unfinished_checkp
 
 from agents.host.rundir.checkpoint import last_complete
 from agents.host.rundir.config import load_run_config
-from agents.host.rundir.metrics import RunLogger, RunWriteError, read_metrics, tee
+from agents.host.rundir.files import RunWriteError
+from agents.host.rundir.metrics import RunLogger, read_metrics, tee
 
 N_CHUNKS = 10
 ARGS = [

@@ -215,7 +215,7 @@ def test_single_env_renders_its_state(push_env, push_reset, push_step):
     img = env.render()
     env.close()
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 10
-    with pytest.raises(ValueError, match="needs task='push'"):
+    with pytest.raises(ValueError, match=r"needs a task with a visual model \('push',\): 'slide'"):
         gym.make("mjx_push/FrankaSlideSparse-v0", render_mode="rgb_array")
 
 

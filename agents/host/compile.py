@@ -50,10 +50,16 @@ def compiler_options(platform: str, program: str) -> Optional[Dict[str, int]]:
 
 
 class Compiled(NamedTuple):
+    """A run's programs with ``Program``'s names and calls: the four every run needs compiled ahead, side by side;
+    ``evaluate`` and ``confirm`` (a stop's check, an evaluation outside the loop) Program's own, compiled when
+    first called."""
+
     init: Callable  # seed keys -> TrainState
     prefill: Callable  # TrainState -> TrainState (donated)
     train_chunk: Callable  # (TrainState, eval keys, chunk) -> (TrainState, metrics, evaluation) (donated)
     drain: Optional[Callable]  # TrainState -> evaluation of the lanes in flight; None unless overlap
+    evaluate: Callable  # (agent states, eval keys) -> metrics
+    confirm: Callable  # the same with train.stop_confirm_episodes episodes
 
 
 PRECISIONS = {"bf16_f32": "BF16_BF16_F32"}  # train.matmul_precision -> jax.default_matmul_precision's name
@@ -73,7 +79,7 @@ class Compiles:
     def __init__(self, program):
         import jax.numpy as jnp
 
-        self._out: dict = {"drain": None}
+        self._out: dict = {"drain": None, "evaluate": program.evaluate, "confirm": program.confirm}
         self._errors: list = []
         self._threads: list = []
         self._submit("init", program.init.lower(program.seed_keys()))

@@ -77,6 +77,17 @@ class Program(NamedTuple):
         return max(1, math.ceil((self.cfg.train.total_env_steps - prefill) / self.chunk_env_steps()))
 
 
+class Verbs(NamedTuple):
+    """A run's pure functions over (S,) seeds, on one device or sharded over several (before ``jax.jit``)."""
+
+    init: Callable
+    prefill: Callable
+    train_chunk: Callable
+    drain: Callable | None
+    evaluate: Callable
+    confirm: Callable
+
+
 def seed_keys(seed: int, num_seeds: int) -> jax.Array:
     """One PRNG key per vmapped seed: fold_in(PRNGKey(seed), i)."""
     base = jax.random.PRNGKey(seed)
@@ -123,12 +134,12 @@ def resolve_evaluation(cfg: Config, platform: str) -> str:
     return e if e != "auto" else ("after" if platform == "cpu" else "overlap")
 
 
-def resolved(cfg: Config) -> Config:
+def resolved(cfg: Config, devices: list | None = None) -> Config:
     """``train.num_devices=0`` as the count it means here, ``train.evaluation=auto`` as the mode (the state's layout
-    depends on both; config.json stores them so)."""
+    depends on both; config.json stores them so); ``devices``: ``resolve_devices(cfg)``, where the caller has them."""
     t = cfg.train
-    n = t.num_devices or len(resolve_devices(cfg))
-    mode = resolve_evaluation(cfg, jax.devices()[0].platform)
+    devices = devices if devices is not None else resolve_devices(cfg)
+    n, mode = len(devices), resolve_evaluation(cfg, devices[0].platform)
     if (n, mode) == (t.num_devices, t.evaluation):
         return cfg
     return dataclasses.replace(cfg, train=dataclasses.replace(t, num_devices=n, evaluation=mode))
@@ -158,55 +169,61 @@ def state_template(cfg: Config, trainer: Trainer | None = None):
     return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
 
 
-def build_program(cfg: Config, env=None) -> Program:
-    """The jitted pieces of a run (``env``: the single-instance env, where the caller built it)."""
+def build_program(cfg: Config, env=None, devices: list | None = None) -> Program:
+    """The jitted pieces of a run on ``devices`` (default: ``resolve_devices(cfg)``); its ``cfg`` is ``resolved``.
+    ``env``: the single-instance env, where the caller built it."""
     env = env if env is not None else make_env(cfg.env)
-    devices = resolve_devices(cfg)
-    mode = resolve_evaluation(cfg, devices[0].platform)
-    merge = devices[0].platform != "cpu"  # lanes in the training envs' physics batch: nearly free off the CPU
+    devices = devices if devices is not None else resolve_devices(cfg)
+    cfg = resolved(cfg, devices)
+    mode, platform = cfg.train.evaluation, devices[0].platform
+    merge = platform != "cpu"  # lanes in the training envs' physics batch: nearly free off the CPU
 
     def jit(name, fn, **kw):
-        return jax.jit(fn, compiler_options=compiler_options(devices[0].platform, name), **kw)
+        return jax.jit(fn, compiler_options=compiler_options(platform, name), **kw)
 
-    if len(devices) == 1:
+    if len(devices) == 1:  # the loop vmapped over seeds
         agent = make_agent(cfg.agent)
         trainer = make_train(local_train(cfg), env, agent, mode, merge)
-        return Program(
-            cfg,
-            devices,
-            env,
-            agent,
-            trainer,
-            trainer.spec,
-            init=jit("init", lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg)),
-            prefill=jit("prefill", jax.vmap(trainer.prefill), donate_argnums=0),
-            train_chunk=jit("train_chunk", jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)), donate_argnums=0),
-            drain=None if trainer.drain is None else jit("evaluate", jax.vmap(trainer.drain)),
-            evaluate=jit("evaluate", jax.vmap(trainer.evaluate)),
-            confirm=jit("evaluate", jax.vmap(trainer.confirm)),
-            state_sharding=jax.sharding.SingleDeviceSharding(devices[0]),
-            evaluation=mode,
+        v = Verbs(
+            init=lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg),
+            prefill=jax.vmap(trainer.prefill),
+            train_chunk=jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)),
+            drain=None if trainer.drain is None else jax.vmap(trainer.drain),
+            evaluate=jax.vmap(trainer.evaluate),
+            confirm=jax.vmap(trainer.confirm),
         )
-    agent = make_agent(cfg.agent, axis_name=AXIS)
-    pt = make_parallel_train(cfg.train, env, agent, devices, mode, merge)
+        sharding = jax.sharding.SingleDeviceSharding(devices[0])
+    else:  # the loop vmapped over seeds and sharded over devices; metrics combined over them
+        agent = make_agent(cfg.agent, axis_name=AXIS)
+        pt = make_parallel_train(cfg.train, env, agent, devices, mode, merge)
+        trainer = pt.trainer
 
-    def chunk(ts, keys, i):
-        ts, m, ev = pt.train_chunk(ts, keys, i)
-        return ts, combine_metrics(m), combine_metrics(ev)
+        def chunk(ts, keys, i):
+            ts, m, ev = pt.train_chunk(ts, keys, i)
+            return ts, combine_metrics(m), combine_metrics(ev)
 
+        v = Verbs(
+            init=lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh),
+            prefill=pt.prefill,
+            train_chunk=chunk,
+            drain=None if pt.drain is None else lambda ts: combine_metrics(pt.drain(ts)),
+            evaluate=lambda a, k: combine_metrics(pt.evaluate(a, k)),
+            confirm=lambda a, k: combine_metrics(pt.confirm(a, k)),
+        )
+        sharding = NamedSharding(pt.mesh, PartitionSpec(AXIS))
     return Program(
         cfg,
         devices,
         env,
         agent,
-        pt.trainer,
-        pt.trainer.spec,
-        init=jit("init", lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh)),
-        prefill=jit("prefill", pt.prefill, donate_argnums=0),
-        train_chunk=jit("train_chunk", chunk, donate_argnums=0),
-        drain=None if pt.drain is None else jit("evaluate", lambda ts: combine_metrics(pt.drain(ts))),
-        evaluate=jit("evaluate", lambda a, k: combine_metrics(pt.evaluate(a, k))),
-        confirm=jit("evaluate", lambda a, k: combine_metrics(pt.confirm(a, k))),
-        state_sharding=NamedSharding(pt.mesh, PartitionSpec(AXIS)),
+        trainer,
+        trainer.spec,
+        init=jit("init", v.init),
+        prefill=jit("prefill", v.prefill, donate_argnums=0),
+        train_chunk=jit("train_chunk", v.train_chunk, donate_argnums=0),
+        drain=None if v.drain is None else jit("evaluate", v.drain),
+        evaluate=jit("evaluate", v.evaluate),
+        confirm=jit("evaluate", v.confirm),
+        state_sharding=sharding,
         evaluation=mode,
     )

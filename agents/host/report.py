@@ -132,10 +132,11 @@ def _version(package: str):
 
 
 def engine_name(env_cfg) -> str:
-    """The physics engine an env config runs on, in words; "" for the point env, which has none."""
+    """The physics engine an env config runs on, in words; "" for a task without one (the point env)."""
     from mjx_push.physics import resolve_backend
+    from mjx_push.tasks import TASKS
 
-    if env_cfg.task == "point":
+    if not TASKS[env_cfg.task].physics:
         return ""
     return {"mujoco": "MuJoCo C physics", "mjx": "MJX physics", "warp": "MJX-Warp physics"}[
         resolve_backend(env_cfg.backend)

@@ -15,7 +15,7 @@ import numpy as np
 from agents.config import Config, run_dict
 from agents.host.compile import Compiled, Compiles, matmul_precision
 from agents.host.memory import check_fits
-from agents.host.program import Program, build_program, local_train, resolved
+from agents.host.program import Program, build_program, local_train
 from agents.host.report import (
     chunk_record,
     closing_lines,
@@ -29,7 +29,8 @@ from agents.host.report import (
 )
 from agents.host.rundir.checkpoint import Checkpointer, last_complete
 from agents.host.rundir.config import holds_run, write_run_config
-from agents.host.rundir.metrics import RunLogger, RunWriteError, read_metrics, write_file
+from agents.host.rundir.files import RunWriteError, write_file
+from agents.host.rundir.metrics import RunLogger, read_metrics
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 
@@ -51,12 +52,13 @@ class _Loop:
 
 
 def run(
-    cfg: Config, run_dir: str, resume: bool = False, stream=None, stop_after_chunks: Optional[int] = None
+    cfg: Config, run_dir: str, resume: bool = False, stream=None, stop_after_chunks: Optional[int] = None, devices=None
 ) -> Dict[str, Any]:
-    """The run's summary (``resume``: from its newest intact checkpoint). SIGTERM, SIGINT or ``stop_after_chunks``
-    stop it after a chunk with a checkpoint; an unwritable file with RunWriteError naming the last checkpoint."""
+    """The run's summary (``resume``: from its newest intact checkpoint; ``devices``: ``resolve_devices(cfg)`` where
+    the caller has them). SIGTERM, SIGINT or ``stop_after_chunks`` stop it after a chunk with a checkpoint; an
+    unwritable file with RunWriteError naming the last checkpoint."""
     try:
-        return _run(cfg, run_dir, resume, stream, stop_after_chunks)
+        return _run(cfg, run_dir, resume, stream, stop_after_chunks, devices)
     except RunWriteError as e:
         step = last_complete(os.path.join(run_dir, "checkpoints"))
         kept = (
@@ -70,10 +72,10 @@ def run(
         ) from None
 
 
-def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Optional[int]) -> Dict[str, Any]:
-    cfg = resolved(cfg)
+def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Optional[int], devices) -> Dict[str, Any]:
     with matmul_precision(cfg.train.matmul_precision):
-        program = build_program(cfg)
+        program = build_program(cfg, devices=devices)
+        cfg = program.cfg  # resolved: train.num_devices and train.evaluation as they are here
         check_fits(dataclasses.replace(cfg, train=local_train(cfg)), program.trainer.venv, program.spec)
         os.makedirs(run_dir, exist_ok=True)
         if not (resume and holds_run(run_dir)):
@@ -127,15 +129,8 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
     if start >= n:  # a finished run, resumed
         rec = (read_metrics(run_dir) or [{}])[-1]
     stopped_by = (stop.name or ("stop_at_success" if learned else None)) if last < n else None
-    out = summary(
-        cfg,
-        rec,
-        last,
-        last >= n,
-        stopped_by,
-        loop.first,
-        {"compile_s": compile_s, "train_s": train_s, "wall_s": loop.wall_s()},
-    )
+    times = {"compile_s": compile_s, "train_s": train_s, "wall_s": loop.wall_s()}
+    out = summary(cfg, rec, last, last >= n, stopped_by, loop.first, times)
     out["stop_confirmation"] = loop.confirmation or None  # the last stop check (train.stop_confirm_episodes)
     write_file(os.path.join(run_dir, "summary.json"), json.dumps(out, indent=2))
     for line in closing_lines(out, cfg, run_dir, ckpt.dir, n):
@@ -168,7 +163,7 @@ def _confirmed(loop: _Loop, ts, i: int, env_steps: int) -> bool:
     if tc.stop_confirm_episodes <= tc.eval_episodes and loop.program.eval_lag() == 0:
         return True
     episodes = max(tc.stop_confirm_episodes, tc.eval_episodes)
-    confirm = loop.program.confirm if tc.stop_confirm_episodes > tc.eval_episodes else loop.program.evaluate
+    confirm = loop.compiled.confirm if tc.stop_confirm_episodes > tc.eval_episodes else loop.compiled.evaluate
     ev = jax.device_get(confirm(ts.agent, loop.program.confirm_keys(i)))
     success = float(np.mean(ev["eval_success"]))
     held = success >= tc.stop_at_success

@@ -15,7 +15,7 @@ from collections import defaultdict
 import numpy as np
 
 from agents.host.rundir.metrics import reached, read_metrics
-from mjx_push.tasks import TASKS
+from mjx_push.tasks import DEFAULT, TASKS
 
 
 def _group_label(algo: str, her_none: bool, swept: dict, varying: set) -> str:
@@ -103,7 +103,7 @@ def default_title(tasks) -> str:
     return ", ".join(TASK_NAMES.get(t, t) for t in dict.fromkeys(tasks)) + ", sparse reward + HER"
 
 
-def plot(pooled, out: str, title: str = default_title(["push"])) -> None:
+def plot(pooled, out: str, title: str = default_title([DEFAULT])) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

@@ -78,8 +78,10 @@ def make_video(
 
         env_cfg, policy = checkpoint_policy(run_dir, seed_index)
         env = None
-    if env_cfg.task != "push":
-        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; only 'push' has a scene")
+    from mjx_push.tasks import TASKS, rendered
+
+    if not TASKS[env_cfg.task].render:
+        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; the tasks with a visual model: {rendered()}")
     env = env or make_env(env_cfg)
     trajs = episode_frames(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))

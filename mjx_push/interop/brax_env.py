@@ -15,7 +15,7 @@ from brax.envs.base import Env, State
 
 import mjx_push
 from mjx_push.interop.registration import env_config
-from mjx_push.tasks import TASKS
+from mjx_push.tasks import DEFAULT, TASKS
 
 # Brax registry name -> EnvConfig.task
 BRAX_NAMES = {t.brax_name: t.name for t in TASKS.values()}
@@ -92,7 +92,7 @@ class BraxPushEnv(Env):
         return "mjx"
 
 
-def make_brax_env(task: str = "push", **env_cfg) -> BraxPushEnv:
+def make_brax_env(task: str = DEFAULT, **env_cfg) -> BraxPushEnv:
     """``BraxPushEnv(make_env(EnvConfig(task=task, **env_cfg)))``; an unknown setting: ValueError, the nearest."""
     return BraxPushEnv(mjx_push.make_env(env_config(task=task, **env_cfg)))
 

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-import dataclasses
+import collections
 import functools
 from typing import Any
 
@@ -18,6 +18,7 @@ from gymnasium.vector.utils import batch_space
 import mjx_push
 from mjx_push.config import EnvConfig
 from mjx_push.interop.registration import env_config
+from mjx_push.tasks import TASKS, rendered
 from mjx_push.wrappers import VecEnv
 
 _INFO_KEYS = ("is_success", "nonfinite")
@@ -46,6 +47,13 @@ class _GoalEnvMethods:
         """The env's reward (its ``compute_reward``), numpy in and out; broadcasts."""
         goals = (jnp.asarray(achieved_goal, jnp.float32), jnp.asarray(desired_goal, jnp.float32))
         return np.asarray(self.env.compute_reward(*goals))
+
+    @staticmethod
+    def _check_render_mode(render_mode, task: str) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
+        if render_mode is not None and not TASKS[task].render:
+            raise ValueError(f"render_mode={render_mode!r} needs a task with a visual model {rendered()}: {task!r}")
 
     def _scene_renderer(self):
         from mjx_push import render as r
@@ -84,9 +92,8 @@ class MJXVectorEnv(_GoalEnvMethods, VectorEnv):
             env = compiled.env.env
             num_envs = compiled.env.num_envs
         if env is None:
-            env = mjx_push.make_env(env_cfg if env_cfg is not None else EnvConfig(task="push"))
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
+            env = mjx_push.make_env(env_cfg if env_cfg is not None else EnvConfig())
+        self._check_render_mode(render_mode, env.cfg.task)
         self.env = env
         self.cfg = env.cfg
         self.vec = VecEnv(env, num_envs)
@@ -170,16 +177,12 @@ class MJXVectorEnv(_GoalEnvMethods, VectorEnv):
         self._close_renderer()
 
 
-def _check_num_envs(num_envs) -> None:
-    if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
-        raise ValueError(f"num_envs={num_envs!r} is not allowed; it must be an integer >= 1")
-
-
 def make_vec(
     num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, compiled=None, **env_cfg
 ) -> MJXVectorEnv:
     """``MJXVectorEnv(num_envs, EnvConfig(**env_cfg))``, the ids' vector entry (max_episode_steps: episode_length)."""
-    _check_num_envs(num_envs)  # before the env is built
+    if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
+        raise ValueError(f"num_envs={num_envs!r} is not allowed; it must be an integer >= 1")  # before the env is built
     if max_episode_steps is not None:
         if env_cfg.get("episode_length", max_episode_steps) != max_episode_steps:
             raise ValueError(
@@ -210,11 +213,7 @@ def _compiled_single(cfg: EnvConfig):
     return _Single(env, jax.jit(env.reset), jax.jit(env.step))
 
 
-@dataclasses.dataclass(frozen=True)
-class _Single:
-    env: Any
-    reset: Any
-    step: Any
+_Single = collections.namedtuple("_Single", "env reset step")  # an env, its jitted reset and step
 
 
 class MJXGoalEnv(_GoalEnvMethods, gym.Env):
@@ -236,12 +235,7 @@ class MJXGoalEnv(_GoalEnvMethods, gym.Env):
         if compiled is not None:
             _check_compiled(compiled.env.cfg, env_cfg)
             cfg = compiled.env.cfg
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
-        if render_mode is not None and cfg.task != "push":
-            raise ValueError(
-                f"render_mode={render_mode!r} needs task='push' (the only task with a scene); got {cfg.task!r}"
-            )
+        self._check_render_mode(render_mode, cfg.task)
         self._fns = compiled if compiled is not None else _compiled_single(cfg)
         self.env = self._fns.env
         self.cfg = self.env.cfg

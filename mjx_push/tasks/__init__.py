@@ -1,5 +1,6 @@
 """The tasks (one module each, on the ``FrankaEnv`` base of ``franka``) and the one registry every name of a task
-comes from: ``make_env``, ``EnvConfig.task``'s choices, the Gymnasium ids, Brax's names and plot titles. Imports no
+comes from: ``make_env``, ``EnvConfig.task``'s choices and default, the Gymnasium ids, Brax's names, plot titles,
+and what each task can do (physics engines, rendering, a scripted policy). Imports no
 JAX: a task's module is imported when its env is made."""
 
 from __future__ import annotations
@@ -15,21 +16,30 @@ class Task:
     env: str  # "module:Class" of the single-instance env
     gymnasium: bool  # registered as Gymnasium ids (the report env's tasks)
     brax_name: str  # its name in Brax's registry (import mjx_push.brax_env)
+    physics: bool = True  # stepped by a MuJoCo engine (env.backend); the point task is its own closed-form step
+    render: bool = False  # has a visual model (mjx_push.render): videos and Gymnasium's rgb_array
+    scripted: str | None = None  # "module:function" of its scripted policy (the fidelity yardstick), if it has one
 
 
 TASKS = {
     t.name: t
     for t in (
         Task(name="push", title="FrankaPush", env="mjx_push.tasks.push:PushEnv", gymnasium=True,
-             brax_name="mjx_push_franka_push"),
+             brax_name="mjx_push_franka_push", render=True, scripted="mjx_push.tools.scripted:scripted_push"),
         Task(name="slide", title="FrankaSlide", env="mjx_push.tasks.slide:SlideEnv", gymnasium=True,
              brax_name="mjx_push_franka_slide"),
         Task(name="pick_and_place", title="FrankaPickAndPlace", env="mjx_push.tasks.pick_and_place:PickAndPlaceEnv",
              gymnasium=True, brax_name="mjx_push_franka_pick_and_place"),
         Task(name="point", title="PointReach", env="mjx_push.tasks.point:PointReach", gymnasium=False,
-             brax_name="mjx_push_point"),
+             brax_name="mjx_push_point", physics=False),
     )
 }  # fmt: skip
+DEFAULT = "push"  # env.task's default: the report's task
+
+
+def rendered() -> tuple:
+    """The names of the tasks with a visual model."""
+    return tuple(n for n, t in TASKS.items() if t.render)
 
 
 def env_class(name: str):

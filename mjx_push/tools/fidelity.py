@@ -286,22 +286,10 @@ def main(argv=None) -> None:
             json.dump(result, f, indent=1)
 
 
-__all__ = [
-    "episode_figures",
-    "episodes",
-    "load_transitions",
-    "main",
-    "measure",
-    "policies",
-    "reference_episode_figures",
-    "replay",
-    "report",
-    "transition_metrics",
-    "CONTACT_MIN",
-    "FREE_MAX",
-    "TRANSITIONS",
-    "FIGURES",
-]
+__all__ = (  # what mjx_push.fidelity, the documented name, exports
+    "episode_figures episodes load_transitions main measure policies reference_episode_figures replay report "
+    "transition_metrics CONTACT_MIN FREE_MAX TRANSITIONS FIGURES"
+).split()
 
 
 if __name__ == "__main__":

@@ -229,7 +229,7 @@ def resolve_policy(path: str, run_dir: str | None = None, backend: str | None = 
     if run_dir is not None:
         env_cfg = load_run_config(run_dir).env
     else:
-        env_cfg = loaded.env_cfg if loaded.env_cfg is not None else EnvConfig(task="push")
+        env_cfg = loaded.env_cfg if loaded.env_cfg is not None else EnvConfig()
     if backend is not None:
         env_cfg = dataclasses.replace(env_cfg, backend=backend)
     env = make_env(env_cfg)

@@ -16,7 +16,7 @@ import orbax.checkpoint as ocp
 
 from agents.config import CheckpointConfig
 from agents.errors import UsageError
-from agents.host.rundir.metrics import RunWriteError, os_reason
+from agents.host.rundir.files import RunWriteError, os_reason
 
 
 class _QuietSaveErrors(logging.Filter):

@@ -11,7 +11,7 @@ from typing import Any, Mapping
 
 from agents.config import HOST_KEYS, Config, build, run_dict
 from agents.errors import UsageError
-from agents.host.rundir.metrics import write_file
+from agents.host.rundir.files import write_file
 
 
 def holds_run(run_dir: str) -> bool:

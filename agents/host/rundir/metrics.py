@@ -1,5 +1,5 @@
 """A run's metrics, written and read: JSONL and CSV records, TensorBoard events and W&B, console progress;
-``read_metrics`` for every reader. A file of the run that cannot be written raises ``RunWriteError``."""
+``read_metrics`` for every reader. A file of the run that cannot be written raises ``RunWriteError`` (``files``)."""
 
 from __future__ import annotations
 
@@ -15,41 +15,7 @@ import time
 import uuid
 from typing import Any, Dict, List
 
-
-class RunWriteError(Exception):
-    """A file of a run could not be written: ``path``, the system's ``reason``, what is kept (``after``)."""
-
-    def __init__(self, path: str, reason: str, after: str = ""):
-        super().__init__(path, reason, after)
-        self.path, self.reason, self.after = path, reason, after
-
-    def __str__(self) -> str:
-        return f"cannot write {self.path}: {self.reason}" + (f"; {self.after}" if self.after else "")
-
-
-def os_reason(e: BaseException):
-    """The system's reason for a failed write: an OSError's, or the OS error code in TensorStore's message, of
-    ``e`` or its causes; None if none."""
-    import re
-
-    while e is not None:
-        if isinstance(e, OSError):
-            return e.strerror or (os.strerror(e.errno) if e.errno else str(e))
-        code = re.search(r"os_error_code='?(\d+)", str(e))
-        if code:
-            return os.strerror(int(code.group(1)))
-        e = e.__cause__ or e.__context__
-    return None
-
-
-def write_file(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (a temporary file, then a rename); RunWriteError if it cannot."""
-    try:
-        with open(path + ".tmp", "w", newline="") as f:
-            f.write(text)
-        os.replace(path + ".tmp", path)
-    except OSError as e:
-        raise RunWriteError(e.filename or path, os_reason(e)) from None
+from agents.host.rundir.files import RunWriteError, append_text, os_reason, write_file
 
 
 def _plain(v):
@@ -148,20 +114,6 @@ def reached(mean, thr):
     return np.asarray(mean) >= thr - REACH_TOL
 
 
-def _append(path: str, text: str) -> None:
-    """Append ``text`` in one write call (a killed process leaves whole lines); RunWriteError if it cannot."""
-    data = memoryview(text.encode())
-    try:
-        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            while data:
-                data = data[os.write(fd, data) :]
-        finally:
-            os.close(fd)
-    except OSError as e:
-        raise RunWriteError(path, os_reason(e)) from None
-
-
 def _csv_text(fields: List[str], rows, header: bool = False) -> str:
     buf = io.StringIO(newline="")
     w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
@@ -209,13 +161,13 @@ class RunLogger:
 
     def write(self, record: Dict[str, Any]) -> None:
         rec = {k: _plain(v) for k, v in record.items()}
-        _append(self.jsonl_path, json.dumps(rec) + "\n")
+        append_text(self.jsonl_path, json.dumps(rec) + "\n")
         flat = {k: v for k, v in rec.items() if not isinstance(v, list)}
         header = False
         if self._csv_fields is None:
             self._csv_fields = list(flat)
             header = not os.path.exists(self.csv_path)
-        _append(self.csv_path, _csv_text(self._csv_fields, [flat], header))
+        append_text(self.csv_path, _csv_text(self._csv_fields, [flat], header))
         if self._tensorboard:
             step = int(rec.get("env_steps", 0))
             try:
