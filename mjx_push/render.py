@@ -1,5 +1,5 @@
-"""Offscreen rendering of FrankaPush states (docs/VIDEOS.md): a physics ``qpos`` and goal drawn through the
-visual model push_render.xml, which has push.xml's bodies and joints."""
+"""Offscreen rendering of the Franka tasks' states (docs/VIDEOS.md): a physics ``qpos`` and goal drawn through the
+task's own model dressed for the camera (``render_model``), so every physics state maps onto it 1:1."""
 
 from __future__ import annotations
 
@@ -88,31 +88,80 @@ def ensure_backend(candidates: tuple | None = None, probe=probe_backend) -> str:
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-ASSETS = os.path.join(os.path.dirname(__file__), "assets")
-RENDER_XML_PATH = os.path.join(ASSETS, "push_render.xml")
-CAMERAS = ("front", "workspace", "side", "top")  # cameras of push_render.xml
+CAMERAS = {  # name: (pos, xyaxes, fovy) in the world frame of every Franka task
+    "front": ((1.35, -0.85, 0.85), (0.6866, 0.7270, 0, -0.3171, 0.2995, 0.8999), 45),
+    "workspace": ((1.2, -0.62, 0.62), (0.7071, 0.7071, 0, -0.3607, 0.3607, 0.8601), 40),
+    "side": ((0.5, -1.45, 0.7), (0.9994, 0.0345, 0, -0.0102, 0.2961, 0.9551), 45),
+    "top": ((1.05, 0, 1.25), (0.0, 1.0, 0, -0.9409, 0.0, 0.3387), 45),
+}
+MAX_SIZE = (1920, 1080)  # the offscreen buffer of one tile, pixels
+OBJECT_RGBA = (0.85, 0.1, 0.1, 1.0)
+GOAL_RGBA, GOAL_DISC_RGBA = (0.1, 0.85, 0.2, 0.35), (0.1, 0.75, 0.2, 0.55)
 
 
-def load_render_model(distance_threshold: float = 0.05) -> mujoco.MjModel:
-    """The visual model; the goal sphere and disc get radius ``distance_threshold`` (m)."""
-    m = mujoco.MjModel.from_xml_path(RENDER_XML_PATH)
-    m.geom_size[m.geom("goal_marker").id, 0] = distance_threshold
-    m.geom_size[m.geom("goal_disc").id, 0] = distance_threshold
-    return m
+def dress(spec: mujoco.MjSpec, distance_threshold: float) -> mujoco.MjSpec:
+    """A task's ``MjSpec`` made for the camera, in place: sky and lights, a checkered table top at the floor's z = 0
+    on a wooden slab, a red object, the goal as a green sphere and disc of radius ``distance_threshold`` (so "the
+    object is inside the green" is the success test), the cameras of ``CAMERAS``, and no collisions (the model is
+    only ``mj_forward``-ed). Bodies and joints stay the task's: its physics ``qpos`` is this model's."""
+    g = spec.visual.global_
+    g.offwidth, g.offheight, g.azimuth, g.elevation = MAX_SIZE[0], MAX_SIZE[1], 150, -25
+    spec.visual.quality.shadowsize, spec.visual.quality.offsamples = 2048, 4
+    spec.visual.headlight.ambient, spec.visual.headlight.diffuse = [0.3] * 3, [0.25] * 3
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.86, 0.9, 0.95], rgb2=[0.55, 0.62, 0.72], width=256, height=256)  # fmt: skip
+    spec.add_texture(name="checker", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=[0.86, 0.86, 0.83], rgb2=[0.7, 0.72, 0.75], width=256, height=256)  # fmt: skip
+    top = spec.add_material(name="tabletop", texrepeat=[14, 12], specular=0.05, reflectance=0)
+    top.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "checker"
+    for geom in spec.geoms:
+        geom.contype = geom.conaffinity = 0
+    for item in list(spec.pairs) + list(spec.equalities) + list(spec.lights):
+        spec.delete(item)
+    floor = spec.geom("floor")
+    floor.size, floor.pos, floor.material, floor.rgba = [0.7, 0.6, 0.05], [0.35, 0.0, 0.0], "tabletop", [1, 1, 1, 1]
+    world = spec.worldbody
+    world.add_geom(name="table_slab", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.7, 0.6, 0.02], pos=[0.35, 0, -0.0205],
+                   rgba=[0.55, 0.4, 0.27, 1], contype=0, conaffinity=0)  # fmt: skip
+    for name, pos, d, diffuse, shadow in (("key", [1.2, -1.0, 2.2], [-0.45, 0.4, -0.8], 0.5, True),
+                                          ("fill", [-0.6, 1.0, 1.8], [0.4, -0.4, -0.8], 0.25, False)):  # fmt: skip
+        world.add_light(name=name, pos=pos, dir=d, type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                        castshadow=shadow, diffuse=[diffuse] * 3)  # fmt: skip
+    for name, (pos, xyaxes, fovy) in CAMERAS.items():
+        cam = world.add_camera(name=name, pos=list(pos), fovy=fovy)
+        cam.alt.type, cam.alt.xyaxes = mujoco.mjtOrientation.mjORIENTATION_XYAXES, list(xyaxes)
+    spec.geom("object").rgba = list(OBJECT_RGBA)
+    goal, r = spec.body("goal"), float(distance_threshold)
+    goal.add_geom(name="goal_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=list(GOAL_RGBA),
+                  contype=0, conaffinity=0)  # fmt: skip
+    goal.add_geom(name="goal_disc", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, 0.0008, 0], rgba=list(GOAL_DISC_RGBA),
+                  pos=[0, 0, 0.0012 - goal.pos[2]], contype=0, conaffinity=0)  # fmt: skip
+    return spec
+
+
+def render_model(env, distance_threshold: float | None = None) -> mujoco.MjModel:
+    """The visual model of a Franka task's env (its own ``spec()``, dressed); ``distance_threshold``: the goal's
+    radius, the env's by default. ValueError for a task without a visual model (the registry's ``render``)."""
+    from mjx_push.tasks import TASKS, rendered
+
+    if not TASKS[env.cfg.task].render:
+        raise ValueError(f"env.task={env.cfg.task!r} has no visual model; the tasks with one: {rendered()}")
+    r = env.cfg.distance_threshold if distance_threshold is None else distance_threshold
+    return dress(env.spec(), r).compile()
 
 
 class SceneRenderer:
     """One offscreen renderer of the visual model, reused across frames."""
 
-    def __init__(self, width: int = 480, height: int = 360, distance_threshold: float = 0.05, model=None):
+    def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360):
         if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
             raise ValueError(f"width={width!r}, height={height!r} are not allowed; both must be integers >= 16")
-        self.model = model if model is not None else load_render_model(distance_threshold)
+        self.model = model  # a render_model
         m = self.model
         if width > m.vis.global_.offwidth or height > m.vis.global_.offheight:
             raise ValueError(
                 f"{width}x{height} is not allowed; the offscreen buffer is "
-                f"{m.vis.global_.offwidth}x{m.vis.global_.offheight} (push_render.xml <global offwidth/offheight>)"
+                f"{m.vis.global_.offwidth}x{m.vis.global_.offheight} (mjx_push.render.MAX_SIZE)"
             )
         ensure_backend()
         self.data = mujoco.MjData(m)
@@ -122,9 +171,8 @@ class SceneRenderer:
         self._target_mocap = int(m.body_mocapid[m.body("target").id])
 
     def _camera(self, camera):
-        if isinstance(camera, str):
-            if camera not in CAMERAS:
-                raise ValueError(f"camera={camera!r} is not allowed; choose one of {CAMERAS} or pass an MjvCamera")
+        if isinstance(camera, str) and camera not in CAMERAS:
+            raise ValueError(f"camera={camera!r} is not allowed; choose one of {tuple(CAMERAS)} or pass an MjvCamera")
         return camera
 
     def frame(self, qpos, goal, camera="front") -> np.ndarray:
@@ -156,9 +204,9 @@ class SceneRenderer:
         self.close()
 
 
-def render_frames(qpos, goals, width: int = 480, height: int = 360, camera="front", distance_threshold: float = 0.05):
+def render_frames(model, qpos, goals, width: int = 480, height: int = 360, camera="front"):
     """(T, H, W, 3) uint8 frames of a trajectory: ``qpos`` (T, nq) physics states, ``goals`` (T, 3)."""
-    with SceneRenderer(width, height, distance_threshold) as r:
+    with SceneRenderer(model, width, height) as r:
         return r.frames(qpos, goals, camera)
 
 
@@ -175,12 +223,12 @@ def tile(images: np.ndarray, cols: int, pad: int = 2) -> np.ndarray:
 
 
 def render_tiled(
+    model,
     trajectories,
     cols: int = 2,
     width: int = 320,
     height: int = 240,
     camera="front",
-    distance_threshold: float = 0.05,
     pad: int = 2,
 ) -> np.ndarray:
     """(max T_i, H_grid, W_grid, 3) uint8 frames of ``trajectories``, a list of ``(qpos (T_i, nq), goals
@@ -189,7 +237,7 @@ def render_tiled(
         raise ValueError("trajectories is empty; pass at least one (qpos, goals) pair")
     if not (isinstance(cols, int) and cols >= 1):
         raise ValueError(f"cols={cols!r} is not allowed; it must be an integer >= 1")
-    with SceneRenderer(width, height, distance_threshold) as r:
+    with SceneRenderer(model, width, height) as r:
         per_env = [r.frames(q, g, camera) for q, g in trajectories]
     t_max = max(len(f) for f in per_env)
     grid = []

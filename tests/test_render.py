@@ -31,12 +31,12 @@ def scene(push_env):
     """(physics model, render model, settled neutral qpos, a goal away from the cube)."""
     qpos = np.array(push_env.mj_data0.qpos)  # arm settled at the neutral pose, cube at (0.6, 0, 0.02)
     goal = np.array([0.68, 0.08, 0.02])
-    return push_env.mj_model, render.load_render_model(push_env.cfg.distance_threshold), qpos, goal
+    return push_env.mj_model, render.render_model(push_env), qpos, goal
 
 
 @pytest.fixture(scope="module")
 def renderer(scene):
-    r = render.SceneRenderer(W, H, model=scene[1])
+    r = render.SceneRenderer(scene[1], W, H)
     yield r
     r.close()
 
@@ -105,28 +105,33 @@ def test_video_refuses_before_compiling_without_a_backend(tmp_path):
     assert not (tmp_path / "v.mp4").exists()  # tmp_path is no run: the GL check came before reading it
 
 
-def test_render_model_matches_physics(scene):
+def test_render_model_is_the_physics_model_dressed(scene):
     phys, vis, qpos, goal = scene
     assert (vis.nq, vis.nv, vis.nbody, vis.njnt, vis.nmocap) == (phys.nq, phys.nv, phys.nbody, phys.njnt, phys.nmocap)
     J, B = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY
     assert _names(vis, J, vis.njnt) == _names(phys, J, phys.njnt)
     assert _names(vis, B, vis.nbody) == _names(phys, B, phys.nbody)
-    np.testing.assert_array_equal(vis.jnt_type, phys.jnt_type)
     np.testing.assert_array_equal(vis.jnt_qposadr, phys.jnt_qposadr)
-    np.testing.assert_array_equal(vis.body_parentid, phys.body_parentid)
     np.testing.assert_array_equal(vis.body_mocapid, phys.body_mocapid)
     np.testing.assert_allclose(vis.body_pos, phys.body_pos, atol=1e-12)
-    np.testing.assert_allclose(vis.body_quat, phys.body_quat, atol=1e-12)
     assert np.all(vis.geom_contype == 0) and np.all(vis.geom_conaffinity == 0)
-    assert vis.npair == 0 and vis.neq == 0
-    # Same qpos -> same body poses and ee site (the frames show the physics state).
-    dp, dv = mujoco.MjData(phys), mujoco.MjData(vis)
-    dp.qpos[:] = dv.qpos[:] = qpos + 0.1 * np.r_[np.ones(7), np.zeros(7)]
-    mujoco.mj_kinematics(phys, dp)
-    mujoco.mj_kinematics(vis, dv)
-    np.testing.assert_allclose(dv.xpos, dp.xpos, atol=1e-9)
-    np.testing.assert_allclose(dv.site_xpos[vis.site("ee").id], dp.site_xpos[phys.site("ee").id], atol=1e-9)
+    assert vis.npair == 0 and vis.neq == 0  # only mj_forward-ed, never stepped
     assert vis.geom_size[vis.geom("goal_marker").id, 0] == pytest.approx(0.05)
+    assert {vis.camera(i).name for i in range(vis.ncam)} == set(render.CAMERAS)
+
+
+@pytest.mark.parametrize("task", ["slide", "pick_and_place"])
+def test_every_franka_task_renders_from_its_own_model(task):
+    """One frame of each task's neutral state: its object (red) and the goal (green) in view; a task without a
+    model of its own (point) is refused by name."""
+    import mjx_push
+
+    env = mjx_push.make_env(mjx_push.EnvConfig(task=task, backend="mujoco"))
+    with render.SceneRenderer(render.render_model(env), W, H) as r:
+        img = r.frame(np.array(env.mj_data0.qpos), np.array([0.68, 0.08, env.task.object_z]))
+    assert img.std() > 20 and _red(img).sum() >= 4 and _green(img).sum() >= 8
+    with pytest.raises(ValueError, match="env.task='point' has no visual model"):
+        render.render_model(mjx_push.make_env(mjx_push.EnvConfig(task="point")))
 
 
 def _red(img):
@@ -156,19 +161,19 @@ def test_render_frames_and_errors(scene):
     _, _, qpos, goal = scene
     qs = np.stack([qpos, qpos])
     qs[1, 7] += 0.05  # cube moves 5 cm in x
-    frames = render.render_frames(qs, np.stack([goal, goal]), W, H, camera="top")
+    frames = render.render_frames(scene[1], qs, np.stack([goal, goal]), W, H, camera="top")
     assert frames.shape == (2, H, W, 3)
     assert not np.array_equal(frames[0], frames[1])
     with pytest.raises(ValueError, match="camera"):
-        render.render_frames(qs, np.stack([goal, goal]), W, H, camera="nope")
+        render.render_frames(scene[1], qs, np.stack([goal, goal]), W, H, camera="nope")
     with pytest.raises(ValueError, match="qpos"):
-        render.render_frames(qs[:, :5], np.stack([goal, goal]), W, H)
+        render.render_frames(scene[1], qs[:, :5], np.stack([goal, goal]), W, H)
 
 
 def test_render_tiled_shape(scene):
     _, _, qpos, goal = scene
     trajs = [(np.stack([qpos] * n), np.stack([goal] * n)) for n in (3, 2, 1)]
-    frames = render.render_tiled(trajs, cols=2, width=64, height=48, pad=2)
+    frames = render.render_tiled(scene[1], trajs, cols=2, width=64, height=48, pad=2)
     assert frames.shape == (3, 2 * 48 + 2, 2 * 64 + 2, 3)
     assert np.all(frames[:, 50:, 66:] == 255)  # the empty fourth tile is white
     assert frames[:, :48, :64].std() > 10

@@ -62,8 +62,8 @@ def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monk
 
     built = runner.build_program
 
-    def failing_confirm(cfg, env=None):
-        program = built(cfg, env)
+    def failing_confirm(cfg, env=None, devices=None):
+        program = built(cfg, env, devices)
         return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.zeros(keys.shape[0])})
 
     monkeypatch.setattr(runner, "build_program", failing_confirm)

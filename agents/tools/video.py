@@ -66,7 +66,7 @@ def make_video(
     import math
 
     from mjx_push import make_env
-    from mjx_push.render import render_tiled, write_video
+    from mjx_push.render import render_model, render_tiled, write_video
 
     if policy_path:
         from agents.host.policy import resolve_policy
@@ -85,7 +85,7 @@ def make_video(
     env = env or make_env(env_cfg)
     trajs = episode_frames(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))
-    frames = render_tiled(trajs, cols, width, height, camera, env_cfg.distance_threshold)
+    frames = render_tiled(render_model(env), trajs, cols, width, height, camera)
     written = [write_video(frames, out, fps)]
     if gif and not out.lower().endswith(".gif"):
         written.append(write_video(frames, os.path.splitext(out)[0] + ".gif", fps))

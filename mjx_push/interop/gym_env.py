@@ -59,7 +59,7 @@ class _GoalEnvMethods:
         from mjx_push import render as r
 
         if self._renderer is None:
-            self._renderer = r.SceneRenderer(320, 240, self.cfg.distance_threshold)
+            self._renderer = r.SceneRenderer(r.render_model(self.env), 320, 240)
         return self._renderer
 
     def _close_renderer(self) -> None:
@@ -160,7 +160,7 @@ class MJXVectorEnv(_GoalEnvMethods, VectorEnv):
         )
 
     def render(self):
-        """``rgb_array``: one tiled (H, W, 3) uint8 image of every slot's current state (push only)."""
+        """``rgb_array``: one tiled (H, W, 3) uint8 image of every slot's current state."""
         if self.render_mode != "rgb_array":
             return None
         if self._state is None:

@@ -17,7 +17,7 @@ class Task:
     gymnasium: bool  # registered as Gymnasium ids (the report env's tasks)
     brax_name: str  # its name in Brax's registry (import mjx_push.brax_env)
     physics: bool = True  # stepped by a MuJoCo engine (env.backend); the point task is its own closed-form step
-    render: bool = False  # has a visual model (mjx_push.render): videos and Gymnasium's rgb_array
+    render: bool = False  # its model renders (mjx_push.render.render_model): videos and Gymnasium's rgb_array
     scripted: str | None = None  # "module:function" of its scripted policy (the fidelity yardstick), if it has one
 
 
@@ -27,9 +27,9 @@ TASKS = {
         Task(name="push", title="FrankaPush", env="mjx_push.tasks.push:PushEnv", gymnasium=True,
              brax_name="mjx_push_franka_push", render=True, scripted="mjx_push.tools.scripted:scripted_push"),
         Task(name="slide", title="FrankaSlide", env="mjx_push.tasks.slide:SlideEnv", gymnasium=True,
-             brax_name="mjx_push_franka_slide"),
+             brax_name="mjx_push_franka_slide", render=True),
         Task(name="pick_and_place", title="FrankaPickAndPlace", env="mjx_push.tasks.pick_and_place:PickAndPlaceEnv",
-             gymnasium=True, brax_name="mjx_push_franka_pick_and_place"),
+             gymnasium=True, brax_name="mjx_push_franka_pick_and_place", render=True),
         Task(name="point", title="PointReach", env="mjx_push.tasks.point:PointReach", gymnasium=False,
              brax_name="mjx_push_point", physics=False),
     )

@@ -16,7 +16,7 @@ from mjx_push.goals import GoalTask, goal_distance
 from mjx_push.physics import make_engine, resolve_backend
 from mjx_push.physics.contract import Current
 from mjx_push.physics.quiet import mjx
-from mjx_push.tasks.scene import TaskSpec, build_model, resolve_dynamics
+from mjx_push.tasks.scene import TaskSpec, build_spec, resolve_dynamics
 from mjx_push.types import EnvState
 
 NEUTRAL_QPOS = np.array([0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79])  # arm joints, rad
@@ -92,7 +92,11 @@ class FrankaEnv(GoalTask):
         return int(jax.eval_shape(self._obs, self._data0, goal)["observation"].shape[0])
 
     def load_model(self) -> mujoco.MjModel:
-        return build_model(self.cfg, self.task, self.edit_spec)
+        return self.spec().compile()
+
+    def spec(self) -> mujoco.MjSpec:
+        """A fresh ``MjSpec`` of this env's model (``mjx_push.render`` dresses one for the camera)."""
+        return build_spec(self.cfg, self.task, self.edit_spec)
 
     def edit_spec(self, spec: mujoco.MjSpec) -> None:
         """A task's own scene edits (none here)."""

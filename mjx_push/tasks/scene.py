@@ -95,6 +95,11 @@ def build_model(
     cfg: EnvConfig, task: TaskSpec, edit: Optional[Callable[[mujoco.MjSpec], None]] = None
 ) -> mujoco.MjModel:
     """``task``'s model with ``cfg``'s dynamics, timestep and solver iterations; ``edit`` (a task's own) runs last."""
+    return build_spec(cfg, task, edit).compile()
+
+
+def build_spec(cfg: EnvConfig, task: TaskSpec, edit: Optional[Callable[[mujoco.MjSpec], None]] = None) -> mujoco.MjSpec:
+    """The ``MjSpec`` that ``build_model`` compiles (the renderer dresses its own copy)."""
     dyn, timestep, _ = resolve_dynamics(cfg, task)
     spec = mujoco.MjSpec.from_file(XML_PATH)
     spec.option.timestep = timestep
@@ -115,4 +120,4 @@ def build_model(
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     if edit is not None:
         edit(spec)
-    return spec.compile()
+    return spec
