@@ -61,9 +61,8 @@ def checkpoint_policy(run_dir: str, seed_index: int = 0):
     """(EnvConfig, deterministic policy(obs) -> action) of vmapped seed ``seed_index`` of a run."""
     cfg, agent_state, _ = load_agent(run_dir, seed_index)
     agent = make_agent(cfg.agent)
-    state = jax.tree.map(lambda x: x[seed_index], agent_state)
-    key = jax.random.PRNGKey(0)
-    return cfg.env, (lambda obs: agent.act(state, obs, key, True))
+    params = agent.policy_params(jax.tree.map(lambda x: x[seed_index], agent_state))
+    return cfg.env, (lambda obs: agent.policy(params, obs))
 
 
 def deterministic_policy(agent_cfg: AgentConfig, state):
@@ -230,7 +229,7 @@ def resolve_policy(path: str, run_dir: str | None = None, backend: str | None = 
     if run_dir is not None:
         env_cfg = load_run_config(run_dir).env
     else:
-        env_cfg = loaded.env_cfg if loaded.env_cfg is not None else EnvConfig(task="push")
+        env_cfg = loaded.env_cfg if loaded.env_cfg is not None else EnvConfig()
     if backend is not None:
         env_cfg = dataclasses.replace(env_cfg, backend=backend)
     env = make_env(env_cfg)
