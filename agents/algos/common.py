@@ -74,6 +74,39 @@ class Algorithm(NamedTuple):
     target_actor: bool = False  # a Polyak-averaged target actor (DDPG)
 
 
+def td_target(reward, discount, next_value, gamma, next_log_prob=None, alpha=None) -> jax.Array:
+    """The TD target every algorithm shares: y = r + gamma (1 - d) (V' - alpha log pi(a'|s')), the entropy term
+    only where ``next_log_prob`` is given. next_value (B,) or (B, K) (TQC's atoms); reward, discount (= 1 - d),
+    next_log_prob (B,), broadcast over K; alpha scalar."""
+    lead = (...,) + (None,) * (next_value.ndim - 1)
+    soft = next_value if next_log_prob is None else next_value - alpha * next_log_prob[lead]
+    return reward[lead] + gamma * discount[lead] * soft
+
+
+def deterministic(policy_fn: Callable) -> Callable:
+    """A deterministic algorithm's action in ``Algorithm``'s stochastic signature: ``policy_fn`` takes the arguments
+    without the trailing key, and there is no log-prob (``next_action``, ``pi_action``)."""
+    return lambda *args: (policy_fn(*args[:-1]), None)
+
+
+def deterministic_actions(pi_action: Callable, next_action: Callable) -> Callable:
+    """``Algorithm.actions`` of a deterministic algorithm from its key-free ``pi_action`` and ``next_action``."""
+
+    def actions(state, actor, params, obs, next_obs, actor_key, target_key):
+        return (pi_action(actor, params, obs), None), (next_action(state, actor, next_obs), None)
+
+    return actions
+
+
+def without_entropy(target: Callable, pi_loss: Callable) -> tuple:
+    """(``Algorithm.target``, ``Algorithm.pi_loss``) of an algorithm with no entropy term from its ``target(state,
+    next_q, reward, discount)`` and ``pi_loss(q)``: the log-probs and alpha the skeleton passes are None."""
+    return (
+        lambda state, next_q, log_prob, reward, discount: target(state, next_q, reward, discount),
+        lambda q, log_prob, alpha: pi_loss(q),
+    )
+
+
 def _adam(learning_rate, max_grad_norm: Optional[float] = None) -> optax.GradientTransformation:
     opt = optax.adam(learning_rate)
     return opt if max_grad_norm is None else optax.chain(optax.clip_by_global_norm(max_grad_norm), opt)

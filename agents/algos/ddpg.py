@@ -14,7 +14,7 @@ from agents.config import AgentConfig
 
 def critic_target(reward: jax.Array, discount: jax.Array, next_q: jax.Array, gamma: float) -> jax.Array:
     """Eq. (6): y = r + gamma * (1 - d) * Q_targ(s', mu_targ(s')); discount = 1 - d. All (B,)."""
-    return reward + gamma * discount * next_q
+    return common.td_target(reward, discount, next_q, gamma)
 
 
 def critic_loss(q: jax.Array, target: jax.Array) -> jax.Array:
@@ -48,48 +48,40 @@ def policy(params: PolicyParams, obs: jax.Array, cfg: AgentConfig) -> jax.Array:
     return actor.apply(params.actor_params, common.normalize_input(params.normalizer, obs, cfg))
 
 
-def next_action(state: AgentState, actor, next_obs: jax.Array, key: jax.Array):
-    """The TD target's a' = mu_targ(s') of the target actor (deterministic: ``key`` unused), no log-prob."""
-    del key
-    return actor.apply(state.target_actor_params, next_obs), None
+def next_action(state: AgentState, actor, next_obs: jax.Array) -> jax.Array:
+    """The TD target's a' = mu_targ(s') of the target actor. (B, A)."""
+    return actor.apply(state.target_actor_params, next_obs)
 
 
-def target(state: AgentState, next_q: jax.Array, next_log_prob, reward: jax.Array, discount: jax.Array):
+def target(state: AgentState, next_q: jax.Array, reward: jax.Array, discount: jax.Array) -> jax.Array:
     """Eq. (6) of the target critic's value next_q (1, B) at (s', mu_targ(s')). (B,)."""
-    del next_log_prob  # None: a deterministic target action
     return critic_target(reward, discount, next_q[0], state.hparams["gamma"])
 
 
-def pi_action(actor, params, obs: jax.Array, key: jax.Array):
-    """mu(s), differentiable; no log-prob (``key`` unused)."""
-    del key
-    return actor.apply(params, obs), None
+def pi_action(actor, params, obs: jax.Array) -> jax.Array:
+    """mu(s), differentiable. (B, A)."""
+    return actor.apply(params, obs)
 
 
-def actions(state: AgentState, actor, params, obs, next_obs, actor_key, target_key):
-    """(mu(s), None) and (mu_targ(s'), None): two networks, two forwards."""
-    return pi_action(actor, params, obs, actor_key), next_action(state, actor, next_obs, target_key)
-
-
-def pi_loss(q: jax.Array, log_prob, alpha) -> jax.Array:
-    """Eq. (7) of the critic's value q (1, B) at (s, mu(s)); no entropy term (log_prob and alpha are None)."""
-    del log_prob, alpha
+def pi_loss(q: jax.Array) -> jax.Array:
+    """Eq. (7) of the critic's value q (1, B) at (s, mu(s))."""
     return actor_loss(q[0])
 
 
 def algorithm(cfg: AgentConfig) -> common.Algorithm:
-    """DDPG's target and losses on its one critic."""
+    """DDPG's target and losses on its one critic (no entropy term, no log-probs: ``common.without_entropy``)."""
     del cfg
+    td_target, loss = common.without_entropy(target, pi_loss)
     return common.Algorithm(
         networks=networks,
         act=act,
         policy=policy,
-        next_action=next_action,
-        target=target,
-        pi_action=pi_action,
-        actions=actions,
+        next_action=common.deterministic(next_action),
+        target=td_target,
+        pi_action=common.deterministic(pi_action),
+        actions=common.deterministic_actions(pi_action, next_action),
         critic_loss=critic_loss,
-        pi_loss=pi_loss,
+        pi_loss=loss,
         critic_values=lambda out: out[0],
         entropy=False,
         target_actor=True,

@@ -16,7 +16,7 @@ def critic_target(
 ) -> jax.Array:
     """Eq. (10): y = r + gamma (1 - d) (min_j Q_targ_j(s', a') - alpha log pi(a'|s')).
     next_q (N, B); reward, discount (= 1 - d), next_log_prob (B,); alpha scalar -> (B,)."""
-    return reward + gamma * discount * (jnp.min(next_q, axis=0) - alpha * next_log_prob)
+    return common.td_target(reward, discount, jnp.min(next_q, axis=0), gamma, next_log_prob, alpha)
 
 
 def critic_loss(q: jax.Array, target: jax.Array) -> jax.Array:

@@ -27,7 +27,7 @@ def critic_target(
     reward: jax.Array, discount: jax.Array, atoms: jax.Array, next_log_prob: jax.Array, alpha: jax.Array, gamma: float
 ) -> jax.Array:
     """Eq. (13): y_i = r + gamma (1 - d) (z_i - alpha log pi(a'|s')). atoms (B, K); others (B,) -> (B, K)."""
-    return reward[:, None] + gamma * discount[:, None] * (atoms - alpha * next_log_prob[:, None])
+    return common.td_target(reward, discount, atoms, gamma, next_log_prob, alpha)
 
 
 def quantile_huber_loss(pred: jax.Array, target: jax.Array, kappa: float) -> jax.Array:
