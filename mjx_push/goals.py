@@ -46,3 +46,8 @@ class GoalTask:
     @property
     def terminates_on_success(self) -> bool:
         return bool(self.cfg.terminate_on_success)
+
+    def render_state(self, data):
+        """What a frame of this env is drawn from (``mjx_push.render.renderer``): the env's Data as it is (the point
+        task's position); a MuJoCo task gives its qpos."""
+        return data

@@ -150,6 +150,56 @@ def render_model(env, distance_threshold: float | None = None) -> mujoco.MjModel
     return dress(env.spec(), r).compile()
 
 
+def renderer(env, width: int = 480, height: int = 360):
+    """The renderer of ``env``'s frames (``frame(state, goal)``, ``frames``, ``close``): its own model dressed for a
+    MuJoCo task, a drawing of the plane for the point task. ValueError for a task that does not render."""
+    from mjx_push.tasks import TASKS, rendered
+
+    if not TASKS[env.cfg.task].render:
+        raise ValueError(f"env.task={env.cfg.task!r} does not render; the tasks that do: {rendered()}")
+    if not TASKS[env.cfg.task].physics:
+        return PointRenderer(width, height, env.cfg.distance_threshold)
+    return SceneRenderer(render_model(env), width, height)
+
+
+class PointRenderer:
+    """The point task's frames: the square [-1, 1]^2 from above, the goal a green disc of radius
+    ``distance_threshold``, the point a red dot (numpy only, no OpenGL)."""
+
+    def __init__(self, width: int = 480, height: int = 360, distance_threshold: float = 0.05):
+        if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
+            raise ValueError(f"width={width!r}, height={height!r} are not allowed; both must be integers >= 16")
+        self.width, self.height, self.r = width, height, float(distance_threshold)
+        self.scale = 0.45 * min(width, height)  # pixels per unit: the square fills 90 % of the shorter side
+        y, x = np.mgrid[0:height, 0:width]
+        self._xy = np.stack([(x - width / 2) / self.scale, (height / 2 - y) / self.scale], -1)
+
+    def frame(self, state, goal, camera=None) -> np.ndarray:
+        """(H, W, 3) uint8 image of the point at ``state`` (2,) and the goal ``goal`` (2,)."""
+        state, goal = np.asarray(state, np.float64), np.asarray(goal, np.float64)
+        if state.shape != (2,) or goal.shape != (2,):
+            raise ValueError(f"state {state.shape} and goal {goal.shape} must be (2,) each")
+        img = np.full((self.height, self.width, 3), 245, np.uint8)
+        inside = np.all(np.abs(self._xy) <= 1.0, -1)
+        img[inside] = (225, 228, 232)
+        near = np.linalg.norm(self._xy - goal, axis=-1) <= self.r
+        img[near] = (60, 190, 80)
+        img[np.linalg.norm(self._xy - state, axis=-1) <= max(0.03, 3.0 / self.scale)] = (215, 30, 30)
+        return img
+
+    def frames(self, states, goals, camera=None) -> np.ndarray:
+        return np.stack([self.frame(q, g) for q, g in zip(np.asarray(states), np.asarray(goals))])
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 class SceneRenderer:
     """One offscreen renderer of the visual model, reused across frames."""
 
@@ -204,9 +254,10 @@ class SceneRenderer:
         self.close()
 
 
-def render_frames(model, qpos, goals, width: int = 480, height: int = 360, camera="front"):
-    """(T, H, W, 3) uint8 frames of a trajectory: ``qpos`` (T, nq) physics states, ``goals`` (T, 3)."""
-    with SceneRenderer(model, width, height) as r:
+def render_frames(env, qpos, goals, width: int = 480, height: int = 360, camera="front"):
+    """(T, H, W, 3) uint8 frames of a trajectory of ``env``: ``qpos`` (T, nq) states (``env.render_state``),
+    ``goals`` (T, G)."""
+    with renderer(env, width, height) as r:
         return r.frames(qpos, goals, camera)
 
 
@@ -223,7 +274,7 @@ def tile(images: np.ndarray, cols: int, pad: int = 2) -> np.ndarray:
 
 
 def render_tiled(
-    model,
+    env,
     trajectories,
     cols: int = 2,
     width: int = 320,
@@ -231,13 +282,13 @@ def render_tiled(
     camera="front",
     pad: int = 2,
 ) -> np.ndarray:
-    """(max T_i, H_grid, W_grid, 3) uint8 frames of ``trajectories``, a list of ``(qpos (T_i, nq), goals
-    (T_i, 3))``, one tile each; a shorter trajectory holds its last frame."""
+    """(max T_i, H_grid, W_grid, 3) uint8 frames of ``trajectories`` of ``env``, a list of ``(states (T_i, nq),
+    goals (T_i, G))``, one tile each; a shorter trajectory holds its last frame."""
     if not trajectories:
         raise ValueError("trajectories is empty; pass at least one (qpos, goals) pair")
     if not (isinstance(cols, int) and cols >= 1):
         raise ValueError(f"cols={cols!r} is not allowed; it must be an integer >= 1")
-    with SceneRenderer(model, width, height) as r:
+    with renderer(env, width, height) as r:
         per_env = [r.frames(q, g, camera) for q, g in trajectories]
     t_max = max(len(f) for f in per_env)
     grid = []

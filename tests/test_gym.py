@@ -215,8 +215,12 @@ def test_single_env_renders_its_state(push_env, push_reset, push_step):
     img = env.render()
     env.close()
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 10
-    with pytest.raises(ValueError, match=r"a task with a visual model \('push', 'slide', 'pick_and_place'\): 'point'"):
-        MJXGoalEnv(task="point", render_mode="rgb_array")
+    with pytest.raises(ValueError, match="render_mode='human' is not allowed"):
+        MJXGoalEnv(task="point", render_mode="human")
+    point = MJXGoalEnv(task="point", render_mode="rgb_array")  # the point task draws the plane from above
+    point.reset(seed=0)
+    img = point.render()
+    assert img.shape == (240, 320, 3) and img.std() > 10
 
 
 def test_compiled_programs_of_other_settings_are_refused(push_vec, push_env, push_reset, push_step):

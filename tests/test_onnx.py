@@ -224,13 +224,18 @@ def test_export_cli_onnx_of_a_trained_run(tmp_path, capsys):
     assert cli.run(evaluate.main, [run_dir, "--policy", path, "--episodes", "8"]) == 0
 
 
-def test_video_reads_either_format_and_its_task(files, tmp_path, capsys):
+def test_video_reads_either_format_and_renders_its_task(files, tmp_path, capsys):
+    import imageio.v3 as iio
+
     from agents.tools import video
 
     d = files["dir"]
     for name in ("point.onnx", "point.msgpack"):  # the file's own env config says it is the point task
-        assert cli.run(video.main, ["--policy", str(d / name), "--out", str(tmp_path / "v.mp4")]) == 2
-        assert "env.task='point' cannot be rendered" in capsys.readouterr().err
+        out = tmp_path / f"{name}.gif"
+        args = ["--policy", str(d / name), "--out", str(out), "--episodes", "2", "--width", "64", "--height", "48"]
+        assert cli.run(video.main, args) == 0, capsys.readouterr().err
+        frames = iio.imread(out)  # the point task's frames: the plane from above, 2 tiles
+        assert frames.ndim == 4 and frames.shape[1:3] == (48, 2 * 64 + 2) and frames.std() > 10
     assert cli.run(video.main, ["--policy", str(d / "cut_point.onnx"), "--out", str(tmp_path / "v.mp4")]) == 2
     assert "is not a readable ONNX file" in capsys.readouterr().err
 

@@ -122,16 +122,28 @@ def test_render_model_is_the_physics_model_dressed(scene):
 
 @pytest.mark.parametrize("task", ["slide", "pick_and_place"])
 def test_every_franka_task_renders_from_its_own_model(task):
-    """One frame of each task's neutral state: its object (red) and the goal (green) in view; a task without a
-    model of its own (point) is refused by name."""
+    """One frame of each task's neutral state, from the task's own model: its object (red) and the goal (green)."""
     import mjx_push
 
     env = mjx_push.make_env(mjx_push.EnvConfig(task=task, backend="mujoco"))
     with render.SceneRenderer(render.render_model(env), W, H) as r:
         img = r.frame(np.array(env.mj_data0.qpos), np.array([0.68, 0.08, env.task.object_z]))
     assert img.std() > 20 and _red(img).sum() >= 4 and _green(img).sum() >= 8
-    with pytest.raises(ValueError, match="env.task='point' has no visual model"):
-        render.render_model(mjx_push.make_env(mjx_push.EnvConfig(task="point")))
+
+
+def test_the_point_task_is_drawn_from_above():
+    """The point task (no MuJoCo model): its frame shows the point (red) and the goal disc (green), where they are."""
+    import mjx_push
+
+    env = mjx_push.make_env(mjx_push.EnvConfig(task="point", distance_threshold=0.1))
+    with render.renderer(env, W, H) as r:
+        img = r.frame(np.array([-0.5, 0.5]), np.array([0.5, -0.5]))
+        frames = r.frames(np.zeros((3, 2)), np.zeros((3, 2)))
+    red, green = np.argwhere(_red(img)).mean(0), np.argwhere(_green(img)).mean(0)
+    assert red[0] < H / 2 < green[0] and red[1] < W / 2 < green[1]  # up-left and down-right of the centre
+    assert frames.shape == (3, H, W, 3)
+    with pytest.raises(ValueError, match="must be"):
+        r.frame(np.zeros(3), np.zeros(2))
 
 
 def _red(img):
@@ -157,23 +169,23 @@ def test_neutral_frame_shows_arm_cube_goal(scene, renderer, camera):
     assert not np.array_equal(np.argwhere(_green(moved)).mean(0).round(), np.argwhere(_green(img)).mean(0).round())
 
 
-def test_render_frames_and_errors(scene):
+def test_render_frames_and_errors(scene, push_env):
     _, _, qpos, goal = scene
     qs = np.stack([qpos, qpos])
     qs[1, 7] += 0.05  # cube moves 5 cm in x
-    frames = render.render_frames(scene[1], qs, np.stack([goal, goal]), W, H, camera="top")
+    frames = render.render_frames(push_env, qs, np.stack([goal, goal]), W, H, camera="top")
     assert frames.shape == (2, H, W, 3)
     assert not np.array_equal(frames[0], frames[1])
     with pytest.raises(ValueError, match="camera"):
-        render.render_frames(scene[1], qs, np.stack([goal, goal]), W, H, camera="nope")
+        render.render_frames(push_env, qs, np.stack([goal, goal]), W, H, camera="nope")
     with pytest.raises(ValueError, match="qpos"):
-        render.render_frames(scene[1], qs[:, :5], np.stack([goal, goal]), W, H)
+        render.render_frames(push_env, qs[:, :5], np.stack([goal, goal]), W, H)
 
 
-def test_render_tiled_shape(scene):
+def test_render_tiled_shape(scene, push_env):
     _, _, qpos, goal = scene
     trajs = [(np.stack([qpos] * n), np.stack([goal] * n)) for n in (3, 2, 1)]
-    frames = render.render_tiled(scene[1], trajs, cols=2, width=64, height=48, pad=2)
+    frames = render.render_tiled(push_env, trajs, cols=2, width=64, height=48, pad=2)
     assert frames.shape == (3, 2 * 48 + 2, 2 * 64 + 2, 3)
     assert np.all(frames[:, 50:, 66:] == 255)  # the empty fourth tile is white
     assert frames[:, :48, :64].std() > 10

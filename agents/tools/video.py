@@ -30,12 +30,12 @@ def episode_frames(env, policy, episodes: int, seed: int = 0):
     def run(key):
         def record(state, action, nxt, live):
             after = select_slots(~live, state, nxt)  # an episode that had ended stays as it ended
-            return after.data.qpos, after.obs["desired_goal"], ~live | nxt.terminated | nxt.truncated
+            return env.render_state(after.data), after.obs["desired_goal"], ~live | nxt.terminated | nxt.truncated
 
         ep = rollout(env, lambda obs, _: policy(policy_input(obs)), episodes, key, record)
         start = jax.vmap(env.reset)(jax.random.split(key, episodes))
         qpos, goals, done = ep.records
-        qpos = jnp.concatenate([start.data.qpos[None], qpos])
+        qpos = jnp.concatenate([env.render_state(start.data)[None], qpos])
         goals = jnp.concatenate([start.obs["desired_goal"][None], goals])
         return qpos, goals, done
 
@@ -66,7 +66,7 @@ def make_video(
     import math
 
     from mjx_push import make_env
-    from mjx_push.render import render_model, render_tiled, write_video
+    from mjx_push.render import render_tiled, write_video
 
     if policy_path:
         from agents.host.policy import resolve_policy
@@ -81,11 +81,11 @@ def make_video(
     from mjx_push.tasks import TASKS, rendered
 
     if not TASKS[env_cfg.task].render:
-        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; the tasks with a visual model: {rendered()}")
+        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; the tasks that render: {rendered()}")
     env = env or make_env(env_cfg)
     trajs = episode_frames(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))
-    frames = render_tiled(render_model(env), trajs, cols, width, height, camera)
+    frames = render_tiled(env, trajs, cols, width, height, camera)
     written = [write_video(frames, out, fps)]
     if gif and not out.lower().endswith(".gif"):
         written.append(write_video(frames, os.path.splitext(out)[0] + ".gif", fps))

@@ -53,13 +53,13 @@ class _GoalEnvMethods:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
         if render_mode is not None and not TASKS[task].render:
-            raise ValueError(f"render_mode={render_mode!r} needs a task with a visual model {rendered()}: {task!r}")
+            raise ValueError(f"render_mode={render_mode!r} needs a task that renders {rendered()}: {task!r}")
 
     def _scene_renderer(self):
         from mjx_push import render as r
 
         if self._renderer is None:
-            self._renderer = r.SceneRenderer(r.render_model(self.env), 320, 240)
+            self._renderer = r.renderer(self.env, 320, 240)
         return self._renderer
 
     def _close_renderer(self) -> None:
@@ -168,7 +168,7 @@ class MJXVectorEnv(_GoalEnvMethods, VectorEnv):
         from mjx_push.render import tile
 
         renderer = self._scene_renderer()
-        qpos = np.asarray(jax.device_get(self._state.data.qpos))
+        qpos = np.asarray(jax.device_get(self.env.render_state(self._state.data)))
         goals = np.asarray(jax.device_get(self._state.obs["desired_goal"]))
         imgs = np.stack([renderer.frame(q, g) for q, g in zip(qpos, goals)])
         return tile(imgs, int(np.ceil(np.sqrt(self.num_envs))))
@@ -290,7 +290,7 @@ class MJXGoalEnv(_GoalEnvMethods, gym.Env):
             return None
         if self._state is None:
             raise RuntimeError("call reset() before render()")
-        h = jax.device_get({"qpos": self._state.data.qpos, "goal": self._state.obs["desired_goal"]})
+        h = jax.device_get({"qpos": self.env.render_state(self._state.data), "goal": self._state.obs["desired_goal"]})
         return self._scene_renderer().frame(np.asarray(h["qpos"]), np.asarray(h["goal"]))
 
     def close(self):

@@ -17,7 +17,7 @@ class Task:
     gymnasium: bool  # registered as Gymnasium ids (the report env's tasks)
     brax_name: str  # its name in Brax's registry (import mjx_push.brax_env)
     physics: bool = True  # stepped by a MuJoCo engine (env.backend); the point task is its own closed-form step
-    render: bool = False  # its model renders (mjx_push.render.render_model): videos and Gymnasium's rgb_array
+    render: bool = False  # it renders (mjx_push.render.renderer): videos and Gymnasium's rgb_array
     scripted: str | None = None  # "module:function" of its scripted policy (the fidelity yardstick), if it has one
 
 
@@ -31,7 +31,7 @@ TASKS = {
         Task(name="pick_and_place", title="FrankaPickAndPlace", env="mjx_push.tasks.pick_and_place:PickAndPlaceEnv",
              gymnasium=True, brax_name="mjx_push_franka_pick_and_place", render=True),
         Task(name="point", title="PointReach", env="mjx_push.tasks.point:PointReach", gymnasium=False,
-             brax_name="mjx_push_point", physics=False),
+             brax_name="mjx_push_point", physics=False, render=True),
     )
 }  # fmt: skip
 DEFAULT = "push"  # env.task's default: the report's task

@@ -152,6 +152,10 @@ class FrankaEnv(GoalTask):
         data, a, v = Current(data), self._obj_qadr, self._obj_vadr
         return data.qpos[a : a + 3], data.qpos[a + 3 : a + 7], data.qvel[v : v + 3], data.qvel[v + 3 : v + 6]
 
+    def render_state(self, data):
+        """The physics qpos a frame is drawn from (``mjx_push.render.render_model``)."""
+        return data.qpos
+
     def physics(self, data):
         """One control period, ``n_substeps`` physics steps; one ``jax.jit`` per env, so programs share one trace."""
         return self._engine(data)[0]
