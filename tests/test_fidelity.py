@@ -81,3 +81,23 @@ def test_mujoco_c_backend_agrees_with_mjx(replayed):
     assert np.median(ee_gap) < 0.5, np.median(ee_gap)
     cube_gap = np.linalg.norm(c["cube_pos"] - ours["cube_pos"], axis=1)[contact] * 1e3
     assert np.median(cube_gap) < 5.0, np.median(cube_gap)
+
+
+@pytest.mark.parametrize("task,action_size", [("slide", 3), ("pick_and_place", 4)])
+def test_slide_and_pick_and_place_reference_data(task, action_size):
+    """The report env's slide and pick-and-place transitions ship with the package and keep its control rules."""
+    import os
+
+    z = np.load(os.path.join(os.path.dirname(fidelity.TRANSITIONS), f"franka_{task}_transitions.npz"))
+    n = len(z["action"])
+    assert n > 2000 and z["seed_qpos"].shape == (n, 16) and z["action"].shape == (n, action_size)
+    target = z["seed_ee_pos"] + 0.05 * np.clip(z["action"][:, :3], -1, 1)
+    target[:, 2] = np.maximum(target[:, 2], 0.0)
+    np.testing.assert_allclose(z["target"], target, atol=1e-6)  # the mocap target the env set (float32-rounded)
+    fingers = z["next_ctrl"][:, -2:]
+    if action_size == 3:
+        assert np.all(fingers == 0.0)  # the gripper held shut
+    else:
+        width = z["seed_qpos"][:, 7] + z["seed_qpos"][:, 8] + 0.2 * z["action"][:, 3]
+        np.testing.assert_allclose(fingers, np.clip(width / 2, 0, 0.04)[:, None].repeat(2, 1), atol=1e-7)
+    assert set(np.unique(z["policy"])) == {0, 1, 2}
