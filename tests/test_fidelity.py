@@ -101,3 +101,28 @@ def test_slide_and_pick_and_place_reference_data(task, action_size):
         width = z["seed_qpos"][:, 7] + z["seed_qpos"][:, 8] + 0.2 * z["action"][:, 3]
         np.testing.assert_allclose(fingers, np.clip(width / 2, 0, 0.04)[:, None].repeat(2, 1), atol=1e-7)
     assert set(np.unique(z["policy"])) == {0, 1, 2}
+
+
+def test_every_franka_task_has_reference_transitions_in_one_layout():
+    """push, slide and pick-and-place load under the same keys (the object's as cube_*); the gripper's commands only
+    where it moves; a task without recordings is refused by name."""
+    keys = {"cube_pos", "next_cube_pos", "next_cube_quat", "next_ee_pos", "target", "seed_qpos", "seed_qvel"}
+    for task, n, fingers in (("push", 57, False), ("slide", 41, False), ("pick_and_place", 27, True)):
+        ref = fidelity.load_transitions(every=100, task=task)
+        assert keys <= set(ref) and len(ref["target"]) == n and ("finger_ctrl" in ref) == fingers, task
+        assert ref["seed_qpos"].shape == (n, 16) and np.all(np.linalg.norm(ref["next_cube_quat"], axis=1) > 0.99)
+    with pytest.raises(ValueError, match="env.task='point' has no reference transitions"):
+        fidelity.load_transitions(task="point")
+
+
+def test_pick_and_place_replays_its_fingers():
+    """The replay's state carries the report state's finger joints and their commands into our env."""
+    import jax
+
+    env = make_env(EnvConfig(task="pick_and_place", backend="mujoco"))
+    ref = fidelity.load_transitions(every=50, task="pick_and_place")
+    q, v, t, c = (ref[k] for k in ("seed_qpos", "seed_qvel", "target", "finger_ctrl"))
+    data = jax.vmap(env.data_at)(q[:, :7], v[:, :7], q[:, 9:16], v[:, 9:15], t, (q[:, 7:9], v[:, 7:9], c))
+    np.testing.assert_allclose(np.asarray(jax.vmap(env.finger_width)(data)), q[:, 7] + q[:, 8], atol=1e-6)
+    assert np.ptp(c) > 0.02  # open and shut commands both
+    np.testing.assert_allclose(np.asarray(data.ctrl)[:, env._finger_act], c, atol=1e-7)

@@ -89,9 +89,22 @@ class PickAndPlaceEnv(FrankaEnv):
         m = self.mj_model
         self._finger_qadr = np.array([int(m.jnt_qposadr[m.joint(f"finger_{s}").id]) for s in ("left", "right")])
         self._finger_act = np.array([int(m.actuator(f"finger_{s}").id) for s in ("left", "right")])
+        self._finger_vadr = np.array([int(m.jnt_dofadr[m.joint(f"finger_{s}").id]) for s in ("left", "right")])
 
     def edit_spec(self, spec: mujoco.MjSpec) -> None:
         add_gripper(spec)
+
+    def data_at(self, arm_qpos, arm_qvel, object_qpos, object_qvel, target, fingers=None):
+        """``FrankaEnv.data_at``, and where given ``fingers`` = (qpos (2,), qvel (2,), ctrl (2,)) of the two fingers."""
+        data = super().data_at(arm_qpos, arm_qvel, object_qpos, object_qvel, target)
+        if fingers is None:
+            return data
+        qpos, qvel, ctrl = fingers
+        return data.replace(
+            qpos=data.qpos.at[self._finger_qadr].set(qpos),
+            qvel=data.qvel.at[self._finger_vadr].set(qvel),
+            ctrl=data.ctrl.at[self._finger_act].set(ctrl),
+        )
 
     def finger_width(self, data) -> jax.Array:
         """Gap between the two finger pads, m."""

@@ -1,34 +1,25 @@
-"""How close FrankaPush's physics is to the report env's: replay its recorded transitions, and run
-its episode-level figures (scripted pusher, random actions) in our env.
+"""How close a Franka task's physics is to the report env's: replay its recorded transitions (push, slide,
+pick-and-place), and run push's episode-level figures (scripted pusher, random actions) in our env.
 
-``python -m mjx_push.tools.fidelity [--every 10 --episodes 20 --env.dynamics fast]``; the reference data
-(``mjx_push/reference/``), the replay and its step classes: docs/ENV.md, "Fidelity"."""
+``python -m mjx_push.tools.fidelity [--every 10 --episodes 20 --env.dynamics fast --env.task slide]``; the reference
+data (``mjx_push/reference/``, ``mjx_push.tools.reference``), the replay and its step classes: docs/ENV.md,
+"Fidelity"."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 
 import numpy as np
 
-from mjx_push.tools.cli import add_env_options, env_config
+from mjx_push.tools.cli import PHYSICS, add_env_options, env_config
+from mjx_push.tools.reference import FIGURES, TRANSITIONS, load_transitions, reference_episode_figures
 
-REFERENCE_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "reference")
-TRANSITIONS = os.path.join(REFERENCE_DIR, "franka_push_transitions.npz")
-FIGURES = os.path.join(REFERENCE_DIR, "reference_figures.json")
 CONTACT_MIN = 0.002  # m, reference cube displacement that makes a contact step
 FREE_MAX = 0.0005  # m, reference cube displacement below which a step is a free move
 MISSED_RATIO = 0.25  # our displacement / the reference's below which a push counts as missed
 TILT_LIMIT = 57.0  # deg, a cube tilted past this is falling onto a side face
-
-
-def load_transitions(every: int = 1) -> dict:
-    """Every ``every``-th reference transition, as numpy arrays."""
-    z = np.load(TRANSITIONS)
-    keys = ("cube_pos", "next_cube_pos", "next_cube_quat", "next_ee_pos", "target", "seed_qpos", "seed_qvel")
-    return {k: z[k][::every] for k in keys}
 
 
 def quat_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -48,14 +39,15 @@ def replay(env, ref: dict, batch: int = 256) -> dict:
     import jax
     import jax.numpy as jnp
 
-    def one(qpos_ref, qvel_ref, target):
-        data = env.physics(env.data_at(qpos_ref[:7], qvel_ref[:7], qpos_ref[9:16], qvel_ref[9:15], target))
+    def one(qpos_ref, qvel_ref, target, *fingers):  # fingers: (ctrl (2,)) where the task has them (pick-and-place)
+        extra = {"fingers": (qpos_ref[7:9], qvel_ref[7:9], fingers[0])} if fingers else {}
+        data = env.physics(env.data_at(qpos_ref[:7], qvel_ref[:7], qpos_ref[9:16], qvel_ref[9:15], target, **extra))
         pos, quat, linvel, _ = env.object_state(data)
         return env.ee_pos(data), pos, quat, linvel
 
     run = jax.jit(jax.vmap(one))
     n = len(ref["target"])
-    cols = [ref["seed_qpos"], ref["seed_qvel"], ref["target"]]
+    cols = [ref["seed_qpos"], ref["seed_qvel"], ref["target"]] + ([ref["finger_ctrl"]] if "finger_ctrl" in ref else [])
     outs = []
     for s in range(0, n, batch):
         part = [np.asarray(c[s : s + batch], np.float32) for c in cols]
@@ -156,31 +148,6 @@ def episode_figures(ep: dict) -> dict:
     }
 
 
-def reference_episode_figures() -> dict:
-    """The report env's figures, in ``episode_figures``' keys."""
-    runs = json.load(open(FIGURES))["runs"]
-    out = {}
-    for name, r in runs.items():
-        t, e = r["max_tilt_deg"], r["free_track_err_mm"]
-        out[name] = {
-            "episodes": r["episodes"],
-            "success": r["success"],
-            "mean_length": r["mean_length"],
-            "max_tilt_deg_p50": t["p50"],
-            "max_tilt_deg_p90": t["p90"],
-            "max_tilt_deg_max": t["max"],
-            "frac_tilt_gt_10": t["frac_gt_10deg"],
-            "frac_tilt_gt_30": t["frac_gt_30deg"],
-            "frac_tilt_gt_57": t["frac_gt_57deg"],
-            "free_ee_err_mm_p50": e["p50"],
-            "free_ee_err_mm_p90": e["p90"],
-            "cube_speed_end_mean": r["cube_speed_end_mps"]["mean"],
-            "cube_angspeed_end_mean": r["cube_angspeed_end_radps"]["mean"],
-            "ee_speed_end_mean": r["ee_speed_end_mps"]["mean"],
-        }
-    return out
-
-
 def policies(env) -> dict:
     import jax
 
@@ -201,10 +168,11 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
     import jax
 
     from mjx_push import make_env
+    from mjx_push.tasks import TASKS
 
     env = make_env(cfg)
     t0 = time.time()
-    ref = load_transitions(every)
+    ref = load_transitions(every, cfg.task)
     result = {
         "env": {
             "task": cfg.task,
@@ -218,8 +186,9 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
     }
     result["transitions"] = transition_metrics(ref, replay(env, ref))
     keys = jax.random.split(jax.random.PRNGKey(seed), 3)
+    pols = policies(env) if TASKS[cfg.task].scripted else {}  # episode figures: a task with a scripted policy
     result["episodes"] = {
-        name: episode_figures(episodes(env, pol, n_episodes, k)) for (name, pol), k in zip(policies(env).items(), keys)
+        name: episode_figures(episodes(env, p, n_episodes, k)) for (name, p), k in zip(pols.items(), keys)
     }
     result["seconds"] = time.time() - t0
     return result
@@ -254,6 +223,8 @@ def report(result: dict) -> str:
         b = f"{bound[0]}-{bound[1]}" if op == "in" else f"{op} {bound}"
         lines.append(f"| {key} | {tr[key]:.3g} {'ok' if meets(tr[key], bound, op) else 'MISSED'} | {b} |")
     lines.append(f"| contact / free steps | {tr['contact_steps']} / {tr['free_moves']} | |")
+    if not result["episodes"]:
+        return "\n".join(lines + ["", "episode figures: only for a task with a scripted policy (push)"])
     ref = reference_episode_figures()
     lines += [
         "",
@@ -273,7 +244,7 @@ def main(argv=None) -> None:
     p.add_argument("--every", type=int, default=1, help="replay every N-th reference transition")
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)
-    add_env_options(p)
+    add_env_options(p, ("task",) + PHYSICS)
     p.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     if args.every < 1 or args.episodes < 1:
@@ -286,10 +257,22 @@ def main(argv=None) -> None:
             json.dump(result, f, indent=1)
 
 
-__all__ = (  # what mjx_push.fidelity, the documented name, exports
-    "episode_figures episodes load_transitions main measure policies reference_episode_figures replay report "
-    "transition_metrics CONTACT_MIN FREE_MAX TRANSITIONS FIGURES"
-).split()
+__all__ = [  # what mjx_push.fidelity, the documented name, exports
+    "episode_figures",
+    "episodes",
+    "load_transitions",
+    "main",
+    "measure",
+    "policies",
+    "reference_episode_figures",
+    "replay",
+    "report",
+    "transition_metrics",
+    "CONTACT_MIN",
+    "FREE_MAX",
+    "TRANSITIONS",
+    "FIGURES",
+]
 
 
 if __name__ == "__main__":
