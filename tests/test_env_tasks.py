@@ -1,4 +1,4 @@
-"""FrankaSlide and FrankaPickAndPlace (issue 9): shapes, sampling, reward, reach guard, scripted policies.
+"""FrankaSlide and FrankaPickAndPlace: shapes, sampling, reward, reach guard, scripted policies.
 
 Both tasks run on the Franka base (mjx_push.tasks.franka.FrankaEnv with a TaskSpec); these tests
 compile each task's reset/step once (module-scoped fixtures) on tiny batches.

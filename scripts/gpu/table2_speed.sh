@@ -9,7 +9,7 @@
 #   gpu_fast  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95: time to 95 %
 #   main      python train.py algo=sac (Table 1, one seed) for MAIN_SECONDS at 16 and at 64 envs: env steps/s, success
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
-# The GPU image lacks gymnasium too: ../shared/device/wheels.sh gymnasium==1.2.2 farama-notifications. Warp's
+# Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
 #   OUT=<dir> BUDGET=540 PARTS="train table2" EXTRA="agent.update=fused" bash scripts/gpu/table2_speed.sh
 set -u
