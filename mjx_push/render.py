@@ -141,34 +141,55 @@ def dress(spec: mujoco.MjSpec, distance_threshold: float) -> mujoco.MjSpec:
 
 def render_model(env, distance_threshold: float | None = None) -> mujoco.MjModel:
     """The visual model of a Franka task's env (its own ``spec()``, dressed); ``distance_threshold``: the goal's
-    radius, the env's by default. ValueError for a task without a visual model (the registry's ``render``)."""
-    from mjx_push.tasks import TASKS, rendered
+    radius, the env's by default. ValueError for a task that does not render or has no MuJoCo model."""
+    from mjx_push.tasks import TASKS, check_renders
 
-    if not TASKS[env.cfg.task].render:
-        raise ValueError(f"env.task={env.cfg.task!r} has no visual model; the tasks with one: {rendered()}")
+    check_renders(env.cfg.task)
+    if not TASKS[env.cfg.task].physics:
+        raise ValueError(f"env.task={env.cfg.task!r} has no MuJoCo model; render.renderer(env) draws it")
     r = env.cfg.distance_threshold if distance_threshold is None else distance_threshold
     return dress(env.spec(), r).compile()
+
+
+def _check_size(width, height) -> None:
+    if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
+        raise ValueError(f"width={width!r}, height={height!r} are not allowed; both must be integers >= 16")
+
+
+class _Frames:
+    """What every renderer shares: ``frames`` of a trajectory from its ``frame``, and closing as a context."""
+
+    def frames(self, states, goals, camera="front") -> np.ndarray:
+        """(T, H, W, 3) uint8 images of ``states`` (T, n) (``env.render_state``) with ``goals`` (T, G)."""
+        states, goals = np.asarray(states), np.asarray(goals)
+        if states.ndim != 2 or goals.ndim != 2 or len(goals) != len(states):
+            raise ValueError(f"qpos {states.shape} and goals {goals.shape} must be (T, nq) and (T, G)")
+        return np.stack([self.frame(q, g, camera) for q, g in zip(states, goals)])
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def renderer(env, width: int = 480, height: int = 360):
     """The renderer of ``env``'s frames (``frame(state, goal)``, ``frames``, ``close``): its own model dressed for a
     MuJoCo task, a drawing of the plane for the point task. ValueError for a task that does not render."""
-    from mjx_push.tasks import TASKS, rendered
+    from mjx_push.tasks import TASKS, check_renders
 
-    if not TASKS[env.cfg.task].render:
-        raise ValueError(f"env.task={env.cfg.task!r} does not render; the tasks that do: {rendered()}")
+    check_renders(env.cfg.task)
     if not TASKS[env.cfg.task].physics:
         return PointRenderer(width, height, env.cfg.distance_threshold)
     return SceneRenderer(render_model(env), width, height)
 
 
-class PointRenderer:
+class PointRenderer(_Frames):
     """The point task's frames: the square [-1, 1]^2 from above, the goal a green disc of radius
     ``distance_threshold``, the point a red dot (numpy only, no OpenGL)."""
 
     def __init__(self, width: int = 480, height: int = 360, distance_threshold: float = 0.05):
-        if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
-            raise ValueError(f"width={width!r}, height={height!r} are not allowed; both must be integers >= 16")
+        _check_size(width, height)
         self.width, self.height, self.r = width, height, float(distance_threshold)
         self.scale = 0.45 * min(width, height)  # pixels per unit: the square fills 90 % of the shorter side
         y, x = np.mgrid[0:height, 0:width]
@@ -187,25 +208,15 @@ class PointRenderer:
         img[np.linalg.norm(self._xy - state, axis=-1) <= max(0.03, 3.0 / self.scale)] = (215, 30, 30)
         return img
 
-    def frames(self, states, goals, camera=None) -> np.ndarray:
-        return np.stack([self.frame(q, g) for q, g in zip(np.asarray(states), np.asarray(goals))])
-
     def close(self):
         pass
 
-    def __enter__(self):
-        return self
 
-    def __exit__(self, *exc):
-        self.close()
-
-
-class SceneRenderer:
+class SceneRenderer(_Frames):
     """One offscreen renderer of the visual model, reused across frames."""
 
     def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360):
-        if not (isinstance(width, int) and isinstance(height, int) and width >= 16 and height >= 16):
-            raise ValueError(f"width={width!r}, height={height!r} are not allowed; both must be integers >= 16")
+        _check_size(width, height)
         self.model = model  # a render_model
         m = self.model
         if width > m.vis.global_.offwidth or height > m.vis.global_.offheight:
@@ -238,20 +249,8 @@ class SceneRenderer:
         self.renderer.update_scene(d, camera=self._camera(camera))
         return self.renderer.render().copy()
 
-    def frames(self, qpos, goals, camera="front") -> np.ndarray:
-        qpos, goals = np.asarray(qpos), np.asarray(goals)
-        if qpos.ndim != 2 or goals.shape != (qpos.shape[0], 3):
-            raise ValueError(f"qpos {qpos.shape} and goals {goals.shape} must be (T, nq) and (T, 3)")
-        return np.stack([self.frame(q, g, camera) for q, g in zip(qpos, goals)])
-
     def close(self):
         self.renderer.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def render_frames(env, qpos, goals, width: int = 480, height: int = 360, camera="front"):

@@ -78,10 +78,12 @@ def make_video(
 
         env_cfg, policy = checkpoint_policy(run_dir, seed_index)
         env = None
-    from mjx_push.tasks import TASKS, rendered
+    from mjx_push.tasks import check_renders
 
-    if not TASKS[env_cfg.task].render:
-        raise UsageError(f"env.task={env_cfg.task!r} cannot be rendered; the tasks that render: {rendered()}")
+    try:
+        check_renders(env_cfg.task)  # before anything compiles
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     env = env or make_env(env_cfg)
     trajs = episode_frames(env, policy, episodes, seed)
     cols = cols or math.ceil(math.sqrt(episodes))

@@ -18,7 +18,7 @@ from gymnasium.vector.utils import batch_space
 import mjx_push
 from mjx_push.config import EnvConfig
 from mjx_push.interop.registration import env_config
-from mjx_push.tasks import TASKS, rendered
+from mjx_push.tasks import check_renders
 from mjx_push.wrappers import VecEnv
 
 _INFO_KEYS = ("is_success", "nonfinite")
@@ -52,8 +52,8 @@ class _GoalEnvMethods:
     def _check_render_mode(render_mode, task: str) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
-        if render_mode is not None and not TASKS[task].render:
-            raise ValueError(f"render_mode={render_mode!r} needs a task that renders {rendered()}: {task!r}")
+        if render_mode is not None:
+            check_renders(task)
 
     def _scene_renderer(self):
         from mjx_push import render as r

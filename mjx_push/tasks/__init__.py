@@ -38,8 +38,14 @@ DEFAULT = "push"  # env.task's default: the report's task
 
 
 def rendered() -> tuple:
-    """The names of the tasks with a visual model."""
+    """The names of the tasks that render."""
     return tuple(n for n, t in TASKS.items() if t.render)
+
+
+def check_renders(task: str) -> None:
+    """ValueError naming the tasks that render, unless ``task`` is one of them."""
+    if not TASKS[task].render:
+        raise ValueError(f"env.task={task!r} cannot be rendered; the tasks that render: {rendered()}")
 
 
 def env_class(name: str):

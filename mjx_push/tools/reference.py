@@ -30,7 +30,7 @@ def load_transitions(every: int = 1, task: str = "push") -> dict:
         )
         raise ValueError(f"env.task={task!r} has no reference transitions; the tasks with some: {have}")
     z = np.load(path)
-    out = {k: z[OBJECT_KEYS.get(k, k) if OBJECT_KEYS.get(k) in z else k][::every] for k in KEYS}
+    out = {k: z[k if k in z.files else OBJECT_KEYS[k]][::every] for k in KEYS}
     if "next_ctrl" in z and np.any(z["next_ctrl"][:, -2:]):
         out["finger_ctrl"] = z["next_ctrl"][::every, -2:]
     return out
