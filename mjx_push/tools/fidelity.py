@@ -149,9 +149,16 @@ def episode_figures(ep: dict) -> dict:
 
 
 def policies(env) -> dict:
+    """The episode figures' policies: the task's scripted policy (the registry's ``scripted``) at 3 and 5 cm per
+    step, and uniform random actions."""
+    import importlib
+
     import jax
 
-    from mjx_push.tools.scripted import scripted_push
+    from mjx_push.tasks import TASKS
+
+    module, name = TASKS[env.cfg.task].scripted.split(":")
+    scripted_push = getattr(importlib.import_module(module), name)
 
     def random(obs, key):
         return jax.random.uniform(key, (obs["observation"].shape[0], env.action_size), minval=-1.0, maxval=1.0)
