@@ -134,6 +134,12 @@ def resolve_evaluation(cfg: Config, platform: str) -> str:
     return e if e != "auto" else ("after" if platform == "cpu" else "overlap")
 
 
+def merges_lanes(platform: str) -> bool:
+    """Whether the evaluation's lanes step in the training envs' physics batch on ``platform``: off the CPU, where
+    a larger batch costs little more; on the CPU a vmap of their own."""
+    return platform != "cpu"
+
+
 def resolved(cfg: Config, devices: list | None = None) -> Config:
     """``train.num_devices=0`` as the count it means here, ``train.evaluation=auto`` as the mode (the state's layout
     depends on both; config.json stores them so); ``devices``: ``resolve_devices(cfg)``, where the caller has them."""
@@ -176,7 +182,7 @@ def build_program(cfg: Config, env=None, devices: list | None = None) -> Program
     devices = devices if devices is not None else resolve_devices(cfg)
     cfg = resolved(cfg, devices)
     mode, platform = cfg.train.evaluation, devices[0].platform
-    merge = platform != "cpu"  # lanes in the training envs' physics batch: nearly free off the CPU
+    merge = merges_lanes(platform)
 
     def jit(name, fn, **kw):
         return jax.jit(fn, compiler_options=compiler_options(platform, name), **kw)

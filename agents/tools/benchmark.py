@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from agents.host.compile import compiler_options
-from agents.host.program import build_program, local_train, seed_keys
+from agents.host.program import build_program, local_train, merges_lanes, seed_keys
 from agents.host.settings import compose_config
 from agents.training.evaluation import MODES, policy_input
 from agents.training.loop import chunk_steps, make_train, make_update, updates_per_step
@@ -134,7 +134,7 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
     _trace_into(res, "evaluate", trace, f, ts.agent, keys)
 
     chunk = jnp.zeros((S,), jnp.int32)  # the chunk index, the same for every seed
-    merge = jax.devices()[0].platform != "cpu"  # as build_program steps the lanes
+    merge = merges_lanes(jax.devices()[0].platform)  # as build_program steps the lanes
     last = {}  # each mode's training metrics after the same chunks from the same state
     for mode in ("none", *evaluations):
         tr = make_train(local_train(cfg), env, agent, mode, merge)
