@@ -17,7 +17,9 @@ from agents.config import build as build_config
 from agents.host.program import seed_keys
 from agents.host.rundir.metrics import read_metrics
 from agents.host.runner import run
-from agents.training.loop import make_train
+from agents.replay import buffer as rb
+from agents.replay import her
+from agents.training.loop import make_train, make_update
 from mjx_push import make_env
 
 
@@ -153,6 +155,32 @@ def test_vmapped_seeds_equal_separate_runs_and_differ():
     single = np.array([jit_quick(one)(keys[i]) for i in range(2)])
     np.testing.assert_allclose(vm, single, rtol=1e-4, atol=1e-6)
     assert vm[0] != vm[1]
+
+
+@pytest.mark.parametrize("algo", ["sac", "ddpg"])
+def test_batches_drawn_ahead_are_the_batches_drawn_step_by_step(algo):
+    """make_update draws its HER batches ahead in one vmapped call: the same batches, bit for bit, as each
+    gradient step drawing its own with its key, and the same agent after the steps to float rounding (XLA
+    compiles the two programs' steps into other fusions)."""
+    trainer, cfg = _tiny_trainer(algo)
+    env, agent, c = make_env(cfg.env), make_agent(cfg.agent), cfg.train
+    ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(2)))
+    keys, cdf = jax.random.split(jax.random.PRNGKey(7), 4), rb.row_cdf(ts.buffer)
+
+    def draw(k):
+        return her.sample(ts.buffer, k, c.batch_size, env, c.her_strategy, ts.relabel_prob, cdf, c.her_terminal)[0]
+
+    ahead = jit_quick(jax.vmap(draw))(keys)
+    for i in range(len(keys)):
+        for x, y in zip(jax.tree.leaves(ahead), jax.tree.leaves(jit_quick(draw)(keys[i]))):
+            np.testing.assert_array_equal(np.asarray(x)[i], np.asarray(y))
+    key, out = jax.random.PRNGKey(5), {}
+    for a in (True, False):
+        out[a] = jit_quick(make_update(c, env, agent, 6, ahead=a))(ts.agent, ts.buffer, key, ts.relabel_prob)
+    for x, y in zip(jax.tree.leaves(out[True]), jax.tree.leaves(out[False]), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-7)
+    before = jax.tree.leaves(ts.agent.critic_params)
+    assert any(not np.array_equal(a, b) for a, b in zip(before, jax.tree.leaves(out[True][0].critic_params)))
 
 
 _VOLATILE = {"wall_s", "env_steps_per_s"}

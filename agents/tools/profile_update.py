@@ -24,7 +24,7 @@ from agents.host.program import build_program, seed_keys
 from agents.host.settings import compose_config
 from agents.replay import buffer as rb
 from agents.replay.her import relabel_prob
-from agents.training.loop import make_update
+from agents.training.loop import SAMPLE_AHEAD_MAX, make_update
 from mjx_push.tools.gpu_trace import traced
 
 # instructions that launch no work of their own
@@ -101,11 +101,11 @@ def body_op_counts(hlo: str) -> collections.Counter:
     return counts
 
 
-def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra):
+def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra, ahead=None):
     cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
     program = build_program(cfg)
     tc, env, agent, spec = cfg.train, program.env, program.agent, program.spec
-    update = make_update(tc, env, agent, steps)
+    update = make_update(tc, env, agent, steps, ahead)
 
     keys = seed_keys(0, num_seeds)
     agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)
@@ -137,6 +137,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
         "batch_size": tc.batch_size,
         "unroll": unroll,
         "steps": steps,
+        "sample": "ahead" if (steps * tc.batch_size <= SAMPLE_AHEAD_MAX if ahead is None else ahead) else "per_step",
         "compile_s": round(compile_s, 1),
         "grad_steps_per_s": num_seeds * steps / best,
         "ms_per_step": 1e3 * best / steps,
@@ -178,6 +179,12 @@ def main(argv=None):
         choices=["default", "bf16_f32", "tensorfloat32", "float32"],
         help="jax.default_matmul_precision while tracing (train.matmul_precision)",
     )
+    p.add_argument(
+        "--sample",
+        default=None,
+        choices=["ahead", "per_step"],
+        help="the HER batches drawn ahead of the gradient steps or one by one (default: the loop's rule)",
+    )
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
@@ -185,7 +192,10 @@ def main(argv=None):
     if a.search_method:
         rb.SEARCH_METHOD = a.search_method
     print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")
-    print(f"# replay row search: {a.search_method or rb.SEARCH_METHOD}; matmul precision: {a.matmul_precision}")
+    print(
+        f"# replay row search: {a.search_method or rb.SEARCH_METHOD}; matmul precision: {a.matmul_precision}; "
+        f"batches drawn: {a.sample or 'the loop rule'}"
+    )
     print(
         "| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step "
         "| GPU busy | compile s |"
@@ -195,7 +205,8 @@ def main(argv=None):
         for s in a.seeds:
             for u in a.unroll:
                 with matmul_precision(a.matmul_precision):
-                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides)
+                    ahead = None if a.sample is None else a.sample == "ahead"
+                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead)
                 r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = (
                     a.label,

@@ -75,25 +75,41 @@ def param_health(agent_state) -> dict:
     return {"param_norm": jnp.sqrt(sum(sq)), "nonfinite_params": jnp.asarray(bad, jnp.float32)}
 
 
-def make_update(cfg: TrainConfig, env, agent, n_updates: int) -> Callable:
-    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics averaged): ``n_updates`` sequential
-    HER batches and gradient steps in a ``lax.scan`` unrolled ``cfg.update_unroll`` times."""
+# the most transitions ``make_update`` draws ahead of its gradient steps (about 80 MB per seed at push's sizes);
+# past it each gradient step draws its own batch
+SAMPLE_AHEAD_MAX = 1 << 18
 
-    def step(a, k, buf, relabel_prob, cdf):
-        k_batch, k_upd = jax.random.split(k)
-        batch, _ = her.sample(buf, k_batch, cfg.batch_size, env, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal)
-        a, m = agent.update(a, batch, k_upd)
+
+def make_update(cfg: TrainConfig, env, agent, n_updates: int, ahead: bool | None = None) -> Callable:
+    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics averaged): ``n_updates`` sequential
+    HER batches and gradient steps in a ``lax.scan`` unrolled ``cfg.update_unroll`` times. The buffer does not
+    change during them, so the batches are drawn ahead, all in one vmapped call, when ``ahead`` (default: when
+    they hold at most SAMPLE_AHEAD_MAX transitions): the same keys and the same batches as drawn step by step."""
+    if ahead is None:
+        ahead = n_updates * cfg.batch_size <= SAMPLE_AHEAD_MAX
+
+    def draw(k, buf, relabel_prob, cdf):
+        batch, _ = her.sample(buf, k, cfg.batch_size, env, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal)
+        return batch
+
+    def learn(a, batch, k):
+        a, m = agent.update(a, batch, k)
         return a, {**m, "batch_reward": jnp.mean(batch.reward), "batch_terminal": 1.0 - jnp.mean(batch.discount)}
 
     def update(agent_state, buf, key, relabel_prob):
         cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
-        keys = jax.random.split(key, n_updates)
-        agent_state, m = jax.lax.scan(
-            lambda a, k: step(a, k, buf, relabel_prob, cdf),
-            agent_state,
-            keys,
-            unroll=max(1, min(cfg.update_unroll, n_updates)),
-        )
+        k_batch, k_upd = jnp.moveaxis(jax.vmap(jax.random.split)(jax.random.split(key, n_updates)), 1, 0)
+        unroll = max(1, min(cfg.update_unroll, n_updates))
+        if ahead:
+            batches = jax.vmap(lambda k: draw(k, buf, relabel_prob, cdf))(k_batch)
+            agent_state, m = jax.lax.scan(lambda a, x: learn(a, *x), agent_state, (batches, k_upd), unroll=unroll)
+        else:
+            agent_state, m = jax.lax.scan(
+                lambda a, x: learn(a, draw(x[0], buf, relabel_prob, cdf), x[1]),
+                agent_state,
+                (k_batch, k_upd),
+                unroll=unroll,
+            )
         return agent_state, jax.tree.map(jnp.mean, m)
 
     return update

@@ -1,20 +1,25 @@
 #!/usr/bin/env bash
 # docs/BENCHMARKS.md's Table 2 speed figures on one GPU, in parts chosen by PARTS (any of: update train table2
-# gpu_fast main); each part gets what is left of BUDGET seconds, and a part run again on the same machine runs again:
+# gpu_fast main sample); each part gets what is left of BUDGET seconds, and a part run again on the same machine runs again:
 #   update    mjx-push benchmark update: DDPG, SAC, TQC x agent.update sequential | fused (5 seeds, Table 1, unroll 4),
 #             fused with train.matmul_precision=bf16_f32, and a kernel trace of SAC in each order (JAX only: no Warp)
 #   train     mjx-push benchmark train at Table 2's shape (SAC, 5 seeds x 64 envs): the chunk without evaluation, with
 #             the evaluation after it and with it overlapping, for each order; whether overlap's training is bit-identical
 #   table2    DDPG, SAC and TQC at Table 2's shape as three processes under CUDA MPS for T2_SECONDS: env steps/s each
 #   gpu_fast  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95: time to 95 %
-#   main      python train.py algo=sac (Table 1, one seed) for MAIN_SECONDS at 16 and at 64 envs: env steps/s, success
+#   main      python train.py algo=sac train.stop_at_success=0.95 (Table 1, one seed) at 64 and at 16 envs, each for at
+#             most MAIN_SECONDS: env steps/s, time to 95 %
+#   sample    mjx-push benchmark update at a Table 2 vector step's 64 gradient steps (5 seeds, unroll 4), the HER
+#             batches drawn ahead in one call or one by one (--sample), DDPG, SAC, TQC, and a kernel trace of SAC
+#             each way (MJX-JAX model: no Warp needed)
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
 # Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
 #   OUT=<dir> BUDGET=540 PARTS="train table2" EXTRA="agent.update=fused" bash scripts/gpu/table2_speed.sh
 set -u
 OUT=${OUT:-/tmp/out}; BUDGET=${BUDGET:-540}; RUNS=${RUNS:-/tmp/runs}; ART=${ART:-/tmp/artifacts}
-PARTS=${PARTS:-update}; EXTRA=${EXTRA:-}; T2_SECONDS=${T2_SECONDS:-200}; MAIN_SECONDS=${MAIN_SECONDS:-100}
+PARTS=${PARTS:-update}; EXTRA=${EXTRA:-}; T2_SECONDS=${T2_SECONDS:-200}; MAIN_SECONDS=${MAIN_SECONDS:-300}
+EVALS=${EVALS:-after overlap}
 export PYTHONUNBUFFERED=1
 start=$(date +%s)
 left() { echo $(( BUDGET - ($(date +%s) - start) )); }
@@ -41,7 +46,7 @@ for part in $PARTS; do
     done ;;
   train)
     B="python3 -m agents benchmark train $T2 --chunks 3 --no-pure --json $OUT/train.jsonl"
-    timeout "$(cap 420)" $B agent.update=fused --evaluations after overlap 2>&1 | grep -E '^#|chunk_|eval_share|ident'
+    timeout "$(cap 420)" $B agent.update=fused --evaluations $EVALS 2>&1 | grep -E '^#|chunk_|eval_share|ident|compile'
     timeout "$(cap 200)" $B agent.update=sequential --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
   table2)
     T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2 timeout "$(cap $((T2_SECONDS + 60)))" \
@@ -51,11 +56,19 @@ for part in $PARTS; do
       hydra.run.dir="$RUNS/gpu_fast" $EXTRA 2>&1 | grep -v "^\[#"
     mkdir -p "$ART/gpu_fast_sac"; cp "$RUNS/gpu_fast"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/gpu_fast_sac/" ;;
   main)
-    for n in 16 64; do
+    for n in 64 16; do
       rm -rf "$RUNS/main_$n"
       timeout -s INT -k 30 "$(cap "$MAIN_SECONDS")" python3 train.py algo=sac train.num_envs=$n \
-        hydra.run.dir="$RUNS/main_$n" $EXTRA 2>&1 | grep -v "^\[#" | tail -4
-      mkdir -p "$ART/main_$n"; cp "$RUNS/main_$n"/{metrics.jsonl,config.json,train.log} "$ART/main_$n/" 2>/dev/null
+        train.stop_at_success=0.95 hydra.run.dir="$RUNS/main_$n" $EXTRA 2>&1 | grep -v "^\[#" | tail -6
+      mkdir -p "$ART/main_$n"; cp "$RUNS/main_$n"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/main_$n/" 2>/dev/null
+    done ;;
+  sample)
+    U="python3 -m agents benchmark update --seeds 5 --unroll 4 --steps 64 --reps 30 --json $OUT/sample.jsonl"
+    for s in per_step ahead; do
+      timeout "$(cap 200)" $U --algos sac tqc ddpg --sample $s --label "sample_$s" env.backend=mjx
+    done
+    for s in per_step ahead; do
+      timeout "$(cap 60)" $U --algos sac --sample $s --trace --label "sample_${s}_trace" env.backend=mjx
     done ;;
   esac
 done
