@@ -21,7 +21,7 @@ SCRIPT = textwrap.dedent(
     from agents.config import AgentConfig, build as build_config
     from agents.host.program import build_program, seed_keys
     from agents.training.loop import make_train
-    from agents.training.parallel import AXIS, make_parallel_train
+    from agents.training.parallel import AXIS
     from mjx_push import make_env
     assert len(jax.devices()) == 4
     from agents.host.compile import OPTION
@@ -79,9 +79,8 @@ SCRIPT = textwrap.dedent(
     assert all(bool(jnp.all(l == l[0:1])) for l in leaves), "parameters diverged across devices"
     assert not bool(jnp.all(leaves[0][:, 0] == leaves[0][:, 1])), "seeds should differ"
     assert ts.env.obs["observation"].sharding.spec == P(AXIS)
-    pt = make_parallel_train(rc.train, env, make_agent(rc.agent, axis_name=AXIS))
-    ev = jax.jit(pt.evaluate, compiler_options=Q)(ts.agent, seed_keys(5, 2))  # per device, before combining
-    assert ev["eval_success"].shape == (4, 2)
+    ev = program.evaluate(ts.agent, seed_keys(5, 2))  # each device its share, combined
+    assert ev["eval_success"].shape == (2,) and ev["eval_final_distance"].shape == (2,), ev
     # swept values come out of the program's init sharded over the devices like every other leaf
     rcs = dataclasses.replace(build_config({**dict(rc_dict), "sweep": {"critic_lr": [1e-3, 5e-4]}}),
                               train=dataclasses.replace(rc.train, num_devices=4))

@@ -10,7 +10,6 @@ from typing import Any, Callable, List, NamedTuple
 
 import jax
 import jax.numpy as jnp
-from jax.sharding import NamedSharding, PartitionSpec
 
 from agents.algos import Agent, Spec, make_agent
 from agents.algos.common import set_hparams
@@ -18,8 +17,8 @@ from agents.config import Config, TrainConfig, swept
 from agents.host.compile import compiler_options
 from agents.replay.her import relabel_prob
 from agents.training.evaluation import lanes_for
-from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps
-from agents.training.parallel import AXIS, combine_metrics, make_parallel_train, per_device
+from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps, seed_verbs
+from agents.training.parallel import AXIS, per_device, sharded_verbs
 from mjx_push import make_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded with chunk and seed
@@ -75,17 +74,6 @@ class Program(NamedTuple):
         """Chunks of the whole run: the env steps of ``train.total_env_steps`` after the prefill's."""
         prefill = prefill_steps(local_train(self.cfg), self.env.episode_length) * self.cfg.train.num_envs
         return max(1, math.ceil((self.cfg.train.total_env_steps - prefill) / self.chunk_env_steps()))
-
-
-class Verbs(NamedTuple):
-    """A run's pure functions over (S,) seeds, on one device or sharded over several (before ``jax.jit``)."""
-
-    init: Callable
-    prefill: Callable
-    train_chunk: Callable
-    drain: Callable | None
-    evaluate: Callable
-    confirm: Callable
 
 
 def seed_keys(seed: int, num_seeds: int) -> jax.Array:
@@ -151,13 +139,7 @@ def resolved(cfg: Config, devices: list | None = None) -> Config:
     return dataclasses.replace(cfg, train=dataclasses.replace(t, num_devices=n, evaluation=mode))
 
 
-def _by_device(ts, mesh):
-    """Every leaf sharded over its device axis (swept values are constants XLA would replicate)."""
-    spec = NamedSharding(mesh, PartitionSpec(AXIS))
-    return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec), ts)
-
-
-def state_template(cfg: Config, trainer: Trainer | None = None):
+def state_template(cfg: Config):
     """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on the first device (init's, kept by all)."""
     d = cfg.train.num_devices
     if d == 0:
@@ -165,13 +147,12 @@ def state_template(cfg: Config, trainer: Trainer | None = None):
             "train.num_devices=0 is not allowed here: the state's layout needs the device count the "
             "run trained with (runs store it in config.json)"
         )
-    if trainer is None or d != 1:
-        mode = resolve_evaluation(cfg, jax.devices()[0].platform)
-        trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent, AXIS if d > 1 else None), mode)
-    keys = seed_keys(cfg.seed, cfg.train.num_seeds)
-    shapes = jax.eval_shape(lambda k: apply_sweep(jax.vmap(trainer.init)(k), cfg), keys)
+    mode = resolve_evaluation(cfg, jax.devices()[0].platform)
+    trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent), mode)
+    init = seed_verbs(trainer, lambda ts: apply_sweep(ts, cfg)).init
+    shapes = jax.eval_shape(init, seed_keys(cfg.seed, cfg.train.num_seeds))
     dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
-    lead = () if d == 1 else (d,)
+    lead = () if d == 1 else (d,)  # a device's share of a data-parallel run has the shapes of one device's state
     return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
 
 
@@ -187,36 +168,13 @@ def build_program(cfg: Config, env=None, devices: list | None = None) -> Program
     def jit(name, fn, **kw):
         return jax.jit(fn, compiler_options=compiler_options(platform, name), **kw)
 
-    if len(devices) == 1:  # the loop vmapped over seeds
-        agent = make_agent(cfg.agent)
-        trainer = make_train(local_train(cfg), env, agent, mode, merge)
-        v = Verbs(
-            init=lambda keys: apply_sweep(jax.vmap(trainer.init)(keys), cfg),
-            prefill=jax.vmap(trainer.prefill),
-            train_chunk=jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)),
-            drain=None if trainer.drain is None else jax.vmap(trainer.drain),
-            evaluate=jax.vmap(trainer.evaluate),
-            confirm=jax.vmap(trainer.confirm),
-        )
-        sharding = jax.sharding.SingleDeviceSharding(devices[0])
-    else:  # the loop vmapped over seeds and sharded over devices; metrics combined over them
-        agent = make_agent(cfg.agent, axis_name=AXIS)
-        pt = make_parallel_train(cfg.train, env, agent, devices, mode, merge)
-        trainer = pt.trainer
-
-        def chunk(ts, keys, i):
-            ts, m, ev = pt.train_chunk(ts, keys, i)
-            return ts, combine_metrics(m), combine_metrics(ev)
-
-        v = Verbs(
-            init=lambda keys: _by_device(apply_sweep(pt.init(keys), cfg), pt.mesh),
-            prefill=pt.prefill,
-            train_chunk=chunk,
-            drain=None if pt.drain is None else lambda ts: combine_metrics(pt.drain(ts)),
-            evaluate=lambda a, k: combine_metrics(pt.evaluate(a, k)),
-            confirm=lambda a, k: combine_metrics(pt.confirm(a, k)),
-        )
-        sharding = NamedSharding(pt.mesh, PartitionSpec(AXIS))
+    agent = make_agent(cfg.agent, axis_name=None if len(devices) == 1 else AXIS)
+    trainer = make_train(local_train(cfg), env, agent, mode, merge)
+    prepare = lambda ts: apply_sweep(ts, cfg)  # noqa: E731
+    if len(devices) == 1:
+        v, sharding = seed_verbs(trainer, prepare), jax.sharding.SingleDeviceSharding(devices[0])
+    else:
+        v, sharding = sharded_verbs(trainer, devices, prepare)
     return Program(
         cfg,
         devices,

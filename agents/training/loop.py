@@ -61,6 +61,30 @@ class Trainer(NamedTuple):
     evaluation: str  # overlap | after | none (no evaluation: for tools that time the training alone)
 
 
+class Verbs(NamedTuple):
+    """A run's pure functions over (S,) seeds, on one device (``seed_verbs``) or sharded over several
+    (``agents.training.parallel.sharded_verbs``), before ``jax.jit``: the same calls and shapes either way."""
+
+    init: Callable  # seed keys (S, 2) -> TrainState
+    prefill: Callable  # TrainState -> TrainState
+    train_chunk: Callable  # (TrainState, eval keys (S, 2), chunk) -> (TrainState, metrics (S,), evaluation or None)
+    drain: Callable | None  # TrainState -> evaluation (S, L) of the lanes in flight; None unless overlap
+    evaluate: Callable  # (agent states, eval keys (S, 2)) -> metrics (S,)
+    confirm: Callable  # the same with train.stop_confirm_episodes episodes
+
+
+def seed_verbs(trainer: Trainer, prepare: Callable = lambda ts: ts) -> Verbs:
+    """``trainer`` vmapped over seeds on one device; ``prepare`` edits the state init makes (the per-seed sweeps)."""
+    return Verbs(
+        init=lambda keys: prepare(jax.vmap(trainer.init)(keys)),
+        prefill=jax.vmap(trainer.prefill),
+        train_chunk=jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)),
+        drain=None if trainer.drain is None else jax.vmap(trainer.drain),
+        evaluate=jax.vmap(trainer.evaluate),
+        confirm=jax.vmap(trainer.confirm),
+    )
+
+
 def param_health(agent_state) -> dict:
     """End-of-chunk checks the runner reads before saving: param_norm (all networks), nonfinite_params (any leaf)."""
     nets = [

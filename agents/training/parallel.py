@@ -1,20 +1,20 @@
-"""Data-parallel training over local devices with ``jax.shard_map``: each device its share of the envs and the
-buffer, parameters replicated; gradients averaged (``pmean`` over ``"dp"``) and the global batch (``batch_size``)
-merged into the normaliser, so parameters stay identical."""
+"""Data-parallel training over local devices with ``jax.shard_map`` (``sharded_verbs``): each device its share of
+the envs and the buffer (``per_device``), parameters replicated; gradients averaged (``pmean`` over ``"dp"``) and
+the global batch (``batch_size``) merged into the normaliser, so parameters stay identical."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, Callable, Sequence
 
 import jax
 import jax.numpy as jnp
-from jax.sharding import Mesh
+from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
 from agents.config import TrainConfig
-from agents.training.loop import make_train
+from agents.training.loop import Trainer, Verbs
 from mjx_push.fields import fail
 
 AXIS = "dp"
@@ -49,18 +49,6 @@ def per_device(c: TrainConfig, n: int) -> TrainConfig:
     )
 
 
-class ParallelTrainer(NamedTuple):
-    init: Callable  # (keys (S, 2)) -> state with leading (D, S) axes
-    prefill: Callable
-    # (state, eval keys (S, 2), chunk) -> (state, metrics (D, S), evaluation metrics (D, S) or None)
-    train_chunk: Callable
-    evaluate: Callable  # (agent (D, S), keys (S, 2)) -> metrics (D, S)
-    confirm: Callable  # the same with stop_confirm_episodes episodes
-    drain: Callable  # state -> metrics (D, S, L) of the evaluations in flight (None unless overlap)
-    mesh: Mesh
-    trainer: Any  # the per-device agents.training.loop.Trainer (its venv and spec)
-
-
 def _squeeze(tree):
     return jax.tree.map(lambda x: x[0], tree)
 
@@ -69,20 +57,14 @@ def _expand(tree):
     return jax.tree.map(lambda x: x[None], tree)
 
 
-def make_parallel_train(
-    cfg: TrainConfig,
-    env,
-    agent,
-    devices: Sequence[Any] | None = None,
-    evaluation: str = "after",
-    merge_lanes: bool = True,
-) -> ParallelTrainer:
-    """The loop sharded over ``devices`` (default: all local), vmapped over seeds; ``agent`` has ``axis_name=AXIS``.
-    Each device evaluates its share of the episodes from the evaluation key folded with its index."""
-    devices = list(devices if devices is not None else jax.devices())
+def sharded_verbs(trainer: Trainer, devices: Sequence[Any], prepare: Callable = lambda ts: ts):
+    """(Verbs, state sharding): ``trainer`` (one device's loop, ``per_device`` settings, an agent with
+    ``axis_name=AXIS``) sharded over ``devices``, vmapped over seeds, metrics combined over the devices (``(S,)`` as
+    on one device); ``prepare`` edits the state init makes (the per-seed sweeps). Each device evaluates its share of
+    the episodes from the evaluation key folded with its index."""
     n = len(devices)
-    trainer = make_train(per_device(cfg, n), env, agent, evaluation, merge_lanes)
-    mesh = Mesh(devices, (AXIS,))
+    mesh = Mesh(list(devices), (AXIS,))
+    by_device = NamedSharding(mesh, P(AXIS))
 
     def sharded(f, nargs=1):
         return jax.shard_map(
@@ -93,38 +75,44 @@ def make_parallel_train(
             check_vma=False,
         )
 
+    def spread(keys):  # (S, 2) -> (D, S, 2): the same on every device; each folds its index in
+        return jnp.broadcast_to(keys, (n,) + keys.shape)
+
     def init_one(key):
         ts = trainer.init(key)  # agent parameters: the same key, so the same on every device
         idx = jax.lax.axis_index(AXIS)
         env_key = jax.random.fold_in(jax.random.fold_in(key, 7919), idx)
         return ts.replace(env=trainer.venv.reset(env_key), key=jax.random.fold_in(ts.key, idx))
 
-    def init(keys):  # keys (S, 2): the same on every device; the device index is folded in
-        return sharded(jax.vmap(init_one))(jnp.broadcast_to(keys, (n,) + keys.shape))
-
-    def prefill(ts):
-        return sharded(jax.vmap(trainer.prefill))(ts)
+    def init(keys):  # every leaf sharded over its device axis (swept values are constants XLA would replicate)
+        ts = prepare(sharded(jax.vmap(init_one))(spread(keys)))
+        return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, by_device), ts)
 
     def train_chunk(ts, keys, chunk):
         def on_device(t, k, c):  # t, k: this device's (S, ...); c: the chunk index, ()
             idx = jax.lax.axis_index(AXIS)
             return jax.vmap(lambda t1, k1: trainer.train_chunk(t1, jax.random.fold_in(k1, idx), c))(t, k)
 
-        keys = jnp.broadcast_to(keys, (n,) + keys.shape)
-        return sharded(on_device, nargs=3)(ts, keys, jnp.broadcast_to(jnp.asarray(chunk, jnp.int32), (n,)))
+        c = jnp.broadcast_to(jnp.asarray(chunk, jnp.int32), (n,))
+        ts, m, ev = sharded(on_device, nargs=3)(ts, spread(keys), c)
+        return ts, combine_metrics(m), combine_metrics(ev)
 
     def on_devices(evaluate):
-        def run(agent_state, keys):
-            def one(a, k):
-                return evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
+        def one(a, k):
+            return evaluate(a, jax.random.fold_in(k, jax.lax.axis_index(AXIS)))
 
-            return sharded(jax.vmap(one), nargs=2)(agent_state, jnp.broadcast_to(keys, (n,) + keys.shape))
+        return lambda agent_state, keys: combine_metrics(sharded(jax.vmap(one), nargs=2)(agent_state, spread(keys)))
 
-        return run
-
-    drain = None if trainer.drain is None else sharded(jax.vmap(trainer.drain))
-    evaluate, confirm = on_devices(trainer.evaluate), on_devices(trainer.confirm)
-    return ParallelTrainer(init, prefill, train_chunk, evaluate, confirm, drain, mesh, trainer)
+    drain = None if trainer.drain is None else lambda ts: combine_metrics(sharded(jax.vmap(trainer.drain))(ts))
+    verbs = Verbs(
+        init=init,
+        prefill=sharded(jax.vmap(trainer.prefill)),
+        train_chunk=train_chunk,
+        drain=drain,
+        evaluate=on_devices(trainer.evaluate),
+        confirm=on_devices(trainer.confirm),
+    )
+    return verbs, by_device
 
 
 def combine_metrics(m: dict) -> dict:
