@@ -12,12 +12,10 @@ import jax
 import jax.numpy as jnp
 
 from agents.algos import Agent, Spec, make_agent
-from agents.algos.common import set_hparams
 from agents.config import Config, TrainConfig, swept
 from agents.host.compile import compiler_options
-from agents.replay.her import relabel_prob
 from agents.training.evaluation import lanes_for
-from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps, seed_verbs
+from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps, seed_verbs, set_hparams
 from agents.training.parallel import AXIS, per_device, sharded_verbs
 from mjx_push import make_env
 
@@ -84,15 +82,8 @@ def seed_keys(seed: int, num_seeds: int) -> jax.Array:
 
 def apply_sweep(ts, cfg: Config):
     """A vmapped TrainState ((S, ...) or (D, S, ...)) with each seed's swept values in place."""
-    pairs = dict(swept(cfg.sweep))
-    if not pairs:
-        return ts
-    relabel = ts.relabel_prob
-    if "n_sampled_goal" in pairs:
-        v = jnp.asarray([relabel_prob(int(k)) for k in pairs.pop("n_sampled_goal")], jnp.float32)
-        relabel = jnp.broadcast_to(v, relabel.shape)
-    agent = set_hparams(ts.agent, {k: jnp.asarray(v, jnp.float32) for k, v in pairs.items()})
-    return ts.replace(agent=agent, relabel_prob=relabel)
+    pairs = swept(cfg.sweep)
+    return set_hparams(ts, dict(pairs)) if pairs else ts
 
 
 def local_train(cfg: Config) -> TrainConfig:

@@ -8,8 +8,10 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
+from agents.algos import common
 from agents.algos.types import Spec
 from agents.config import TrainConfig
 from agents.replay import buffer as rb
@@ -45,6 +47,18 @@ class TrainState:
     grad_steps: jax.Array  # int32 gradient steps taken
     relabel_prob: jax.Array  # f32 HER relabel probability k / (k + 1), traced (per-seed sweeps)
     lanes: Any = None  # evaluation.Lanes in flight (evaluation overlap), else None
+
+
+def set_hparams(ts: TrainState, values) -> TrainState:
+    """A vmapped TrainState ((S, ...) or (D, S, ...)) with per-seed values in place ({name: (S,) values}): HER's
+    ``n_sampled_goal`` as the loop's relabel probability, the others the agent's (``common.set_hparams``)."""
+    values = dict(values)
+    relabel = ts.relabel_prob
+    if "n_sampled_goal" in values:
+        p = her.relabel_prob(np.asarray(values.pop("n_sampled_goal"), np.float64))
+        relabel = jnp.broadcast_to(jnp.asarray(p, jnp.float32), relabel.shape)
+    agent = common.set_hparams(ts.agent, {k: jnp.asarray(v, jnp.float32) for k, v in values.items()})
+    return ts.replace(agent=agent, relabel_prob=relabel)
 
 
 class Trainer(NamedTuple):
