@@ -11,7 +11,7 @@
 #             most MAIN_SECONDS: env steps/s, time to 95 %
 #   sample    mjx-push benchmark update at a Table 2 vector step's 64 gradient steps (5 seeds, unroll 4), the HER
 #             batches drawn ahead in one call or one by one (--sample), DDPG, SAC, TQC, and a kernel trace of SAC
-#             each way (MJX-JAX model: no Warp needed)
+#             each way where TRACE is set (MJX-JAX model: no Warp needed)
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
 # Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
@@ -67,7 +67,7 @@ for part in $PARTS; do
     for s in per_step ahead; do
       timeout "$(cap 200)" $U --algos sac tqc ddpg --sample $s --label "sample_$s" env.backend=mjx
     done
-    for s in per_step ahead; do
+    [ -n "${TRACE:-}" ] && for s in per_step ahead; do
       timeout "$(cap 60)" $U --algos sac --sample $s --trace --label "sample_${s}_trace" env.backend=mjx
     done ;;
   esac
