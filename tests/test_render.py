@@ -223,3 +223,17 @@ def test_rollout_records_episodes(push_env):
         assert np.abs(q[-1, :7] - q[0, :7]).max() > 1e-3  # the arm moved
     again = episode_frames(push_env, policy, episodes=2, seed=0)
     np.testing.assert_array_equal(trajs[0][0], again[0][0])
+
+
+def test_a_task_that_cannot_render_is_refused_by_name(monkeypatch):
+    """Every task renders today; one marked otherwise is refused by the one check every renderer, the video and
+    Gymnasium's rgb_array use, naming the tasks that do."""
+    import dataclasses
+
+    from mjx_push import tasks
+
+    monkeypatch.setitem(tasks.TASKS, "slide", dataclasses.replace(tasks.TASKS["slide"], render=False))
+    tasks.check_renders("push")
+    with pytest.raises(ValueError, match=r"env.task='slide' cannot be rendered; the tasks that render: \('push',"):
+        tasks.check_renders("slide")
+    assert "slide" not in tasks.rendered()
