@@ -24,7 +24,7 @@ from agents.host.program import build_program, seed_keys
 from agents.host.settings import compose_config
 from agents.replay import buffer as rb
 from agents.replay.her import relabel_prob
-from agents.training.loop import SAMPLE_AHEAD_MAX, make_update
+from agents.training.loop import draws_ahead, make_update
 from mjx_push.tools.gpu_trace import traced
 
 # instructions that launch no work of their own
@@ -137,7 +137,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
         "batch_size": tc.batch_size,
         "unroll": unroll,
         "steps": steps,
-        "sample": "ahead" if (steps * tc.batch_size <= SAMPLE_AHEAD_MAX if ahead is None else ahead) else "per_step",
+        "sample": "ahead" if (draws_ahead(tc, steps) if ahead is None else ahead) else "per_step",
         "compile_s": round(compile_s, 1),
         "grad_steps_per_s": num_seeds * steps / best,
         "ms_per_step": 1e3 * best / steps,

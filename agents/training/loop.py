@@ -118,13 +118,18 @@ def param_health(agent_state) -> dict:
 SAMPLE_AHEAD_MAX = 1 << 18
 
 
+def draws_ahead(cfg: TrainConfig, n_updates: int) -> bool:
+    """Whether ``make_update`` draws the HER batches of ``n_updates`` gradient steps ahead (its default)."""
+    return n_updates * cfg.batch_size <= SAMPLE_AHEAD_MAX
+
+
 def make_update(cfg: TrainConfig, env, agent, n_updates: int, ahead: bool | None = None) -> Callable:
     """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics averaged): ``n_updates`` sequential
     HER batches and gradient steps in a ``lax.scan`` unrolled ``cfg.update_unroll`` times. The buffer does not
-    change during them, so the batches are drawn ahead, all in one vmapped call, when ``ahead`` (default: when
-    they hold at most SAMPLE_AHEAD_MAX transitions): the same keys and the same batches as drawn step by step."""
+    change during them, so the batches are drawn ahead, all in one vmapped call, when ``ahead`` (default:
+    ``draws_ahead``, at most SAMPLE_AHEAD_MAX transitions): the same keys and the same batches as drawn step by step."""
     if ahead is None:
-        ahead = n_updates * cfg.batch_size <= SAMPLE_AHEAD_MAX
+        ahead = draws_ahead(cfg, n_updates)
 
     def draw(k, buf, relabel_prob, cdf):
         batch, _ = her.sample(buf, k, cfg.batch_size, env, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal)
