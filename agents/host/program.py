@@ -83,7 +83,7 @@ def seed_keys(seed: int, num_seeds: int) -> jax.Array:
 def apply_sweep(ts, cfg: Config):
     """A vmapped TrainState ((S, ...) or (D, S, ...)) with each seed's swept values in place."""
     pairs = swept(cfg.sweep)
-    return set_hparams(ts, dict(pairs)) if pairs else ts
+    return set_hparams(ts, pairs) if pairs else ts
 
 
 def local_train(cfg: Config) -> TrainConfig:
