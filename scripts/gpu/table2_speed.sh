@@ -4,7 +4,8 @@
 #   update    mjx-push benchmark update: DDPG, SAC, TQC x agent.update sequential | fused (5 seeds, Table 1, unroll 4),
 #             fused with train.matmul_precision=bf16_f32, and a kernel trace of SAC in each order (JAX only: no Warp)
 #   train     mjx-push benchmark train at Table 2's shape (SAC, 5 seeds x 64 envs): the chunk without evaluation, with
-#             the evaluation after it and with it overlapping, for each order; whether overlap's training is bit-identical
+#             the evaluation after it and with it overlapping (agent.update=fused; sequential too where SEQ is set);
+#             whether overlap's training is bit-identical
 #   table2    DDPG, SAC and TQC at Table 2's shape as three processes under CUDA MPS for T2_SECONDS: env steps/s each
 #   gpu_fast  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95: time to 95 %
 #   main      python train.py algo=sac train.stop_at_success=0.95 (Table 1, one seed) at 64 and at 16 envs, each for at
@@ -47,7 +48,7 @@ for part in $PARTS; do
   train)
     B="python3 -m agents benchmark train $T2 --chunks 3 --no-pure --json $OUT/train.jsonl"
     timeout "$(cap 420)" $B agent.update=fused --evaluations $EVALS 2>&1 | grep -E '^#|chunk_|eval_share|ident|compile'
-    timeout "$(cap 200)" $B agent.update=sequential --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
+    [ -n "${SEQ:-}" ] && timeout "$(cap 200)" $B agent.update=sequential --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
   table2)
     T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2 timeout "$(cap $((T2_SECONDS + 60)))" \
       bash scripts/gpu/table2_mps_rates.sh "$(cap "$T2_SECONDS")" mps ;;
