@@ -254,3 +254,5 @@ def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_pat
         assert np.isclose(r[f"eval_share_{mode}"], max(0.0, 1 - r["chunk_none_s"] / r[f"chunk_{mode}_s"]))
     assert r["overrides"][0] == "env=point" and "xla_flags" in r
     assert r["overlap_training_identical"] is True  # the same training to the bit, evaluating after or overlapping
+    assert r["training_rel_diff_vs_none"] == {"after": 0.0, "overlap": 0.0}  # and as without evaluation
+    assert r["training_rel_diff_none_again"] == 0.0  # the CPU repeats itself to the bit

@@ -49,6 +49,18 @@ def _time_chunks(f, ts, *args, reps):
     return (time.perf_counter() - t) / reps, out
 
 
+def _rel_diff(a: dict, b: dict) -> float:
+    """The largest relative difference between two metric dicts' float entries (0.0: equal to the bit)."""
+    d = 0.0
+    for k in a:
+        x, y = np.asarray(a[k], np.float64), np.asarray(b[k], np.float64)
+        scale = np.maximum(np.abs(x), np.abs(y))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = np.where(x == y, 0.0, np.abs(x - y) / np.where(scale > 0, scale, 1.0))
+        d = max(d, float(np.nanmax(r, initial=0.0)))
+    return d
+
+
 def _put_stats(res, name, k):
     if k is not None:  # None on a CPU: the trace has no GPU kernels
         res[f"{name}_kernels"] = k["kernels"]
@@ -139,9 +151,12 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
     for mode in ("none", *evaluations):
         tr = make_train(local_train(cfg), env, agent, mode, merge)
         # a state of this mode's layout (overlap's carries the lanes), prefilled
-        st = jax.jit(jax.vmap(tr.prefill))(jax.jit(jax.vmap(tr.init))(seed_keys(0, S)))
+        start = lambda tr=tr: jax.jit(jax.vmap(tr.prefill))(jax.jit(jax.vmap(tr.init))(seed_keys(0, S)))  # noqa: E731
+        st = start()
         name = f"chunk_{mode}"
         f = _compile(res, name, tr.train_chunk, st, keys, chunk, donate=True)
+        if mode == "none":
+            again = lambda f=f, start=start: _time_chunks(f, start(), keys, chunk, reps=chunks)[1][1]  # noqa: E731
         dt, (st, m, _) = _time_chunks(f, st, keys, chunk, reps=chunks)
         last[mode] = jax.device_get(m)
         res[f"{name}_s"] = dt
@@ -156,6 +171,14 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
     if {"after", "overlap"} <= set(last):  # the same training, to the bit, whichever way it evaluates
         a, o = last["after"], last["overlap"]
         res["overlap_training_identical"] = all(np.array_equal(a[k], o[k]) for k in a)
+    # how far each mode's training metrics are from none's, beside how far none's are from a second run of none
+    # (an engine whose sums run in no fixed order, as on a GPU, does not repeat itself to the bit)
+    res["training_rel_diff_vs_none"] = {mode: _rel_diff(last["none"], m) for mode, m in last.items() if mode != "none"}
+    res["training_rel_diff_none_again"] = _rel_diff(last["none"], jax.device_get(again()))
+    _note(
+        f"training rel. diff vs none: {res['training_rel_diff_vs_none']}; none again: "
+        f"{res['training_rel_diff_none_again']:.3g}"
+    )
 
     res["device"] = str(jax.devices()[0])
     res["jax"] = jax.__version__

@@ -46,18 +46,19 @@ for part in $PARTS; do
       timeout "$(cap 60)" $U --algos sac --trace --label "${order}_trace" agent.update=$order
     done ;;
   train)
-    B="python3 -m agents benchmark train $T2 --chunks 3 --no-pure --json $OUT/train.jsonl"
-    timeout "$(cap 420)" $B agent.update=fused --evaluations $EVALS 2>&1 | grep -E '^#|chunk_|eval_share|ident|compile'
-    [ -n "${SEQ:-}" ] && timeout "$(cap 200)" $B agent.update=sequential --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
+    B="python3 -m agents benchmark train $T2"; O="--chunks 3 --no-pure --json $OUT/train.jsonl"
+    timeout "$(cap 420)" $B agent.update=fused $O --evaluations $EVALS 2>&1 | grep -E '^#|chunk_|eval_share|ident|compile'
+    [ -n "${SEQ:-}" ] && timeout "$(cap 200)" $B agent.update=sequential $O --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
   table2)
     T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2 timeout "$(cap $((T2_SECONDS + 60)))" \
       bash scripts/gpu/table2_mps_rates.sh "$(cap "$T2_SECONDS")" mps ;;
   gpu_fast)
+    rm -rf "$RUNS/gpu_fast"
     timeout -s INT -k 30 "$(cap 150)" python3 train.py algo=sac preset=gpu_fast train.stop_at_success=0.95 \
       hydra.run.dir="$RUNS/gpu_fast" $EXTRA 2>&1 | grep -v "^\[#"
     mkdir -p "$ART/gpu_fast_sac"; cp "$RUNS/gpu_fast"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/gpu_fast_sac/" ;;
   main)
-    for n in 64 16; do
+    for n in ${MAIN_ENVS:-64 16}; do
       rm -rf "$RUNS/main_$n"
       timeout -s INT -k 30 "$(cap "$MAIN_SECONDS")" python3 train.py algo=sac train.num_envs=$n \
         train.stop_at_success=0.95 hydra.run.dir="$RUNS/main_$n" $EXTRA 2>&1 | grep -v "^\[#" | tail -6
