@@ -67,7 +67,7 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
         return 0
     name, rest = argv[0], argv[1:]
     if name not in table:
-        from mjx_push.fields import did_you_mean  # no JAX import
+        from fieldcheck import did_you_mean  # no JAX import
 
         hint = did_you_mean(name, table)
         print(

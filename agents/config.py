@@ -8,22 +8,22 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, List, Mapping, Optional, Tuple
 
-from mjx_push import fields
+import fieldcheck as fc
+from fieldcheck import message, setting
 from mjx_push.config import EnvConfig
-from mjx_push.fields import base_type as _base
-from mjx_push.fields import declared as _declared
-from mjx_push.fields import fail, message, value
 
 ALGOS = ("ddpg", "sac", "tqc")
 SAC_TQC = ("sac", "tqc")
 HER_STRATEGIES = ("future", "final", "episode", "none")
 HER_TERMINALS = ("relabeled", "stored")
 MAX_SEED = 2**32 - 1 - 1_000_003  # evaluation keys use seed + 1000003, and PRNGKey(seed) wraps at 2**32
+# a field's extra declarations: algos (the algorithms that read it; default all), sweep (per-seed values may
+# replace it: sweep.<name>), host (how this process runs, not in config.json)
 
 
-def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, algos=None, host=False):
-    """A field and the algorithms that read it (None: all); ``host``: how this process runs (not in config.json)."""
-    return fields.setting(default, help, choices=choices, ge=ge, gt=gt, le=le, algos=algos, host=host)
+def readers(f: dataclasses.Field) -> tuple:
+    """The algorithms that read a field."""
+    return f.metadata.get("algos") or ALGOS
 
 
 def unknown(key: str) -> str:
@@ -32,26 +32,27 @@ def unknown(key: str) -> str:
     cls = SECTIONS.get(section) if name else None
     names = [f.name for f in dataclasses.fields(cls or Config)]
     prefix = f"{section}." if cls else ""
-    hint = fields.did_you_mean(name if cls else section, names, n=3, prefix=prefix)
+    hint = fc.did_you_mean(name if cls else section, names, n=3, prefix=prefix)
     hint = f"; {hint}" if hint else ""
     return f"{key} is not a setting{hint} (the {prefix + '*' if cls else 'top-level'} keys are {names})"
 
 
-def checked(cls, prefix: str, values: Mapping[str, Any]) -> dict:
-    """A section's settings typed and checked by its fields' declarations (unknown keys: ``unknown``)."""
-    return fields.checked(cls, prefix, values, unknown)
-
-
 @dataclasses.dataclass(frozen=True)
-class AgentConfig(fields.Section):
+class AgentConfig(fc.Section):
     algo: str = setting("ddpg", "the algorithm (configs/algo/ picks it)", choices=ALGOS)
     hidden_sizes: Tuple[int, ...] = setting((256, 256, 256), "units per hidden layer, actor and critic (ReLU)", ge=1)
-    actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0)
-    critic_lr: float = setting(1e-3, "Adam learning rate of the critic(s)", gt=0)
-    alpha_lr: float = setting(1e-3, "Adam learning rate of log(alpha), the entropy coefficient", gt=0, algos=SAC_TQC)
-    gamma: float = setting(0.95, "discount factor per env step", ge=0.0, le=1.0)
-    tau: float = setting(0.05, "Polyak step size: target <- tau * online + (1 - tau) * target", gt=0.0, le=1.0)
-    exploration_noise: Optional[float] = setting(None, "Gaussian action noise std; null: DDPG 0.2, SAC/TQC 0", ge=0)
+    actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0, sweep=True)
+    critic_lr: float = setting(1e-3, "Adam learning rate of the critic(s)", gt=0, sweep=True)
+    alpha_lr: float = setting(
+        1e-3, "Adam learning rate of log(alpha), the entropy coefficient", gt=0, algos=SAC_TQC, sweep=True
+    )
+    gamma: float = setting(0.95, "discount factor per env step", ge=0.0, le=1.0, sweep=True)
+    tau: float = setting(
+        0.05, "Polyak step size: target <- tau * online + (1 - tau) * target", gt=0.0, le=1.0, sweep=True
+    )
+    exploration_noise: Optional[float] = setting(
+        None, "Gaussian action noise std; null: DDPG 0.2, SAC/TQC 0", ge=0, sweep=True
+    )
     target_entropy: Optional[float] = setting(None, "target entropy, nats; null = -action_size", algos=SAC_TQC)
     init_alpha: float = setting(1.0, "initial entropy coefficient alpha", gt=0, algos=SAC_TQC)
     n_critics: int = setting(2, "critics in the ensemble (DDPG has 1)", ge=1, algos=SAC_TQC)
@@ -74,24 +75,21 @@ class AgentConfig(fields.Section):
     log_std_max: float = setting(2.0, "upper clip of the actor's log std", algos=SAC_TQC)
 
     def _relations(self):
-        drop, n = self.top_quantiles_to_drop, self.n_quantiles
+        n, lo = self.n_quantiles, self.log_std_min
+        drop_ok = f"it must be an integer in [0, n_quantiles - 1] = [0, {n - 1}]"
         yield (
-            drop < n,
-            message(
-                "agent.top_quantiles_to_drop", drop, f"it must be an integer in [0, n_quantiles - 1] = [0, {n - 1}]"
-            ),
+            self.top_quantiles_to_drop < n,
+            message("agent.top_quantiles_to_drop", self.top_quantiles_to_drop, drop_ok),
         )
         yield (
-            self.log_std_max > self.log_std_min,
-            message(
-                "agent.log_std_max", self.log_std_max, f"it must be a finite number > log_std_min={self.log_std_min}"
-            ),
+            self.log_std_max > lo,
+            message("agent.log_std_max", self.log_std_max, f"it must be a finite number > log_std_min={lo}"),
         )
 
 
 @dataclasses.dataclass(frozen=True)
-class TrainConfig(fields.Section):
-    num_envs: int = setting(16, "environments stepped in parallel per seed", ge=1)
+class TrainConfig(fc.Section):
+    num_envs: int = setting(64, "environments stepped in parallel per seed", ge=1)
     num_seeds: int = setting(1, "independent agents trained by one program (vmapped)", ge=1)
     total_env_steps: int = setting(500_000, "env transitions per seed (Table 1: 5e5)", ge=1)
     batch_size: int = setting(512, "transitions per gradient step (Table 1)", ge=1)
@@ -107,7 +105,9 @@ class TrainConfig(fields.Section):
         choices=("auto", "overlap", "after"),
     )
     her_strategy: str = setting("future", "where HER takes the goals it relabels with", choices=HER_STRATEGIES)
-    n_sampled_goal: int = setting(4, "HER relabels per real transition, k (relabel probability k / (k + 1))", ge=0)
+    n_sampled_goal: int = setting(
+        4, "HER relabels per real transition, k (relabel probability k / (k + 1)); 0: no HER", ge=0, sweep=True
+    )
     stop_at_success: Optional[float] = setting(None, "end the run at this eval success; null: never", gt=0.0, le=1.0)
     stop_patience: int = setting(3, "evaluations in a row at or above stop_at_success that end it", ge=1)
     stop_confirm_episodes: int = setting(
@@ -130,56 +130,48 @@ class TrainConfig(fields.Section):
     )
 
     def _relations(self):
-        u, n = self.updates_per_env_step, self.num_envs
+        u, n, b = self.updates_per_env_step, self.num_envs, self.batch_size
+        whole = f"updates_per_env_step * num_envs ({u * n:g}) must be a whole number >= 1 (gradient steps after "
+        whole += f"each step of the {n} envs)"
+        yield abs(u * n - round(u * n)) <= 1e-6 and round(u * n) >= 1, message("train.updates_per_env_step", u, whole)
+        each = f"it must be >= train.num_envs ({n}): a chunk steps every env once or more"
+        yield self.eval_every >= n, message("train.eval_every", self.eval_every, each)
         yield (
-            abs(u * n - round(u * n)) <= 1e-6 and round(u * n) >= 1,
-            message(
-                "train.updates_per_env_step",
-                u,
-                f"updates_per_env_step * num_envs ({u * n:g}) must be a whole number >= 1 "
-                f"(gradient steps after each step of the {n} envs)",
-            ),
-        )
-        yield (
-            self.eval_every >= n,
-            message(
-                "train.eval_every",
-                self.eval_every,
-                f"it must be >= train.num_envs ({n}): a chunk steps every env once or more",
-            ),
-        )
-        yield (
-            self.buffer_size >= self.batch_size,
-            message("train.buffer_size", self.buffer_size, f"it must be >= train.batch_size ({self.batch_size})"),
+            self.buffer_size >= b,
+            message("train.buffer_size", self.buffer_size, f"it must be >= train.batch_size ({b})"),
         )
 
 
 @dataclasses.dataclass(frozen=True)
-class CheckpointConfig(fields.Section):
+class CheckpointConfig(fc.Section):
     every_chunks: int = setting(10, "save after every N chunks and at the end; 0 = only at the end", ge=0)
     keep: int = setting(3, "checkpoints kept, oldest deleted", ge=1)
     save_buffer: bool = setting(True, "include the replay buffer and env states (an exact resume; larger files)")
 
 
+def _per_seed(*sections) -> list:
+    """SweepConfig's fields: one per field declared ``sweep=True``, of the same name, its per-seed values."""
+    out = []
+    for cls in sections:
+        for f in (f for f in dataclasses.fields(cls) if f.metadata.get("sweep")):
+            help = f"{f.metadata['help']}; one value per seed (train.num_seeds of them); null = not swept"
+            out.append((f.name, Values, setting(None, help, algos=f.metadata.get("algos"), of=cls)))
+    return out
+
+
 Values = Optional[Tuple[float, ...]]
-_PER_SEED = "one value per seed (train.num_seeds of them); null = not swept"
+# per-seed values of the hyperparameters read from the state: one program's vmapped seeds differ in them
+SweepConfig = dataclasses.make_dataclass(
+    "SweepConfig",
+    _per_seed(TrainConfig, AgentConfig),
+    bases=(fc.Section,),
+    frozen=True,
+    namespace={"__module__": __name__},
+)
 
 
 @dataclasses.dataclass(frozen=True)
-class SweepConfig(fields.Section):
-    """Per-seed values of the hyperparameters read from the state: one program's vmapped seeds differ in them."""
-
-    n_sampled_goal: Values = setting(None, f"HER relabels per real transition, 0 = no HER; {_PER_SEED}")
-    actor_lr: Values = setting(None, f"Adam learning rate of the actor; {_PER_SEED}")
-    critic_lr: Values = setting(None, f"Adam learning rate of the critic(s); {_PER_SEED}")
-    alpha_lr: Values = setting(None, f"Adam learning rate of log(alpha); {_PER_SEED}", algos=SAC_TQC)
-    gamma: Values = setting(None, f"discount; {_PER_SEED}")
-    tau: Values = setting(None, f"Polyak step size; {_PER_SEED}")
-    exploration_noise: Values = setting(None, f"Gaussian noise on training actions; {_PER_SEED}")
-
-
-@dataclasses.dataclass(frozen=True)
-class WandbConfig(fields.Section):
+class WandbConfig(fc.Section):
     enabled: bool = setting(False, "log to Weights & Biases too (needs `pip install wandb`)")
     mode: str = setting(
         "offline", "offline: files under <run dir>/wandb, `wandb sync` later", choices=("offline", "online", "disabled")
@@ -188,7 +180,7 @@ class WandbConfig(fields.Section):
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(fields.Section):
+class Config(fc.Section):
     env: EnvConfig = setting(EnvConfig, "the task and its physics (mjx_push.EnvConfig checks its own)")
     agent: AgentConfig = setting(AgentConfig, "networks, optimizers, losses (agents.algos)")
     train: TrainConfig = setting(TrainConfig, "envs, seeds, replay, HER, chunks, evaluation (agents.training.loop)")
@@ -207,54 +199,38 @@ class Config(fields.Section):
     resume: Optional[str] = setting(None, "a run directory to continue, or auto: this job's own (train.py)", host=True)
 
     def _relations(self):
-        t, algo = self.train, self.agent.algo
-        need = 2 * t.num_envs * self.env.episode_length
-        yield (
-            t.buffer_size >= need,
-            message(
-                "train.buffer_size",
-                t.buffer_size,
-                f"it must hold >= 2 episodes per env slot: >= 2 * num_envs * episode_length = {need}",
-            ),
-        )
+        t, algo, need = self.train, self.agent.algo, 2 * self.train.num_envs * self.env.episode_length
+        slots = f"it must hold >= 2 episodes per env slot: >= 2 * num_envs * episode_length = {need}"
+        yield t.buffer_size >= need, message("train.buffer_size", t.buffer_size, slots)
         for name, section in (("agent", self.agent), ("sweep", self.sweep)):
             for f in dataclasses.fields(section):
-                readers = f.metadata["algos"] or ALGOS
                 yield (
-                    algo in readers or getattr(section, f.name) == f.default,
-                    f"{name}.{f.name} is read only by algo={'|'.join(readers)}, not by algo={algo}",
+                    algo in readers(f) or getattr(section, f.name) == f.default,
+                    f"{name}.{f.name} is read only by algo={'|'.join(readers(f))}, not by algo={algo}",
                 )
         for name, values in swept(self.sweep):
-            yield (
-                len(values) == t.num_seeds,
-                message(
-                    f"sweep.{name}",
-                    values,
-                    f"it must have one value per seed: {t.num_seeds} (train.num_seeds), not {len(values)}",
-                ),
-            )
-            hints, fields = _declared(TrainConfig if name == "n_sampled_goal" else AgentConfig)
+            per_seed = f"it must have one value per seed: {t.num_seeds} (train.num_seeds), not {len(values)}"
+            yield len(values) == t.num_seeds, message(f"sweep.{name}", values, per_seed)
+            hints, fields = fc.declared(fc.declared(SweepConfig)[1][name].metadata["of"])
             for i, v in enumerate(values):
-                value(f"sweep.{name}[{i}]", _base(hints[name]), fields[name].metadata, v)
-            yield (
-                name != "n_sampled_goal" or t.her_strategy != "none",
-                message(f"sweep.{name}", values, "train.her_strategy is 'none', so no seed relabels: use future"),
-            )
+                fc.value(f"sweep.{name}[{i}]", fc.base_type(hints[name]), fields[name].metadata, v)
+            no_her = "train.her_strategy is 'none', so no seed relabels: use future"
+            yield name != "n_sampled_goal" or t.her_strategy != "none", message(f"sweep.{name}", values, no_her)
 
 
 SECTIONS = {f.name: f.default_factory for f in dataclasses.fields(Config) if isinstance(f.default_factory, type)}
-HOST_KEYS = tuple(f.name for f in dataclasses.fields(Config) if f.metadata["host"])
+HOST_KEYS = tuple(f.name for f in dataclasses.fields(Config) if f.metadata.get("host"))
 
 
 def build(d: Mapping[str, Any]) -> Config:
     """The validated, frozen Config of a plain dict; keys left out take their defaults."""
     if not isinstance(d, Mapping):
-        fail("config", d, "it must be a mapping of settings")
-    top = checked(Config, "", {k: v for k, v in d.items() if k != "hydra"})
+        fc.fail("config", d, "it must be a mapping of settings")
+    top = fc.checked(Config, "", {k: v for k, v in d.items() if k != "hydra"}, unknown)
     for name, cls in SECTIONS.items():
         if not isinstance(top.get(name) or {}, Mapping):
-            fail(name, top[name], f"it must be a mapping of {name}.* keys")
-        top[name] = cls(**checked(cls, f"{name}.", top.get(name) or {}))
+            fc.fail(name, top[name], f"it must be a mapping of {name}.* keys")
+        top[name] = cls(**fc.checked(cls, f"{name}.", top.get(name) or {}, unknown))
     return Config(**top)
 
 

@@ -1,11 +1,11 @@
-"""The env's settings: one frozen dataclass of declared fields (``mjx_push.fields``), checked when made."""
+"""The env's settings: one frozen dataclass of declared fields (``fieldcheck``), checked when made."""
 
 from __future__ import annotations
 
 import dataclasses
 from typing import Optional
 
-from mjx_push.fields import Section, setting
+from fieldcheck import Section, setting
 from mjx_push.tasks import DEFAULT as _DEFAULT
 from mjx_push.tasks import TASKS as _REGISTRY
 

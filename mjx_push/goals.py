@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from fieldcheck import fail
 from mjx_push.config import REWARD_TYPES
-from mjx_push.fields import fail
 
 
 def goal_distance(achieved_goal: jnp.ndarray, desired_goal: jnp.ndarray) -> jnp.ndarray:

@@ -8,7 +8,7 @@ import os
 import pytest
 from conftest import POINT_ENV, POINT_TRAIN, train_py
 
-from agents.config import AgentConfig, build
+from agents.config import AgentConfig, build, readers
 from agents.errors import UsageError
 from agents.host.settings import compose, compose_config, from_hydra
 from mjx_push import EnvConfig
@@ -165,7 +165,7 @@ def test_every_setting_is_a_key_with_its_declared_default_and_unread_ones_are_re
             assert cfg.agent[f.name] == (list(f.default) if isinstance(f.default, tuple) else f.default), f.name
     built = from_hydra(cfg)
     assert built.agent.max_grad_norm == 1.0 and built.env.n_substeps == 5 and built.agent.algo == algo
-    unread = [f for f in dataclasses.fields(AgentConfig) if f.metadata["algos"] and algo not in f.metadata["algos"]]
+    unread = [f for f in dataclasses.fields(AgentConfig) if algo not in readers(f)]
     for f in unread:
         with pytest.raises(UsageError, match=f"agent.{f.name} is read only by algo="):
             compose_config([f"algo={algo}", f"agent.{f.name}={1 if f.default is None else f.default + 1}"])

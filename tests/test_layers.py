@@ -1,5 +1,6 @@
-"""The layers of both packages (docs/ARCHITECTURE.md): within each, imports only go down; mjx_push imports nothing
-of agents; no agents tool imports another; no cycles; and no chain of imports is longer than MAX_DEPTH modules."""
+"""The layers of the packages (docs/ARCHITECTURE.md): within each, imports only go down; mjx_push imports nothing
+of agents, fieldcheck nothing of either; no agents tool imports another; no cycles; and no chain of imports is
+longer than MAX_DEPTH modules."""
 
 import ast
 import os
@@ -8,6 +9,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # each package's layers, bottom up; a module's layer is that of its longest matching name ("a.b." matches a.b's
 # submodules only, "a.b" the package a.b and its submodules)
 LAYERS = {
+    "fieldcheck": [["fieldcheck"]],
     "agents": [
         ["agents", "agents.errors"],
         ["agents.config"],
@@ -19,7 +21,7 @@ LAYERS = {
         ["agents.train", "agents.__main__"],
     ],
     "mjx_push": [
-        ["mjx_push.xla_flags", "mjx_push.fields"],
+        ["mjx_push.xla_flags"],
         ["mjx_push.tasks"],  # the registry (no JAX)
         ["mjx_push.config"],
         ["mjx_push.goals", "mjx_push.types", "mjx_push.interop.registration"],
@@ -37,7 +39,7 @@ MAX_DEPTH = 9
 
 def _modules():
     mods = {}
-    for base in ("agents", "mjx_push"):
+    for base in LAYERS:
         for dirpath, _, files in os.walk(os.path.join(ROOT, base)):
             for f in files:
                 if f.endswith(".py"):
@@ -94,6 +96,7 @@ def test_imports_only_go_down_the_layers():
     ]
     assert not up, up
     assert not [(m, d) for m, ds in deps.items() if m.startswith("mjx_push") for d in ds if d.startswith("agents")]
+    assert not [(m, d) for m, ds in deps.items() if m.startswith("fieldcheck") for d in ds]  # it imports neither
     tools = [
         (m, d) for m, ds in deps.items() if m.startswith("agents.tools.") for d in ds if d.startswith("agents.tools.")
     ]

@@ -14,7 +14,7 @@ import optax
 from agents.algos import normalizer
 from agents.algos.networks import CriticEnsemble, GaussianActor, sample_tanh_gaussian
 from agents.algos.types import AgentState, PolicyParams, Spec, Transition
-from agents.config import ALGOS, AgentConfig, SweepConfig
+from agents.config import ALGOS, AgentConfig, SweepConfig, readers
 
 # every update returns exactly these f32 scalars (unused ones 0): the loop scans and logs any algorithm alike
 METRIC_KEYS = (
@@ -30,12 +30,8 @@ METRIC_KEYS = (
 )
 
 
-HPARAMS = {
-    a: tuple(
-        f.name
-        for f in dataclasses.fields(SweepConfig)  # read from the agent state: traced per seed
-        if f.name != "n_sampled_goal" and a in (f.metadata["algos"] or ALGOS)
-    )
+HPARAMS = {  # the agent's sweepable settings, read from its state: traced per seed
+    a: tuple(f.name for f in dataclasses.fields(SweepConfig) if f.metadata["of"] is AgentConfig and a in readers(f))
     for a in ALGOS
 }
 

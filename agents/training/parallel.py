@@ -15,7 +15,7 @@ from jax.sharding import PartitionSpec as P
 
 from agents.config import TrainConfig
 from agents.training.loop import Trainer, Verbs
-from mjx_push.fields import fail
+from fieldcheck import fail
 
 AXIS = "dp"
 SUMMED = (

@@ -7,8 +7,8 @@ import dataclasses
 
 import gymnasium
 
+from fieldcheck import did_you_mean
 from mjx_push.config import EnvConfig
-from mjx_push.fields import did_you_mean
 from mjx_push.tasks import TASKS
 
 NAMESPACE = "mjx_push"

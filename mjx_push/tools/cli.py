@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from fieldcheck import base_type, declared
 from mjx_push.config import EnvConfig
-from mjx_push.fields import base_type, declared
 
 PHYSICS = ("dynamics", "backend", "timestep", "n_substeps", "solver_iterations", "ls_iterations")
 

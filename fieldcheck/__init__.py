@@ -1,9 +1,12 @@
-"""Settings declared once: a dataclass field's default, help and allowed values (``setting``), checked in one
-loop (``checked``, ``Section``); ``mjx_push.EnvConfig`` and ``agents.config`` are built on it."""
+"""Settings declared once, in dataclass fields: a default, a help line and the allowed values (``setting``), typed
+and checked in one loop (``checked``, ``Section``), every refusal one line naming the key, the value as given and
+what is allowed. The env package (``mjx_push.EnvConfig``) and the agents package (``agents.config``) both build on
+it; it imports neither."""
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import math
 import typing
@@ -20,9 +23,7 @@ def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, **ex
 
 def did_you_mean(name: str, names, n: int = 1, quote: bool = False, prefix: str = "") -> str:
     """'did you mean <the nearest of names>?' (up to ``n``, ``prefix`` before each, repr'd where ``quote``), or ''
-    where none is near: the one hint every unknown name gets (settings, commands, env fields)."""
-    import difflib
-
+    where none is near: the one hint every unknown name gets (settings, commands, env ids)."""
     near = [prefix + m for m in difflib.get_close_matches(name, list(names), n=n, cutoff=0.6)]
     return f"did you mean {' or '.join(repr(m) if quote else m for m in near)}?" if near else ""
 
@@ -58,33 +59,28 @@ def base_type(t):
 
 def _allowed(t, m: Mapping) -> str:
     null, t = " or null" if base_type(t) is not t else "", base_type(t)
-    if m.get("choices"):
+    if m["choices"]:
         return f"choose one of {m['choices']}{null}"
     many = typing.get_origin(t) is tuple
     word = f"a non-empty list of {_WORDS[typing.get_args(t)[0]].split(' ', 1)[1]}s" if many else _WORDS[t]
     n = lambda x: f"{x:g}" if isinstance(x, float) else str(x)  # noqa: E731
-    ge, gt, le = m.get("ge"), m.get("gt"), m.get("le")
-    lo = f"[{n(ge)}" if ge is not None else f"({n(gt)}" if gt is not None else None
-    within = (
-        f" in {lo}, {n(le)}]"
-        if lo and le is not None
-        else f" >= {n(ge)}"
+    ge, gt, le = m["ge"], m["gt"], m["le"]
+    lo, low = (
+        (f"[{n(ge)}", f" >= {n(ge)}")
         if ge is not None
-        else f" > {n(gt)}"
+        else (f"({n(gt)}", f" > {n(gt)}")
         if gt is not None
-        else ""
+        else ("", "")
     )
-    return f"it must be {word}{within}{null}"
+    return f"it must be {word}{f' in {lo}, {n(le)}]' if lo and le is not None else low}{null}"
 
 
 def _ok(v, m: Mapping) -> bool:
-    ge, gt, le, choices = m.get("ge"), m.get("gt"), m.get("le"), m.get("choices")
+    ge, gt, le, choices = m["ge"], m["gt"], m["le"], m["choices"]
     return (
         v is not _BAD
         and (not choices or v in choices)
-        and (ge is None or v >= ge)
-        and (gt is None or v > gt)
-        and (le is None or v <= le)
+        and not ((ge is not None and v < ge) or (gt is not None and v <= gt) or (le is not None and v > le))
     )
 
 
@@ -93,15 +89,13 @@ def value(key: str, t, m: Mapping, v):
     base = base_type(t)
     if v is None and base is not t:
         return None
-    many = typing.get_origin(base) is tuple
-    out = (
-        (tuple(_cast(typing.get_args(base)[0], x) for x in v) if isinstance(v, (list, tuple)) else ())
-        if many
-        else (_cast(base, v),)
-    )
+    if typing.get_origin(base) is tuple:
+        out = tuple(_cast(typing.get_args(base)[0], x) for x in v) if isinstance(v, (list, tuple)) else ()
+    else:
+        out = (_cast(base, v),)
     if not out or not all(_ok(x, m) for x in out):
         fail(key, v, _allowed(t, m))
-    return out if many else out[0]
+    return out if typing.get_origin(base) is tuple else out[0]
 
 
 @functools.cache
@@ -110,24 +104,20 @@ def declared(cls):
     return typing.get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls)}
 
 
-def _not_a_field(key: str) -> str:
-    return f"{key} is not a setting"
-
-
-def checked(cls, prefix: str, values: Mapping[str, Any], unknown: Callable[[str], str] = _not_a_field) -> dict:
+def checked(cls, prefix: str, values: Mapping[str, Any], unknown: Callable[[str], str] | None = None) -> dict:
     """A section's settings typed and checked by its fields; ``unknown(key)`` words the error for a non-field."""
     hints, fields = declared(cls)
     out = {}
     for k, v in values.items():
         if k not in fields:
-            raise ValueError(unknown(prefix + k))
+            raise ValueError(unknown(prefix + k) if unknown else f"{prefix + k} is not a setting")
         out[k] = v if dataclasses.is_dataclass(hints[k]) else value(prefix + k, hints[k], fields[k].metadata, v)
     return out
 
 
 class Section:
-    """A frozen dataclass that checks its fields when made, then its relations ((holds, message) pairs).
-    Its keys are named ``<name>.<field>``, the name being the class's without "Config" (EnvConfig: env.*)."""
+    """A frozen dataclass that checks its fields when made, then its relations: ``_relations`` yields (holds,
+    message) pairs. Its keys are named ``<name>.<field>``, the name being the class's without "Config"."""
 
     def __post_init__(self):
         key = type(self).__name__[: -len("Config")].lower()
