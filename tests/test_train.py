@@ -77,6 +77,24 @@ def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monk
     assert "over 200 episodes per seed, below train.stop_at_success=0.01; training on" in capsys.readouterr().out
 
 
+def test_a_stop_confirmed_exactly_at_the_threshold_holds(tmp_path, monkeypatch):
+    """A confirming evaluation of 2 successes in 200 episodes per seed holds stop_at_success=0.01, though its
+    float32 share is 0.00999999978: success is judged on whole episodes, not on a float's last bit."""
+    import agents.host.runner as runner
+
+    built = runner.build_program
+    share = jnp.mean((jnp.arange(200) < 2).astype(jnp.float32))
+    assert float(share) < 0.01  # the share as the evaluation computes it
+
+    def exact_confirm(cfg, env=None, devices=None):
+        program = built(cfg, env, devices)
+        return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.full(keys.shape[0], share)})
+
+    monkeypatch.setattr(runner, "build_program", exact_confirm)
+    summary = run(_point_cfg("sac", total_env_steps=8000, stop_at_success=0.01, stop_patience=1), str(tmp_path))
+    assert summary["stopped_by"] == "stop_at_success" and summary["stop_confirmation"]["held"], summary
+
+
 def test_a_physics_overflow_stops_the_run_before_its_chunk_is_saved(tmp_path, monkeypatch):
     """A chunk in which the engine could not hold a step's contacts (physics_overflows > 0) is not saved: the run
     stops with one error that names the count, the engine and the last good checkpoint."""

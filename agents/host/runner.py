@@ -30,7 +30,7 @@ from agents.host.report import (
 from agents.host.rundir.checkpoint import Checkpointer, last_complete
 from agents.host.rundir.config import holds_run, write_run_config
 from agents.host.rundir.files import RunWriteError, write_file
-from agents.host.rundir.metrics import RunLogger, read_metrics
+from agents.host.rundir.metrics import RunLogger, reached, read_metrics
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 
@@ -166,7 +166,7 @@ def _confirmed(loop: _Loop, ts, i: int, env_steps: int) -> bool:
     confirm = loop.compiled.confirm if tc.stop_confirm_episodes > tc.eval_episodes else loop.compiled.evaluate
     ev = jax.device_get(confirm(ts.agent, loop.program.confirm_keys(i)))
     success = float(np.mean(ev["eval_success"]))
-    held = success >= tc.stop_at_success
+    held = bool(reached(success, tc.stop_at_success))  # 2 of 200 is 0.00999999978 in float32, and holds 0.01
     loop.confirmation.update(
         {
             "env_steps": env_steps,
@@ -275,7 +275,7 @@ def _report(loop: _Loop, ev, strict: bool = True) -> bool:
     cfg = loop.program.cfg
     mark_reached(loop.first, rec, cfg)
     loop.log.write(rec)
-    above = cfg.train.stop_at_success is not None and rec["eval_success_mean"] >= cfg.train.stop_at_success
+    above = cfg.train.stop_at_success is not None and bool(reached(rec["eval_success_mean"], cfg.train.stop_at_success))
     loop.last.update(rec=rec, streak=loop.last["streak"] + 1 if above else 0)
     if strict and nonfinite(ev):
         raise FloatingPointError(
