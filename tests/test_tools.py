@@ -234,11 +234,11 @@ def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_pat
             "env=point",
             "preset=cpu_smoke",
             "agent.hidden_sizes=[8]",
-            "train.num_seeds=2",
             "--chunks",
             "1",
             "--json",
             str(path),
+            "train.num_seeds=2",  # an override after the options counts too
         ]
     )
     (r,) = [json.loads(l) for l in open(path)]

@@ -210,7 +210,7 @@ def main(argv=None):
         choices=MODES,
         help="train.evaluation modes whose chunk is timed beside the chunk without evaluation",
     )
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)  # overrides before, between or after the options
     res = bench(compose_config(a.overrides), a.chunks, a.trace, not a.no_pure, a.evaluations)
     import mujoco
 

@@ -188,7 +188,7 @@ def main(argv=None):
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)  # overrides before, between or after the options
     if a.search_method:
         rb.SEARCH_METHOD = a.search_method
     print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")

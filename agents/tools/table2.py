@@ -209,7 +209,7 @@ def main(argv=None) -> int:
     p.add_argument("--sequential", action="store_true", help="one run after the other instead of together")
     p.add_argument("--no-mps", action="store_true", help="do not start a CUDA MPS daemon")
     p.add_argument("--poll", type=float, default=30.0, help="seconds between progress lines")
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)  # overrides before, between or after the options
     if a.seeds < 1:
         p.error(f"--seeds={a.seeds} is not allowed; it must be >= 1")
     if a.poll <= 0:
