@@ -211,7 +211,8 @@ class Config(fc.Section):
         for name, values in swept(self.sweep):
             per_seed = f"it must have one value per seed: {t.num_seeds} (train.num_seeds), not {len(values)}"
             yield len(values) == t.num_seeds, message(f"sweep.{name}", values, per_seed)
-            hints, fields = fc.declared(fc.declared(SweepConfig)[1][name].metadata["of"])
+            owner = fc.declared(SweepConfig)[1][name].metadata["of"]  # the section the swept setting belongs to
+            hints, fields = fc.declared(owner)
             for i, v in enumerate(values):
                 fc.value(f"sweep.{name}[{i}]", fc.base_type(hints[name]), fields[name].metadata, v)
             no_her = "train.her_strategy is 'none', so no seed relabels: use future"

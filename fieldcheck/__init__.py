@@ -89,13 +89,14 @@ def value(key: str, t, m: Mapping, v):
     base = base_type(t)
     if v is None and base is not t:
         return None
-    if typing.get_origin(base) is tuple:
+    many = typing.get_origin(base) is tuple
+    if many:
         out = tuple(_cast(typing.get_args(base)[0], x) for x in v) if isinstance(v, (list, tuple)) else ()
     else:
         out = (_cast(base, v),)
     if not out or not all(_ok(x, m) for x in out):
         fail(key, v, _allowed(t, m))
-    return out if typing.get_origin(base) is tuple else out[0]
+    return out if many else out[0]
 
 
 @functools.cache

@@ -58,17 +58,22 @@ def test_stop_at_success_ends_a_learned_run(tmp_path):
     assert np.mean(confirmation["success"]) >= 0.9
 
 
-def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monkeypatch, capsys):
-    """Evaluations at the threshold whose confirming evaluation falls short do not end the run."""
+def _confirm_returns(monkeypatch, share) -> None:
+    """Every program the runner builds confirms a stop with success ``share`` for each seed."""
     import agents.host.runner as runner
 
     built = runner.build_program
 
-    def failing_confirm(cfg, env=None, devices=None):
+    def with_confirm(cfg, env=None, devices=None):
         program = built(cfg, env, devices)
-        return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.zeros(keys.shape[0])})
+        return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.full(keys.shape[0], share)})
 
-    monkeypatch.setattr(runner, "build_program", failing_confirm)
+    monkeypatch.setattr(runner, "build_program", with_confirm)
+
+
+def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monkeypatch, capsys):
+    """Evaluations at the threshold whose confirming evaluation falls short do not end the run."""
+    _confirm_returns(monkeypatch, jnp.float32(0.0))
     summary = run(
         _point_cfg("sac", total_env_steps=8000, stop_at_success=0.01, stop_patience=1), str(tmp_path), stream=sys.stdout
     )
@@ -80,17 +85,9 @@ def test_a_stop_the_confirming_evaluation_does_not_hold_trains_on(tmp_path, monk
 def test_a_stop_confirmed_exactly_at_the_threshold_holds(tmp_path, monkeypatch):
     """A confirming evaluation of 2 successes in 200 episodes per seed holds stop_at_success=0.01, though its
     float32 share is 0.00999999978: success is judged on whole episodes, not on a float's last bit."""
-    import agents.host.runner as runner
-
-    built = runner.build_program
     share = jnp.mean((jnp.arange(200) < 2).astype(jnp.float32))
     assert float(share) < 0.01  # the share as the evaluation computes it
-
-    def exact_confirm(cfg, env=None, devices=None):
-        program = built(cfg, env, devices)
-        return program._replace(confirm=lambda agent, keys: {"eval_success": jnp.full(keys.shape[0], share)})
-
-    monkeypatch.setattr(runner, "build_program", exact_confirm)
+    _confirm_returns(monkeypatch, share)
     summary = run(_point_cfg("sac", total_env_steps=8000, stop_at_success=0.01, stop_patience=1), str(tmp_path))
     assert summary["stopped_by"] == "stop_at_success" and summary["stop_confirmation"]["held"], summary
 

@@ -147,16 +147,18 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
 
     chunk = jnp.zeros((S,), jnp.int32)  # the chunk index, the same for every seed
     merge = merges_lanes(jax.devices()[0].platform)  # as build_program steps the lanes
+
+    def start(tr):  # a state of this trainer's layout (overlap's carries the lanes), prefilled
+        return jax.jit(jax.vmap(tr.prefill))(jax.jit(jax.vmap(tr.init))(seed_keys(0, S)))
+
     last = {}  # each mode's training metrics after the same chunks from the same state
     for mode in ("none", *evaluations):
         tr = make_train(local_train(cfg), env, agent, mode, merge)
-        # a state of this mode's layout (overlap's carries the lanes), prefilled
-        start = lambda tr=tr: jax.jit(jax.vmap(tr.prefill))(jax.jit(jax.vmap(tr.init))(seed_keys(0, S)))  # noqa: E731
-        st = start()
+        st = start(tr)
         name = f"chunk_{mode}"
         f = _compile(res, name, tr.train_chunk, st, keys, chunk, donate=True)
         if mode == "none":
-            again = lambda f=f, start=start: _time_chunks(f, start(), keys, chunk, reps=chunks)[1][1]  # noqa: E731
+            none_run = (f, tr)  # run again below, from a fresh state
         dt, (st, m, _) = _time_chunks(f, st, keys, chunk, reps=chunks)
         last[mode] = jax.device_get(m)
         res[f"{name}_s"] = dt
@@ -174,7 +176,10 @@ def bench(cfg, chunks: int, trace: bool = False, pure: bool = True, evaluations=
     # how far each mode's training metrics are from none's, beside how far none's are from a second run of none
     # (an engine whose sums run in no fixed order, as on a GPU, does not repeat itself to the bit)
     res["training_rel_diff_vs_none"] = {mode: _rel_diff(last["none"], m) for mode, m in last.items() if mode != "none"}
-    res["training_rel_diff_none_again"] = _rel_diff(last["none"], jax.device_get(again()))
+    f, tr = none_run
+    res["training_rel_diff_none_again"] = _rel_diff(
+        last["none"], jax.device_get(_time_chunks(f, start(tr), keys, chunk, reps=chunks)[1][1])
+    )
     _note(
         f"training rel. diff vs none: {res['training_rel_diff_vs_none']}; none again: "
         f"{res['training_rel_diff_none_again']:.3g}"
