@@ -25,13 +25,13 @@ class EnvConfig(Section):
     action_scale: float = setting(0.05, "m of mocap displacement per unit action", gt=0)
     dynamics: Optional[str] = setting(
         None,
-        "report (servo-held arm, 40 x 0.008 s per control step; push's) | fast "
-        "(gravity-compensated arm, 4 x 0.01 s; slide's, pick_and_place's); null = the "
-        "task's own (docs/ENV.md)",
+        "report (servo-held arm: push 40 x 0.008 s per control step, slide 125 x 0.004 s, "
+        "pick_and_place 80 x 0.004 s; every task's default) | fast (gravity-compensated arm, 4 x 0.01 s); "
+        "null = the task's own (docs/ENV.md)",
         choices=DYNAMICS,
     )
-    timestep: Optional[float] = setting(None, "physics step, s; null = the dynamics' own", gt=0, le=0.02)
-    n_substeps: Optional[int] = setting(None, "physics steps per control step; null = the dynamics' own", ge=1)
+    timestep: Optional[float] = setting(None, "physics step, s; null = the task's own", gt=0, le=0.02)
+    n_substeps: Optional[int] = setting(None, "physics steps per control step; null = the task's own", ge=1)
     solver_iterations: int = setting(4, "Newton solver iterations per physics step", ge=1)
     ls_iterations: int = setting(6, "line-search iterations per Newton iteration", ge=1)
     backend: str = setting(

@@ -1,11 +1,15 @@
-"""FrankaSlide and FrankaPickAndPlace: shapes, sampling, reward, reach guard, scripted policies.
+"""FrankaSlide and FrankaPickAndPlace: models on either dynamics, shapes, sampling, reward, reach guard, scripted
+policies.
 
-Both tasks run on the Franka base (mjx_push.tasks.franka.FrankaEnv with a TaskSpec); these tests
-compile each task's reset/step once (module-scoped fixtures) on tiny batches.
+Both tasks run on the Franka base (mjx_push.tasks.franka.FrankaEnv with a TaskSpec). Their defaults are the report
+env's tasks on the report dynamics (0.5 s and 0.32 s control steps: 125 and 80 physics steps); the compiled
+fixtures run the fast dynamics (4 physics steps), whose scripted policies below are designed on it, on tiny
+batches, once per task (module-scoped).
 """
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 from _scripted import goal_line_frame
@@ -16,7 +20,7 @@ from mjx_push.config import EnvConfig
 from mjx_push.tasks import pick_and_place as pnp_mod
 from mjx_push.tasks.pick_and_place import PICK_AND_PLACE, PickAndPlaceEnv, add_gripper
 from mjx_push.tasks.push import PUSH
-from mjx_push.tasks.scene import REACH_R_MAX, REACH_Z_MAX, build_model
+from mjx_push.tasks.scene import REACH_R_MAX, REACH_Z_MAX, build_model, resolve_dynamics
 from mjx_push.tasks.slide import SLIDE
 from mjx_push.wrappers import VecEnv
 
@@ -35,20 +39,20 @@ class _Compiled:
 
 @pytest.fixture(scope="module")
 def slide():
-    return _Compiled(mjx_push.make_env(EnvConfig(task="slide", backend="mjx")))
+    return _Compiled(mjx_push.make_env(EnvConfig(task="slide", backend="mjx", dynamics="fast")))
 
 
 @pytest.fixture(scope="module")
 def pnp_env():
-    """Pick-and-place with the default EnvConfig (reset and eager checks only)."""
-    return PickAndPlaceEnv(EnvConfig(backend="mjx"))
+    """Pick-and-place on the fast dynamics (reset and eager checks only)."""
+    return PickAndPlaceEnv(EnvConfig(backend="mjx", dynamics="fast"))
 
 
 @pytest.fixture(scope="module")
 def pnp():
     """Pick-and-place compiled once, without termination on success: every episode runs its 50
     steps, so a scripted episode only counts if the cube is still held at the goal at the end."""
-    return _Compiled(PickAndPlaceEnv(EnvConfig(terminate_on_success=False, backend="mjx")))
+    return _Compiled(PickAndPlaceEnv(EnvConfig(terminate_on_success=False, backend="mjx", dynamics="fast")))
 
 
 def _play(c, policy, episodes_per_slot, seed):
@@ -81,14 +85,50 @@ def test_make_env_dispatch_and_bad_task():
     env = mjx_push.make_env(EnvConfig(task="pick_and_place"))
     assert isinstance(env, PickAndPlaceEnv) and env.task is PICK_AND_PLACE
     assert (env.observation_size, env.action_size) == (19, 4)
-    with pytest.raises(ValueError, match="env.dynamics='report' is not allowed for pick_and_place"):
-        PickAndPlaceEnv(EnvConfig(task="pick_and_place", dynamics="report"))
+    fast = mjx_push.make_env(EnvConfig(task="pick_and_place", dynamics="fast"))
+    assert fast.task is PICK_AND_PLACE.fast and (fast.observation_size, fast.action_size) == (19, 4)
+
+
+def test_report_env_tasks_on_the_report_dynamics():
+    """The defaults are the report env's slide and pick-and-place on push's servo-held arm: their control periods,
+    objects, contacts and fingers, no reach guard (docs/ENV.md)."""
+    slide = mjx_push.make_env(EnvConfig(task="slide", backend="mujoco"))
+    pnp = mjx_push.make_env(EnvConfig(task="pick_and_place", backend="mujoco"))
+    push = mjx_push.make_env(EnvConfig(backend="mujoco"))
+    for env, dt, n in ((slide, 0.5, 125), (pnp, 0.32, 80), (push, 0.32, 40)):
+        assert env.dynamics.name == "report" and (env.n_substeps, env.task.reach_r_max) == (n, None)
+        assert np.isclose(env.dt, dt) and env.mj_model.nu >= 7  # the arm's servos
+    assert resolve_dynamics(EnvConfig(n_substeps=50), SLIDE)[1:] == (0.004, 50)  # a setting overrides the task's step
+    # slide and pick-and-place step the arm as the report env does there: Euler, each servo's kv in its actuator
+    for env in (slide, pnp):
+        m, kp = env.mj_model, env.mj_model.actuator_gainprm[:7, 0]
+        assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER and np.allclose(m.dof_damping[:7], 1.0)
+        np.testing.assert_allclose(m.actuator_biasprm[:7, 2], -kp / 10)
+    m = push.mj_model  # push's report env: implicitfast, the kv in the joints' damping (docs/ENV.md)
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and np.all(m.actuator_biasprm[:7, 2] == 0)
+    np.testing.assert_allclose(m.dof_damping[:7], 1 + m.actuator_gainprm[:7, 0] / 10)
+    m = slide.mj_model
+    assert m.geom("object").type[0] == mujoco.mjtGeom.mjGEOM_MESH and m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    (floor,) = [
+        i for i in range(m.npair) if m.pair_geom2[i] == m.geom("object").id and m.geom(m.pair_geom1[i]).name == "floor"
+    ]
+    assert m.pair_dim[floor] == 6 and np.allclose(m.pair_solimp[floor, :3], [0.0, 0.95, 0.001])
+    assert np.isclose(m.pair_friction[floor, 0], 0.04) and m.dof_damping[slide._obj_vadr] == 0.0
+    m = pnp.mj_model
+    assert np.isclose(m.body("object").mass[0], 0.1)
+    for side in ("left", "right"):
+        a = m.actuator(f"finger_{side}").id
+        assert np.isclose(m.actuator_gainprm[a, 0], 500.0) and np.allclose(m.actuator_forcerange[a], [-120, 120])
+        assert np.isclose(m.dof_armature[m.jnt_dofadr[m.joint(f"finger_{side}").id]], 0.1)
+        assert m.body_gravcomp[m.body(f"finger_{side}").id] == 0.0
+    pairs = [{m.geom(m.pair_geom1[i]).name, m.geom(m.pair_geom2[i]).name} for i in range(m.npair)]
+    assert {"pad_left", "floor"} in pairs and {"pad_right", "floor"} in pairs
 
 
 def test_task_models_share_push_scene():
-    """Slide / pick-and-place are push.xml with the object, floor friction, cone and fingers edited."""
-    cfg = EnvConfig()
-    push = build_model(cfg, PUSH)
+    """Slide / pick-and-place are push.xml with the object, floor friction, cone and fingers edited (fast)."""
+    cfg = EnvConfig(dynamics="fast")
+    push = build_model(EnvConfig(), PUSH)  # the report weld
     slide = build_model(cfg, SLIDE)
     pnp = build_model(cfg, PICK_AND_PLACE, add_gripper)
     for m in (slide, pnp):  # the arm is the same in all three
@@ -362,3 +402,33 @@ def test_pick_and_place_needs_the_gripper(pnp):
     """The same script with the fingers never opened cannot lift the cube: no air goal is reached."""
     wins, air, air_wins, n = _play_to_end(pnp, lambda obs: scripted_pick_and_place(obs, open_gripper=False), 2, seed=7)
     assert air >= 3 and air_wins == 0, (air_wins, air)
+
+
+# ---------------------------------------------------------------- the report env's scripted policies, report dynamics
+@pytest.mark.parametrize(
+    "task, gym_id, at_least",
+    [("slide", "FrankaSlideSparse-v0", 4), ("pick_and_place", "FrankaPickAndPlaceSparse-v0", 30)],
+)
+def test_the_report_envs_scripted_policies_solve_here(task, gym_id, at_least):
+    """The report env's own scripted slide and pick-and-place (scripts/interop/report_scripts.py: 24 % and 100 % of
+    its episodes there) through this package's Gymnasium id on MuJoCo C, 30 episodes (reset seeds 1000-1029): slide
+    6 of 30 and pick-and-place 30 of 30 at the shipped physics. With the servos' velocity gain in the joints' damping
+    (push's arrangement) a strike sent the puck 0.65x as far and the scripted slide solved 1 of 30 (docs/ENV.md)."""
+    import os
+    import sys
+
+    import gymnasium as gym
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(__file__)), "scripts", "interop"))
+    from report_scripts import SCRIPTS
+
+    env, wins = gym.make(f"mjx_push/{gym_id}", backend="mujoco"), 0
+    for seed in range(1000, 1030):
+        obs, _ = env.reset(seed=seed)
+        script, done = SCRIPTS[task](), False
+        while not done:
+            obs, _, term, trunc, info = env.step(np.asarray(script(None, obs), np.float32))
+            done = term or trunc
+        wins += bool(info["is_success"])
+    env.close()
+    assert wins >= at_least, (task, wins)

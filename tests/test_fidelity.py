@@ -126,3 +126,18 @@ def test_pick_and_place_replays_its_fingers():
     np.testing.assert_allclose(np.asarray(jax.vmap(env.finger_width)(data)), q[:, 7] + q[:, 8], atol=1e-6)
     assert np.ptp(c) > 0.02  # open and shut commands both
     np.testing.assert_allclose(np.asarray(data.ctrl)[:, env._finger_act], c, atol=1e-7)
+
+
+@pytest.mark.parametrize("task", ["slide", "pick_and_place"])
+def test_report_env_tasks_replay_on_the_report_dynamics(task):
+    """Slide's and pick-and-place's recorded transitions (every 5th) replayed in MuJoCo C: on their default (report)
+    dynamics the object moves as there and the ee stops where it stopped; on the fast dynamics it does not (slide's
+    struck puck barely starts in a 0.04 s step; pick-and-place's ee stops short)."""
+    ref = fidelity.load_transitions(5, task)
+    for dynamics, meets in ((None, True), ("fast", False)):
+        env = make_env(EnvConfig(task=task, backend="mujoco", dynamics=dynamics))
+        m = fidelity.transition_metrics(ref, fidelity.replay(env, ref))
+        holds = (
+            m["cube_disp_err_mm_p50"] < 4.0 and 0.85 <= m["disp_ratio_p50"] <= 1.15 and m["free_ee_err_mm_p50"] < 2.0
+        )
+        assert holds == meets and m["contact_steps"] >= 40, (dynamics, m)

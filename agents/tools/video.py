@@ -117,7 +117,7 @@ def main(argv=None):
         type=int,
         default=25,
         help="frames per second, one frame per control step (real time: 1 / the env's control period, 3 fps for "
-        "the report physics' 0.32 s, 25 for the fast dynamics' 0.04 s)",
+        "push's 0.32 s, 2 for slide's 0.5 s, 25 for the fast dynamics' 0.04 s)",
     )
     a = p.parse_args(argv)
     if a.run_dir is None and a.policy is None:

@@ -1,5 +1,5 @@
 # @package env
-# FrankaSlide: strike a 1 kg puck on a friction-0.04 floor to a goal 0.4 m farther out, beyond the
-# arm's reach; fast dynamics. Scene, sampling and the reach guard: docs/ENV.md.
+# FrankaSlide (the report env's FrankaSlideSparse-v0): strike a 1 kg puck on a friction-0.04 floor to a
+# goal beyond the arm's reach; the report dynamics at a 0.5 s control step. Scene and sampling: docs/ENV.md.
 # The env keys and their units: mjx_push/config.py EnvConfig.
 task: slide

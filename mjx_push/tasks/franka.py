@@ -62,6 +62,7 @@ class FrankaEnv(GoalTask):
     def __init__(self, cfg: EnvConfig):
         self.cfg = cfg
         self.dynamics, self.timestep, self.n_substeps = resolve_dynamics(cfg, self.task)
+        self.task = self.task.on(self.dynamics.name)
         self.episode_length = cfg.episode_length
         self.dt = self.timestep * self.n_substeps  # control period, s
         m = self.load_model()

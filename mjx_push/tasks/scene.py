@@ -34,6 +34,12 @@ class TaskSpec:
     reach_z_max: float = 1.0  # and at most this high, m (only with reach_r_max)
     weld_damping: float = 0.6  # fast dynamics: damping ratio of the ee weld (time constant 2 x timestep)
     dynamics: str = "report"  # the task's default dynamics (EnvConfig.dynamics overrides it)
+    report_step: tuple | None = None  # (timestep s, physics steps per control step) on the report dynamics
+    fast: TaskSpec | None = None  # the task as the fast dynamics has it, where it differs (reach guard, cone)
+
+    def on(self, dynamics: str) -> TaskSpec:
+        """The spec of this task on ``dynamics`` (report | fast)."""
+        return self.fast if dynamics == "fast" and self.fast is not None else self
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,16 +57,29 @@ DYNAMICS = {d.name: d for d in (REPORT, FAST)}
 
 
 def resolve_dynamics(cfg: EnvConfig, task: TaskSpec) -> tuple[Dynamics, float, int]:
-    """(dynamics, timestep s, substeps per control step): ``cfg``'s values where set, else the task's."""
+    """(dynamics, timestep s, substeps per control step): ``cfg``'s values where set, else the task's own step on
+    the report dynamics where it has one, else the dynamics'."""
     dyn = DYNAMICS[cfg.dynamics or task.dynamics]
-    timestep = dyn.timestep if cfg.timestep is None else float(cfg.timestep)
-    n_substeps = dyn.n_substeps if cfg.n_substeps is None else int(cfg.n_substeps)
+    own = task.report_step if dyn is REPORT and task.report_step is not None else (dyn.timestep, dyn.n_substeps)
+    timestep = own[0] if cfg.timestep is None else float(cfg.timestep)
+    n_substeps = own[1] if cfg.n_substeps is None else int(cfg.n_substeps)
     return dyn, timestep, n_substeps
 
 
 def pair(spec: mujoco.MjSpec, name: str):
     (p,) = [p for p in spec.pairs if p.name == name]
     return p
+
+
+def to_report_euler(spec: mujoco.MjSpec) -> None:
+    """The report arm as the report env's slide and pick-and-place step it: Euler integration, each servo's velocity
+    gain (kp / 10) in its actuator and the joints' own damping of 1 (push keeps the gain in the joints' damping under
+    implicitfast, docs/ENV.md)."""
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    for i in range(1, 8):
+        a = spec.actuator(f"joint{i}")
+        a.set_to_position(kp=a.gainprm[0], kv=a.gainprm[0] / 10.0)
+        spec.joint(f"joint{i}").damping = [1.0, 0.0, 0.0]
 
 
 def to_fast_dynamics(spec: mujoco.MjSpec, timestep: float, weld_damping: float) -> None:
@@ -101,6 +120,7 @@ def build_model(
 def build_spec(cfg: EnvConfig, task: TaskSpec, edit: Optional[Callable[[mujoco.MjSpec], None]] = None) -> mujoco.MjSpec:
     """The ``MjSpec`` that ``build_model`` compiles (the renderer dresses its own copy)."""
     dyn, timestep, _ = resolve_dynamics(cfg, task)
+    task = task.on(dyn.name)
     spec = mujoco.MjSpec.from_file(XML_PATH)
     spec.option.timestep = timestep
     spec.option.iterations = cfg.solver_iterations

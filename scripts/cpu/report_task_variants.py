@@ -13,35 +13,25 @@ solimp, or push's). Pick-and-place gives the cube the report env's 0.1 kg and it
 finger pad-floor contacts; ``report_gripper`` gives the fingers the report env's servos (kp 500 N/m, kv 10 N s/m,
 force limit 120 N, 15 g fingers, armature 0.1, no gravity compensation), ``fast_gripper`` keeps this package's
 stiff fast-dynamics fingers. The figures are ``mjx-push fidelity``'s transition metrics over the recorded
-transitions. Not a test: a measurement for docs/ENV.md."""
+transitions. The variants keep push's servos (velocity gain in the joints' damping); the shipped tasks are
+``mesh_puck_euler`` at 4 ms x 125 and ``report_gripper`` at 4 ms x 80 with the report env's servo gains
+(``scene.to_report_euler``, docs/ENV.md).
+Not a test: a measurement for docs/ENV.md."""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import mujoco
-import numpy as np
 
 from mjx_push.config import EnvConfig
 from mjx_push.tasks import pick_and_place as pp
-from mjx_push.tasks.franka import FrankaEnv
 from mjx_push.tasks.scene import pair
-from mjx_push.tasks.slide import SLIDE, SlideEnv
+from mjx_push.tasks.slide import REPORT_PUCK_SOLIMP, SLIDE, SlideEnv, prism
 from mjx_push.tools import fidelity
 
 KEYS = ("cube_disp_err_mm_p50", "cube_disp_err_mm_p90", "cube_ori_err_deg_p90", "disp_ratio_p50", "missed_push_share")
-# the report env's puck-floor contact (its slide.xml: condim 6 on the puck, solimp on puck and floor)
-REPORT_SOLIMP = [0.0, 0.95, 0.001, 0.5, 2.0]
-
-
-def prism(sides: int, radius: float = 0.03, half_height: float = 0.03) -> list:
-    """Vertices of a convex prism standing in for the puck cylinder (MJX collides no cylinder with a mesh)."""
-    a = np.arange(sides) * 2 * np.pi / sides
-    ring = np.stack([radius * np.cos(a), radius * np.sin(a)], 1)
-    top, bottom = np.c_[ring, np.full(sides, half_height)], np.c_[ring, np.full(sides, -half_height)]
-    return np.concatenate([bottom, top]).ravel().tolist()
 
 
 def slide_edits(capsule_fingers=False, mesh_puck=False, condim=6, report_contact=True, euler=False):
@@ -51,13 +41,13 @@ def slide_edits(capsule_fingers=False, mesh_puck=False, condim=6, report_contact
             f = spec.geom("fingers_col")
             f.type, f.meshname, f.pos, f.size = mujoco.mjtGeom.mjGEOM_CAPSULE, "", [0, 0, 0.08], [0.01, 0.015, 0]
         if mesh_puck:
-            spec.add_mesh(name="puck", uservert=prism(24))
+            spec.add_mesh(name="puck", uservert=prism())
             g = spec.geom("object")
             g.type, g.meshname = mujoco.mjtGeom.mjGEOM_MESH, "puck"
         p = pair(spec, "object_floor")
         p.condim = condim
         if report_contact:
-            p.solimp = REPORT_SOLIMP
+            p.solimp = list(REPORT_PUCK_SOLIMP)
         if euler:
             spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
 
@@ -77,7 +67,7 @@ def slide_env(variant: str, backend: str, timestep: float, n_substeps: int):
     edit = slide_edits(**SLIDE_VARIANTS[variant])
 
     class Variant(SlideEnv):
-        task = dataclasses.replace(SLIDE, dynamics="report", reach_r_max=None, elliptic_cone=False)
+        task = SLIDE
 
         def edit_spec(self, spec):
             edit(spec)
@@ -85,26 +75,13 @@ def slide_env(variant: str, backend: str, timestep: float, n_substeps: int):
     return Variant(EnvConfig(task="slide", backend=backend, timestep=timestep, n_substeps=n_substeps))
 
 
-REPORT_FINGERS = dict(kp=500.0, kv=10.0, force=120.0, mass=0.015, armature=0.1)
-
-
 def pick_and_place_edits(report_gripper: bool, noslip: int):
     def edit(spec: mujoco.MjSpec) -> None:
         spec.delete(pair(spec, "fingers_floor"))
-        pp.add_gripper(spec)
-        spec.geom("object").mass = 0.1
+        pp.add_gripper(spec, pp.REPORT_FINGERS if report_gripper else pp.FAST_FINGERS, floor=True)
+        spec.geom("object").mass = pp.REPORT_CUBE_MASS
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
         spec.option.noslip_iterations = noslip
-        for side in ("left", "right"):
-            spec.add_pair(name=f"pad_{side}_floor", geomname1=f"pad_{side}", geomname2="floor", condim=3)
-            if report_gripper:
-                f = REPORT_FINGERS
-                a = spec.actuator(f"finger_{side}")
-                a.set_to_position(kp=f["kp"], kv=f["kv"])
-                a.forcerange = [-f["force"], f["force"]]
-                spec.joint(f"finger_{side}").armature = f["armature"]
-                spec.body(f"finger_{side}").gravcomp = 0.0
-                spec.geom(f"pad_{side}").mass = f["mass"]
 
     return edit
 
@@ -120,15 +97,6 @@ def pick_and_place_env(variant: str, backend: str, timestep: float, n_substeps: 
     edit = pick_and_place_edits(**PICK_AND_PLACE_VARIANTS[variant])
 
     class Variant(pp.PickAndPlaceEnv):
-        task = dataclasses.replace(pp.PICK_AND_PLACE, dynamics="report", reach_r_max=None)
-
-        def __init__(self, cfg):  # PickAndPlaceEnv refuses the report dynamics: these are what would replace it
-            FrankaEnv.__init__(self, cfg)
-            m, sides = self.mj_model, ("left", "right")
-            self._finger_qadr = np.array([int(m.jnt_qposadr[m.joint(f"finger_{s}").id]) for s in sides])
-            self._finger_act = np.array([int(m.actuator(f"finger_{s}").id) for s in sides])
-            self._finger_vadr = np.array([int(m.jnt_dofadr[m.joint(f"finger_{s}").id]) for s in sides])
-
         def edit_spec(self, spec):
             edit(spec)
 
