@@ -1,5 +1,6 @@
 """Run an exported ONNX policy (``mjx-push export <run> --format onnx``) in the report's own env,
-panda_mujoco_gym's ``FrankaPushSparse-v0``, in that env's pinned environment (no mjx_push import):
+panda_mujoco_gym's ``FrankaPushSparse-v0`` (``--env-id FrankaSlideSparse-v0`` or ``FrankaPickAndPlaceSparse-v0``
+for a slide or pick-and-place policy), in that env's pinned environment (no mjx_push import):
 
     PYTHONPATH=<panda_mujoco_gym checkout> python scripts/interop/report_env_eval.py policy.onnx --episodes 200
 
