@@ -405,11 +405,8 @@ def test_pick_and_place_needs_the_gripper(pnp):
 
 
 # ---------------------------------------------------------------- the report env's scripted policies, report dynamics
-@pytest.mark.parametrize(
-    "task, gym_id, at_least",
-    [("slide", "FrankaSlideSparse-v0", 4), ("pick_and_place", "FrankaPickAndPlaceSparse-v0", 30)],
-)
-def test_the_report_envs_scripted_policies_solve_here(task, gym_id, at_least):
+@pytest.mark.parametrize("task, at_least", [("slide", 4), ("pick_and_place", 30)])
+def test_the_report_envs_scripted_policies_solve_here(task, at_least):
     """The report env's own scripted slide and pick-and-place (scripts/interop/report_scripts.py: 24 % and 100 % of
     its episodes there) through this package's Gymnasium id on MuJoCo C, 30 episodes (reset seeds 1000-1029): slide
     6 of 30 and pick-and-place 30 of 30 at the shipped physics. With the servos' velocity gain in the joints' damping
@@ -420,15 +417,9 @@ def test_the_report_envs_scripted_policies_solve_here(task, gym_id, at_least):
     import gymnasium as gym
 
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(__file__)), "scripts", "interop"))
-    from report_scripts import SCRIPTS
+    from scripted_in_mjx_push import IDS, play  # the task's id and one scripted episode, as docs/ENV.md measures it
 
-    env, wins = gym.make(f"mjx_push/{gym_id}", backend="mujoco"), 0
-    for seed in range(1000, 1030):
-        obs, _ = env.reset(seed=seed)
-        script, done = SCRIPTS[task](), False
-        while not done:
-            obs, _, term, trunc, info = env.step(np.asarray(script(None, obs), np.float32))
-            done = term or trunc
-        wins += bool(info["is_success"])
+    env = gym.make(IDS[task], backend="mujoco")
+    wins = sum(play(env, task, seed)[0] for seed in range(1000, 1030))
     env.close()
     assert wins >= at_least, (task, wins)
