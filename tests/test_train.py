@@ -1,6 +1,7 @@
 """The training loop: it learns a sparse goal task with HER (without HER: tests/test_sweep.py), compiles once,
 vmaps seeds, and the entry point runs end to end."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -399,3 +400,31 @@ def test_a_second_process_is_refused_a_run_directory_in_use(tmp_path):
     assert "run directory:" not in (run_dir / "train.log").read_text()
     with run_lock.held(str(run_dir)):  # released: the same process, or the next one, takes it again
         pass
+
+
+def test_sampled_metrics_leave_the_gradient_steps_as_they_are():
+    """make_update's ``sampled`` metrics (each group of update_unroll steps reports its last step's) take the same
+    gradient steps as ``all`` (every step's), with or without a short last group, to float rounding (without the
+    metrics' ops XLA may fuse a step otherwise: a last bit here and there, as another unroll does); with one step
+    per group they are the same metrics, and with one group of six they are the last step's, not the mean."""
+    trainer, cfg = _tiny_trainer()
+    env, agent = make_env(cfg.env), make_agent(cfg.agent)
+    ts = jit_quick(trainer.prefill)(jit_quick(trainer.init)(jax.random.PRNGKey(2)))
+    key = jax.random.PRNGKey(5)
+
+    def run(unroll, metrics):
+        c = dataclasses.replace(cfg.train, update_unroll=unroll)
+        return jit_quick(make_update(c, env, agent, 6, metrics=metrics))(ts.agent, ts.buffer, key, ts.relabel_prob)
+
+    runs = {(u, m): run(u, m) for u in (1, 4, 6) for m in ("sampled", "all")}
+    for u in (1, 4, 6):
+        for x, y, z in zip(*(jax.tree.leaves(runs[k][0]) for k in ((u, "sampled"), (u, "all"), (1, "all")))):
+            np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-7, err_msg=f"unroll={u}")
+            np.testing.assert_allclose(np.asarray(x), np.asarray(z), rtol=1e-5, atol=1e-7)  # other fusions
+    for k, v in runs[1, "all"][1].items():
+        np.testing.assert_array_equal(np.asarray(runs[1, "sampled"][1][k]), np.asarray(v), err_msg=k)
+        np.testing.assert_allclose(np.asarray(runs[4, "all"][1][k]), np.asarray(v), rtol=1e-6, err_msg=k)
+    last, mean = runs[6, "sampled"][1]["critic_loss"], runs[6, "all"][1]["critic_loss"]
+    assert np.isfinite(last) and float(last) != float(mean)
+    with pytest.raises(ValueError, match="metrics='every'"):
+        make_update(cfg.train, env, agent, 6, metrics="every")

@@ -101,11 +101,13 @@ def body_op_counts(hlo: str) -> collections.Counter:
     return counts
 
 
-def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra, ahead=None):
+def profile_one(
+    algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra, ahead=None, metrics="sampled"
+):
     cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
     program = build_program(cfg)
     tc, env, agent, spec = cfg.train, program.env, program.agent, program.spec
-    update = make_update(tc, env, agent, steps, ahead)
+    update = make_update(tc, env, agent, steps, ahead, metrics)
 
     keys = seed_keys(0, num_seeds)
     agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)
@@ -138,6 +140,7 @@ def profile_one(algo: str, num_seeds: int, unroll: int, steps: int, reps: int, t
         "unroll": unroll,
         "steps": steps,
         "sample": "ahead" if (draws_ahead(tc, steps) if ahead is None else ahead) else "per_step",
+        "metrics": metrics,
         "compile_s": round(compile_s, 1),
         "grad_steps_per_s": num_seeds * steps / best,
         "ms_per_step": 1e3 * best / steps,
@@ -185,6 +188,12 @@ def main(argv=None):
         choices=["ahead", "per_step"],
         help="the HER batches drawn ahead of the gradient steps or one by one (default: the loop's rule)",
     )
+    p.add_argument(
+        "--metrics",
+        default="sampled",
+        choices=["sampled", "all"],
+        help="the loop's metrics from each unrolled group's last step (the loop's) or from every step",
+    )
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
@@ -194,7 +203,7 @@ def main(argv=None):
     print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")
     print(
         f"# replay row search: {a.search_method or rb.SEARCH_METHOD}; matmul precision: {a.matmul_precision}; "
-        f"batches drawn: {a.sample or 'the loop rule'}"
+        f"batches drawn: {a.sample or 'the loop rule'}; metrics: {a.metrics}"
     )
     print(
         "| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step "
@@ -206,7 +215,7 @@ def main(argv=None):
             for u in a.unroll:
                 with matmul_precision(a.matmul_precision):
                     ahead = None if a.sample is None else a.sample == "ahead"
-                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead)
+                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead, a.metrics)
                 r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = (
                     a.label,

@@ -123,13 +123,22 @@ def draws_ahead(cfg: TrainConfig, n_updates: int) -> bool:
     return n_updates * cfg.batch_size <= SAMPLE_AHEAD_MAX
 
 
-def make_update(cfg: TrainConfig, env, agent, n_updates: int, ahead: bool | None = None) -> Callable:
-    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics averaged): ``n_updates`` sequential
-    HER batches and gradient steps in a ``lax.scan`` unrolled ``cfg.update_unroll`` times. The buffer does not
+def make_update(
+    cfg: TrainConfig, env, agent, n_updates: int, ahead: bool | None = None, metrics: str = "sampled"
+) -> Callable:
+    """update(agent_state, buffer, key, relabel_prob) -> (agent_state, metrics): ``n_updates`` sequential HER
+    batches and gradient steps in a ``lax.scan`` of groups of ``cfg.update_unroll`` steps. The buffer does not
     change during them, so the batches are drawn ahead, all in one vmapped call, when ``ahead`` (default:
-    ``draws_ahead``, at most SAMPLE_AHEAD_MAX transitions): the same keys and the same batches as drawn step by step."""
+    ``draws_ahead``, at most SAMPLE_AHEAD_MAX transitions): the same keys and the same batches as drawn step by step.
+    ``metrics``: ``sampled`` (the mean of each group's last step's metrics; the other steps' are never computed,
+    which leaves their reductions out of the compiled step) or ``all`` (the mean over every step). Either way the
+    same gradient steps, to float rounding (without the metrics' ops XLA may fuse a step otherwise)."""
+    if metrics not in ("sampled", "all"):
+        raise ValueError(f"metrics={metrics!r} is not allowed; choose one of ('sampled', 'all')")
     if ahead is None:
         ahead = draws_ahead(cfg, n_updates)
+    unroll = max(1, min(cfg.update_unroll, n_updates))
+    n_groups, rest = divmod(n_updates, unroll)
 
     def draw(k, buf, relabel_prob, cdf):
         batch, _ = her.sample(buf, k, cfg.batch_size, env, cfg.her_strategy, relabel_prob, cdf, cfg.her_terminal)
@@ -142,18 +151,32 @@ def make_update(cfg: TrainConfig, env, agent, n_updates: int, ahead: bool | None
     def update(agent_state, buf, key, relabel_prob):
         cdf = rb.row_cdf(buf)  # the buffer does not change during these steps
         k_batch, k_upd = jnp.moveaxis(jax.vmap(jax.random.split)(jax.random.split(key, n_updates)), 1, 0)
-        unroll = max(1, min(cfg.update_unroll, n_updates))
         if ahead:
-            batches = jax.vmap(lambda k: draw(k, buf, relabel_prob, cdf))(k_batch)
-            agent_state, m = jax.lax.scan(lambda a, x: learn(a, *x), agent_state, (batches, k_upd), unroll=unroll)
+            xs = (jax.vmap(lambda k: draw(k, buf, relabel_prob, cdf))(k_batch), k_upd)
         else:
-            agent_state, m = jax.lax.scan(
-                lambda a, x: learn(a, draw(x[0], buf, relabel_prob, cdf), x[1]),
-                agent_state,
-                (k_batch, k_upd),
-                unroll=unroll,
-            )
-        return agent_state, jax.tree.map(jnp.mean, m)
+            xs = (k_batch, k_upd)
+
+        def step(a, x):
+            batch = x[0] if ahead else draw(x[0], buf, relabel_prob, cdf)
+            return learn(a, batch, x[1])
+
+        def group(a, xg):
+            """The group's steps in order: every step's metrics (``all``) or its last step's."""
+            ms = []
+            for i in range(jax.tree.leaves(xg)[0].shape[0]):
+                a, m = step(a, jax.tree.map(lambda v: v[i], xg))
+                ms.append(m)
+            if metrics == "all":
+                return a, jax.tree.map(lambda *v: jnp.stack(v), *ms)
+            return a, jax.tree.map(lambda v: v[None], ms[-1])
+
+        head = jax.tree.map(lambda v: v[: n_groups * unroll].reshape((n_groups, unroll) + v.shape[1:]), xs)
+        agent_state, m = jax.lax.scan(group, agent_state, head)
+        m = jax.tree.map(lambda v: v.reshape((-1,) + v.shape[2:]), m)
+        if rest:
+            agent_state, m_rest = group(agent_state, jax.tree.map(lambda v: v[n_groups * unroll :], xs))
+            m = jax.tree.map(lambda u, w: jnp.concatenate([u, w]), m, m_rest)
+        return agent_state, jax.tree.map(lambda v: jnp.mean(v, axis=0), m)
 
     return update
 
