@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # docs/BENCHMARKS.md's Table 2 speed figures on one GPU, in parts chosen by PARTS (any of: update train table2
-# gpu_fast main sample); each part gets what is left of BUDGET seconds, and a part run again on the same machine runs again:
+# gpu_fast main sample flags); each part gets what is left of BUDGET seconds, and a part run again on the same machine runs
+# again:
 #   update    mjx-push benchmark update: DDPG, SAC, TQC x agent.update sequential | fused (5 seeds, Table 1, unroll 4),
 #             fused with train.matmul_precision=bf16_f32, and a kernel trace of SAC in each order (JAX only: no Warp)
 #   train     mjx-push benchmark train at Table 2's shape (SAC, 5 seeds x 64 envs): the chunk without evaluation, with
@@ -13,6 +14,9 @@
 #   sample    mjx-push benchmark update at a Table 2 vector step's 64 gradient steps (5 seeds, unroll 4), the HER
 #             batches drawn ahead in one call or one by one (--sample), DDPG, SAC, TQC, and a kernel trace of SAC
 #             each way where TRACE is set (MJX-JAX model: no Warp needed)
+#   flags     mjx-push benchmark update (5 seeds, Table 1, unroll 4, agent.update=fused): DDPG, SAC, TQC with the loop's
+#             metrics from every gradient step and from each unrolled group's last (--metrics), then SAC under each
+#             XLA_FLAGS of FLAGS (a ';'-separated list) and a kernel trace of SAC (JAX only: no Warp)
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
 # Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
@@ -72,6 +76,16 @@ for part in $PARTS; do
     [ -n "${TRACE:-}" ] && for s in per_step ahead; do
       timeout "$(cap 60)" $U --algos sac --sample $s --trace --label "sample_${s}_trace" env.backend=mjx
     done ;;
+  flags)
+    U="python3 -m agents benchmark update --seeds 5 --unroll 4 --steps 512 --json $OUT/flags.jsonl agent.update=fused"
+    for m in all sampled; do
+      timeout "$(cap 120)" $U --algos sac tqc ddpg --metrics $m --label "metrics_$m"
+    done
+    IFS=';' read -r -a flags <<< "${FLAGS:---xla_gpu_enable_triton_gemm=false;--xla_gpu_triton_gemm_any=true;--xla_gpu_enable_cublaslt=true}"
+    for f in "${flags[@]}"; do
+      XLA_FLAGS="$f" timeout "$(cap 60)" $U --algos sac --label "flags $f" || echo "XLA_FLAGS=$f: failed"
+    done
+    timeout "$(cap 60)" $U --algos sac --trace --label sampled_trace ;;
   esac
 done
 tar czf "$OUT/artifacts.tgz" -C "$ART" . 2>/dev/null
