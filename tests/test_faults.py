@@ -165,9 +165,24 @@ def test_nonfinite_parameters_stop_the_run_and_keep_the_last_checkpoint(tmp_path
         run(cfg, d, resume=True)
     msg = str(e.value)
     assert "at chunk 3" in msg and "last good checkpoint" in msg and "(chunk 2)" in msg
-    assert "nonfinite_params" in msg and "critic_loss" in msg
+    assert "nonfinite_params" in msg and "critic_loss" in msg and "of seed(s) [0] of 1 at chunk 3" in msg
     monkeypatch.undo()
     ck_dir = os.path.join(d, "checkpoints")
     assert checkpoint_steps(ck_dir) == [1, 2] and not unfinished_checkpoints(ck_dir)  # chunk 3 was never saved
     state, meta = restore_step(d, cfg, 2)
     assert meta["chunk"] == 2 and all_finite(state)
+
+
+def test_nonfinite_seeds_names_the_seeds_that_diverged():
+    from agents.host.report import nonfinite, nonfinite_seeds
+
+    m = {
+        "critic_grad_norm": np.array([1.2, np.inf, 1.3, 1.1]),
+        "q_mean": np.array([-1.2, 1e10, -1.2, np.nan]),
+        "nonfinite_params": np.array([0.0, 0.0, 3.0, 0.0]),
+        "actor_loss": np.array([0.1, 0.2, 0.3, 0.4]),
+    }
+    bad = nonfinite(m)
+    assert bad == ["critic_grad_norm", "q_mean", "nonfinite_params"]
+    assert nonfinite_seeds(m, bad) == [1, 2, 3]
+    assert nonfinite_seeds(m, ["critic_grad_norm"]) == [1] and nonfinite_seeds(m, []) == []

@@ -65,6 +65,18 @@ def nonfinite(m: Dict[str, Any]) -> list:
     return bad
 
 
+def nonfinite_seeds(m: Dict[str, Any], keys: list) -> list:
+    """The seeds (indices of the leading axis of per-seed metrics) where any of ``nonfinite(m)``'s ``keys`` is."""
+    bad = np.zeros(np.shape(m[keys[0]])[:1], bool) if keys else np.zeros(0, bool)
+    for k in keys:
+        v = np.asarray(m[k])
+        if v.ndim == 0:
+            continue
+        hit = v > 0 if k == "nonfinite_params" else ~np.isfinite(v)
+        bad |= hit.reshape(v.shape[0], -1).any(axis=1)
+    return [int(i) for i in np.flatnonzero(bad)]
+
+
 def by_group(success, cfg: Config) -> Dict[str, Any]:
     """Final eval success of each group of seeds with the same swept values."""
     if success is None:

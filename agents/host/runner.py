@@ -22,6 +22,7 @@ from agents.host.report import (
     engine_name,
     mark_reached,
     nonfinite,
+    nonfinite_seeds,
     opening_line,
     pending_from_json,
     pending_to_json,
@@ -246,9 +247,11 @@ def _chunk(loop: _Loop, ts, i: int):
         _drain(loop, ts, strict=False)  # every chunk up to this one gets its record
         loop.ckpt.wait()  # an earlier chunk's save completes first
     if nonfinite(m):
+        bad = nonfinite(m)
+        seeds = nonfinite_seeds(m, bad)
         raise FloatingPointError(
-            f"non-finite training metrics or parameters {nonfinite(m)} {where} and this chunk is "
-            f"not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
+            f"non-finite training metrics or parameters {bad} of seed(s) {seeds} of {cfg.train.num_seeds} {where} "
+            f"and this chunk is not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
             f"{loop.ckpt.latest()}). {todo} from it with resume=<run dir>."
         )
     if overflows:
