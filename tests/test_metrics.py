@@ -51,3 +51,15 @@ def test_truncate_purges_tensorboard_steps_past_the_checkpoint(tmp_path):
     shown = [(s, t) for s, t in _visible(d) if t == "eval_success_mean"]
     assert sorted(shown) == [(100, "eval_success_mean"), (200, "eval_success_mean"), (300, "eval_success_mean")], shown
     assert len(glob.glob(f"{d}/tb/events.*")) >= 2  # the earlier file still holds steps 200 and 300, purged
+
+
+def test_tensorboard_is_imported_while_the_programs_compile(tmp_path):
+    """tensorboardX imports PyTorch where it is installed: a RunLogger with TensorBoard imports it in a thread from
+    the start (the runner makes it before compiling), none without; records write as before."""
+    log = RunLogger(str(tmp_path / "a"), tensorboard=True)
+    assert log._tb_import.ident is not None
+    log._tb_import.join(60)
+    log.write({"chunk": 1, "env_steps": 100, "eval_success_mean": 0.5})
+    log.close()
+    assert sorted(t for _, t in _visible(str(tmp_path / "a"))) == ["chunk", "eval_success_mean"]
+    assert RunLogger(str(tmp_path / "b"), tensorboard=False)._tb_import.ident is None

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 import uuid
 from typing import Any, Dict, List
@@ -123,6 +124,14 @@ def _csv_text(fields: List[str], rows, header: bool = False) -> str:
     return buf.getvalue()
 
 
+def _import_quietly(name: str) -> None:
+    """Import ``name`` if it imports; a failure is told by the import that needs it."""
+    try:
+        __import__(name)
+    except Exception:  # noqa: BLE001
+        pass
+
+
 class RunLogger:
     """One record per evaluation (per-seed lists and ``*_mean`` scalars) to metrics.jsonl, .csv and TensorBoard."""
 
@@ -138,6 +147,11 @@ class RunLogger:
         self._tb = None
         self._tensorboard = tensorboard
         self._purge_step = None
+        # tensorboardX imports PyTorch where it is installed (seconds): import it while the programs compile, not at
+        # the first record in the middle of training
+        self._tb_import = threading.Thread(target=_import_quietly, args=("tensorboardX",), daemon=True)
+        if tensorboard:
+            self._tb_import.start()
         self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
