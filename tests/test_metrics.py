@@ -62,4 +62,4 @@ def test_tensorboard_is_imported_while_the_programs_compile(tmp_path):
     log.write({"chunk": 1, "env_steps": 100, "eval_success_mean": 0.5})
     log.close()
     assert sorted(t for _, t in _visible(str(tmp_path / "a"))) == ["chunk", "eval_success_mean"]
-    assert RunLogger(str(tmp_path / "b"), tensorboard=False)._tb_import.ident is None
+    assert RunLogger(str(tmp_path / "b"), tensorboard=False)._tb_import is None

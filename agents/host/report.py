@@ -66,15 +66,10 @@ def nonfinite(m: Dict[str, Any]) -> list:
 
 
 def nonfinite_seeds(m: Dict[str, Any], keys: list) -> list:
-    """The seeds (indices of the leading axis of per-seed metrics) where any of ``nonfinite(m)``'s ``keys`` is."""
-    bad = np.zeros(np.shape(m[keys[0]])[:1], bool) if keys else np.zeros(0, bool)
-    for k in keys:
-        v = np.asarray(m[k])
-        if v.ndim == 0:
-            continue
-        hit = v > 0 if k == "nonfinite_params" else ~np.isfinite(v)
-        bad |= hit.reshape(v.shape[0], -1).any(axis=1)
-    return [int(i) for i in np.flatnonzero(bad)]
+    """The seeds (indices of the per-seed metrics' leading axis) where ``nonfinite`` finds any of ``keys``."""
+    per_seed = {k: np.asarray(m[k]) for k in keys if np.ndim(m[k])}
+    n = min((v.shape[0] for v in per_seed.values()), default=0)
+    return [s for s in range(n) if nonfinite({k: v[s] for k, v in per_seed.items()})]
 
 
 def by_group(success, cfg: Config) -> Dict[str, Any]:

@@ -242,16 +242,16 @@ def _chunk(loop: _Loop, ts, i: int):
     where = f"at chunk {i + 1} (env step {int(np.asarray(m['env_steps'])[0])}); the run stops here"
     todo = "Lower the learning rates or set agent.max_grad_norm, then resume"
     overflows = int(np.sum(m.get("physics_overflows", 0)))
-    if nonfinite(m) or overflows:
+    bad = nonfinite(m)
+    if bad or overflows:
         reported = _report(loop, ev, strict=False)
         _drain(loop, ts, strict=False)  # every chunk up to this one gets its record
         loop.ckpt.wait()  # an earlier chunk's save completes first
-    if nonfinite(m):
-        bad = nonfinite(m)
-        seeds = nonfinite_seeds(m, bad)
+    if bad:
         raise FloatingPointError(
-            f"non-finite training metrics or parameters {bad} of seed(s) {seeds} of {cfg.train.num_seeds} {where} "
-            f"and this chunk is not saved; the last good checkpoint in {loop.ckpt.dir} is kept (chunk "
+            f"non-finite training metrics or parameters {bad} of seed(s) {nonfinite_seeds(m, bad)} of "
+            f"{cfg.train.num_seeds} {where} and this chunk is not saved; the last good checkpoint in {loop.ckpt.dir} "
+            f"is kept (chunk "
             f"{loop.ckpt.latest()}). {todo} from it with resume=<run dir>."
         )
     if overflows:

@@ -124,12 +124,18 @@ def _csv_text(fields: List[str], rows, header: bool = False) -> str:
     return buf.getvalue()
 
 
-def _import_quietly(name: str) -> None:
-    """Import ``name`` if it imports; a failure is told by the import that needs it."""
-    try:
-        __import__(name)
-    except Exception:  # noqa: BLE001
-        pass
+def _import_in_thread(name: str) -> threading.Thread:
+    """A started daemon thread importing ``name``; a failure is told by the import that needs it."""
+
+    def work():
+        try:
+            __import__(name)
+        except Exception:  # noqa: BLE001
+            pass
+
+    t = threading.Thread(target=work, daemon=True, name=f"import-{name}")
+    t.start()
+    return t
 
 
 class RunLogger:
@@ -149,9 +155,7 @@ class RunLogger:
         self._purge_step = None
         # tensorboardX imports PyTorch where it is installed (seconds): import it while the programs compile, not at
         # the first record in the middle of training
-        self._tb_import = threading.Thread(target=_import_quietly, args=("tensorboardX",), daemon=True)
-        if tensorboard:
-            self._tb_import.start()
+        self._tb_import = _import_in_thread("tensorboardX") if tensorboard else None
         self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
