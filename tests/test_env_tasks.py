@@ -95,10 +95,10 @@ def test_report_env_tasks_on_the_report_dynamics():
     slide = mjx_push.make_env(EnvConfig(task="slide", backend="mujoco"))
     pnp = mjx_push.make_env(EnvConfig(task="pick_and_place", backend="mujoco"))
     push = mjx_push.make_env(EnvConfig(backend="mujoco"))
-    for env, dt, n in ((slide, 0.5, 125), (pnp, 0.32, 80), (push, 0.32, 40)):
+    for env, dt, n in ((slide, 0.5, 250), (pnp, 0.32, 80), (push, 0.32, 40)):
         assert env.dynamics.name == "report" and (env.n_substeps, env.task.reach_r_max) == (n, None)
         assert np.isclose(env.dt, dt) and env.mj_model.nu >= 7  # the arm's servos
-    assert resolve_dynamics(EnvConfig(n_substeps=50), SLIDE)[1:] == (0.004, 50)  # a setting overrides the task's step
+    assert resolve_dynamics(EnvConfig(n_substeps=50), SLIDE)[1:] == (0.002, 50)  # a setting overrides the task's step
     # slide and pick-and-place step the arm as the report env does there: Euler, each servo's kv in its actuator
     for env in (slide, pnp):
         m, kp = env.mj_model, env.mj_model.actuator_gainprm[:7, 0]
@@ -112,7 +112,7 @@ def test_report_env_tasks_on_the_report_dynamics():
     (floor,) = [
         i for i in range(m.npair) if m.pair_geom2[i] == m.geom("object").id and m.geom(m.pair_geom1[i]).name == "floor"
     ]
-    assert m.pair_dim[floor] == 6 and np.allclose(m.pair_solimp[floor, :3], [0.0, 0.95, 0.001])
+    assert m.pair_dim[floor] == 4 and np.allclose(m.pair_solimp[floor, :3], [0.0, 0.95, 0.001])
     assert np.isclose(m.pair_friction[floor, 0], 0.04) and m.dof_damping[slide._obj_vadr] == 0.0
     m = pnp.mj_model
     assert np.isclose(m.body("object").mass[0], 0.1)

@@ -1,7 +1,7 @@
 """FrankaSlide: strike a 6 cm puck over a low-friction floor to a goal beyond the arm's reach (the report's
-``FrankaSlideSparse-v0``): the report dynamics at the report env's 0.5 s control period, with its puck-floor contact,
-its Euler integration and its servos' velocity gains, no reach guard. ``env.dynamics=fast`` gives the fast scene's
-slide (docs/ENV.md)."""
+``FrankaSlideSparse-v0``): the report dynamics at the report env's 0.5 s control period as its 250 x 2 ms steps,
+with its puck-floor contact, its Euler integration and its servos' velocity gains, no reach guard.
+``env.dynamics=fast`` gives the fast scene's slide (docs/ENV.md)."""
 
 from __future__ import annotations
 
@@ -16,8 +16,10 @@ from mjx_push.tasks.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair, to_re
 PUCK_RADIUS = 0.03  # m
 PUCK_HALF_HEIGHT = 0.03  # m
 PUCK_SIDES = 24  # the puck as a convex prism: MJX collides no cylinder with a mesh (push's finger hull)
-# the report env's puck-floor contact (its slide.xml: condim 6 on the puck, this solimp on puck and floor)
+# the report env's puck-floor solimp (its slide.xml, on puck and floor); condim 4 where its puck has 6: rolling
+# friction at the prism's edges tips it under wild strikes (docs/ENV.md, "Slide under random actions")
 REPORT_PUCK_SOLIMP = (0.0, 0.95, 0.001, 0.5, 2.0)
+PUCK_FLOOR_CONDIM = 4
 
 SLIDE_FAST = TaskSpec(
     name="slide",
@@ -34,7 +36,7 @@ SLIDE_FAST = TaskSpec(
     dynamics="fast",
 )
 SLIDE = dataclasses.replace(
-    SLIDE_FAST, elliptic_cone=False, reach_r_max=None, dynamics="report", report_step=(0.004, 125), fast=SLIDE_FAST
+    SLIDE_FAST, elliptic_cone=False, reach_r_max=None, dynamics="report", report_step=(0.002, 250), fast=SLIDE_FAST
 )
 
 
@@ -47,13 +49,13 @@ def prism(sides: int = PUCK_SIDES, radius: float = PUCK_RADIUS, half_height: flo
 
 
 def report_puck(spec: mujoco.MjSpec) -> None:
-    """The report env's puck on push's scene: a prism, undamped, with the report env's floor contact."""
+    """The report env's puck on push's scene: a prism, undamped, with the report env's floor contact (condim 4)."""
     spec.add_mesh(name="puck", uservert=prism())
     g = spec.geom("object")
     g.type, g.meshname = mujoco.mjtGeom.mjGEOM_MESH, "puck"
     spec.joint("object").damping = [0.0, 0.0, 0.0]
     p = pair(spec, "object_floor")
-    p.condim = 6
+    p.condim = PUCK_FLOOR_CONDIM
     p.solimp = list(REPORT_PUCK_SOLIMP)
 
 
