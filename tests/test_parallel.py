@@ -19,7 +19,7 @@ SCRIPT = textwrap.dedent(
     from agents.algos import Spec, Transition, make_agent
     from agents.algos.common import get_hparams
     from agents.config import AgentConfig, build as build_config
-    from agents.host.program import build_program, seed_keys
+    from agents.host.program import build_program, seed_keys, state_template
     from agents.training.loop import make_train
     from agents.training.parallel import AXIS
     from mjx_push import make_env
@@ -63,6 +63,11 @@ SCRIPT = textwrap.dedent(
     # the runner's programs (section 3 runs them again, from the compilation cache)
     rc4 = dataclasses.replace(rc, train=dataclasses.replace(rc.train, num_devices=4, total_env_steps=160 + 3 * 64))
     program = build_program(rc4)
+    # the template a checkpoint is restored into (off these devices too): the shapes of the program's own state
+    template, shapes = state_template(program.cfg), program.state_shapes()
+    assert [(t.shape, t.dtype) for t in jax.tree.leaves(template)] == [
+        (s.shape, s.dtype) for s in jax.tree.leaves(shapes)]
+    assert shapes.env.obs["observation"].shape[:2] == (4, 2) and shapes.env.obs["observation"].sharding.spec == P(AXIS)
     ts = program.prefill(program.init(program.seed_keys()))
     for i in range(2):
         ts, m, ev = program.train_chunk(ts, program.eval_keys(i), np.int32(i))  # metrics combined over the devices

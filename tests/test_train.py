@@ -295,6 +295,27 @@ def test_cpu_programs_compile_at_their_optimisation_levels(monkeypatch):
     assert compiler_options("cpu", "init") is None and compiler_options("cpu", "train_chunk") is None
 
 
+def test_the_compiled_program_is_the_jitted_program_with_its_programs_compiled():
+    """``Compiles(program).wait()`` is the same record as ``build_program``'s: init, prefill, train_chunk and drain
+    compiled, every other field the jitted program's own; the compiled init makes the state of ``state_shapes``
+    and ``state_template``."""
+    from agents.host.compile import Compiles
+    from agents.host.program import Program, build_program, state_template
+
+    cfg = tiny_point_cfg(algo="ddpg", train={"evaluation": "overlap"})
+    program = build_program(cfg)
+    compiled = Compiles(program).wait()
+    assert type(compiled) is Program and compiled._fields == program._fields
+    built = ("init", "prefill", "train_chunk", "drain")
+    assert all(isinstance(getattr(compiled, f), jax.stages.Compiled) for f in built)
+    assert all(getattr(compiled, f) is getattr(program, f) for f in Program._fields if f not in built)
+    ts = compiled.prefill(compiled.init(compiled.seed_keys()))
+    made = [(x.shape, x.dtype) for x in jax.tree.leaves(ts)]
+    for shapes in (program.state_shapes(), state_template(program.cfg)):
+        assert jax.tree.structure(shapes) == jax.tree.structure(ts)
+        assert [(s.shape, s.dtype) for s in jax.tree.leaves(shapes)] == made
+
+
 def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_path):
     """A new run in a directory that holds one is refused (a cluster requeue or a reused
     hydra.run.dir must not overwrite it); resume=auto starts a fresh directory, continues one that

@@ -8,7 +8,7 @@ import contextlib
 import os
 import sys
 import threading
-from typing import Any, Callable, Dict, NamedTuple, Optional
+from typing import Any, Callable, Dict, Optional
 
 OFF = ("null", "none", "off", "false", "0")  # e.g. MJX_PUSH_COMPILE_CACHE=null
 
@@ -49,19 +49,6 @@ def compiler_options(platform: str, program: str) -> Optional[Dict[str, int]]:
     return {OPTION: CPU_LEVELS[program]}
 
 
-class Compiled(NamedTuple):
-    """A run's programs with ``Program``'s names and calls: the four every run needs compiled ahead, side by side;
-    ``evaluate`` and ``confirm`` (a stop's check, an evaluation outside the loop) Program's own, compiled when
-    first called."""
-
-    init: Callable  # seed keys -> TrainState
-    prefill: Callable  # TrainState -> TrainState (donated)
-    train_chunk: Callable  # (TrainState, eval keys, chunk) -> (TrainState, metrics, evaluation) (donated)
-    drain: Optional[Callable]  # TrainState -> evaluation of the lanes in flight; None unless overlap
-    evaluate: Callable  # (agent states, eval keys) -> metrics
-    confirm: Callable  # the same with train.stop_confirm_episodes episodes
-
-
 PRECISIONS = {"bf16_f32": "BF16_BF16_F32"}  # train.matmul_precision -> jax.default_matmul_precision's name
 
 
@@ -73,15 +60,15 @@ def matmul_precision(name: str):
 
 
 class Compiles:
-    """A run's programs compiled side by side, each in a daemon thread (XLA releases the GIL), against
-    ``shapes`` (init's state, which the others keep); ``wait(poll)`` returns them compiled."""
+    """A program's (``agents.host.program.Program``) init, train_chunk, drain and prefill compiled side by side,
+    each in a daemon thread (XLA releases the GIL), against ``shapes`` (init's state, which the others keep);
+    ``wait(poll)`` returns the program with them compiled, evaluate and confirm its own (compiled when first
+    called: a stop's check, an evaluation outside the loop)."""
 
     def __init__(self, program):
         import jax.numpy as jnp
 
-        self._out: dict = {"drain": None, "evaluate": program.evaluate, "confirm": program.confirm}
-        self._errors: list = []
-        self._threads: list = []
+        self._program, self._out, self._errors, self._threads = program, {}, [], []
         self._submit("init", program.init.lower(program.seed_keys()))
         self.shapes = program.state_shapes()
         self._submit("train_chunk", program.train_chunk.lower(self.shapes, program.eval_keys(0), jnp.int32(0)))
@@ -100,12 +87,13 @@ class Compiles:
         t.start()
         self._threads.append(t)
 
-    def wait(self, poll: Callable[[], Any] = lambda: None) -> Compiled:
-        """The compiled programs, calling ``poll`` (it may raise) while waiting; raises the first compile error."""
+    def wait(self, poll: Callable[[], Any] = lambda: None):
+        """The program with its programs compiled, calling ``poll`` (it may raise) while waiting; raises the first
+        compile error."""
         for t in self._threads:
             while t.is_alive():
                 t.join(0.1)
                 poll()
         if self._errors:
             raise self._errors[0]
-        return Compiled(**self._out)
+        return self._program._replace(**self._out)

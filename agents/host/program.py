@@ -1,22 +1,24 @@
-"""The one doorway from a Config to a training program: ``build_program(cfg)``; its jitted ``init``, ``prefill``,
-``train_chunk``, ``drain`` and ``evaluate`` see (S,) seeds whether they run on one device or data-parallel on
-several."""
+"""The one doorway from a Config to a training program: ``build_program(cfg)``, the one object the host calls; its
+jitted ``init``, ``prefill``, ``train_chunk``, ``drain``, ``evaluate`` and ``confirm`` see (S,) seeds whether they
+run on one device or data-parallel on several. ``state_template(cfg)``: a run's state, from the same verbs."""
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from typing import Any, Callable, List, NamedTuple
+from typing import Any, Callable, List, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
+from jax.sharding import AbstractMesh, Mesh, SingleDeviceSharding
 
-from agents.algos import Agent, Spec, make_agent
+from agents.algos import Agent, make_agent
 from agents.config import Config, TrainConfig, swept
 from agents.host.compile import compiler_options
 from agents.training.evaluation import lanes_for
-from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps, seed_verbs, set_hparams
-from agents.training.parallel import AXIS, per_device, sharded_verbs
+from agents.training.loop import Trainer, chunk_steps, make_train, prefill_steps, set_hparams
+from agents.training.parallel import AXIS, over_devices, per_device, state_sharding
 from mjx_push import make_env
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation keys: PRNGKey(seed + this), folded with chunk and seed
@@ -24,28 +26,24 @@ CONFIRM_FOLD = 7  # a stop's confirming evaluation: the chunk's evaluation keys 
 
 
 class Program(NamedTuple):
-    cfg: Config
+    """A run's verbs over (S,) seeds, built once for its devices and jitted (``build_program``), with the keys and
+    counts the host reads around them; ``agents.host.compile.Compiles(program).wait()`` is the same record with
+    init, prefill, train_chunk and drain compiled."""
+
+    cfg: Config  # resolved: train.num_devices and train.evaluation as they are here
     devices: List[Any]
     env: Any  # the single-instance env
     agent: Agent  # the agent's pure functions (one device's)
-    trainer: Trainer  # one device's pure loop functions (its venv, spec, update), for tools that time pieces
-    spec: Spec
-    init: Callable  # jitted: seed keys (S, 2) -> TrainState
-    prefill: Callable  # jitted, donating: TrainState -> TrainState
-    # jitted, donating: (TrainState, eval keys (S, 2), chunk) -> (TrainState, metrics (S,), evaluation (S,) or None)
+    trainer: Trainer  # one seed's pure loop functions on one device (its venv, spec), for tools that time pieces
+    init: Callable  # seed keys (S, 2) -> TrainState
+    prefill: Callable  # donating: TrainState -> TrainState
+    # donating: (TrainState, eval keys (S, 2), chunk) -> (TrainState, metrics (S,), evaluation (S,) or None)
     train_chunk: Callable
-    drain: Callable  # jitted: TrainState -> evaluation (S, L) of the lanes in flight; None unless overlap
-    evaluate: Callable  # jitted: (agent states, eval keys (S, 2)) -> metrics (S,)
-    confirm: Callable  # jitted: the same with train.stop_confirm_episodes episodes (compiled where a stop needs it)
-    state_sharding: Any  # how init lays out every TrainState leaf on the devices
-    evaluation: str  # the loop's evaluation: overlap | after (train.evaluation resolved)
-
-    def state_shapes(self):
-        """ShapeDtypeStructs, shardings included, of ``init(seed_keys())``: what the other programs take."""
-        return jax.tree.map(
-            lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=self.state_sharding),
-            jax.eval_shape(self.init, self.seed_keys()),
-        )
+    drain: Optional[Callable]  # TrainState -> evaluation (S, L) of the lanes in flight; None unless overlap
+    evaluate: Callable  # (agent states, eval keys (S, 2)) -> metrics (S,)
+    confirm: Callable  # the same with train.stop_confirm_episodes episodes (compiled where a stop needs it)
+    # () -> ShapeDtypeStructs, shardings included, of init(seed_keys())'s TrainState: what the other verbs take
+    state_shapes: Callable
 
     def seed_keys(self) -> jax.Array:
         return seed_keys(self.cfg.seed, self.cfg.train.num_seeds)
@@ -61,7 +59,7 @@ class Program(NamedTuple):
 
     def eval_lag(self) -> int:
         """Chunks between a policy and the chunk whose end reports its evaluation (0: after; lanes: overlap)."""
-        if self.evaluation != "overlap":
+        if self.cfg.train.evaluation != "overlap":
             return 0
         return lanes_for(chunk_steps(local_train(self.cfg)), self.env.episode_length)
 
@@ -87,8 +85,8 @@ def apply_sweep(ts, cfg: Config):
 
 
 def local_train(cfg: Config) -> TrainConfig:
-    d = cfg.train.num_devices
-    return cfg.train if d == 1 else per_device(cfg.train, d)
+    """The train settings of one of the run's train.num_devices devices (``per_device``)."""
+    return per_device(cfg.train, cfg.train.num_devices)
 
 
 def resolve_devices(cfg: Config) -> list:
@@ -130,55 +128,59 @@ def resolved(cfg: Config, devices: list | None = None) -> Config:
     return dataclasses.replace(cfg, train=dataclasses.replace(t, num_devices=n, evaluation=mode))
 
 
+def run_verbs(cfg: Config, env, mesh, merge: bool = True):
+    """(agent, one seed's Trainer on one device, the run's verbs over (S,) seeds on ``mesh``: that trainer
+    ``over_devices``, each seed's swept values set by init) of a ``resolved`` cfg; ``mesh``: its
+    train.num_devices devices, or an AbstractMesh of their count where only shapes are wanted."""
+    agent = make_agent(cfg.agent, axis_name=None if mesh.size == 1 else AXIS)
+    trainer = make_train(local_train(cfg), env, agent, cfg.train.evaluation, merge)
+    return agent, trainer, over_devices(trainer, mesh, lambda ts: apply_sweep(ts, cfg))
+
+
+def init_shapes(init: Callable, cfg: Config, sharding) -> Any:
+    """ShapeDtypeStructs of ``init``'s TrainState from the run's seed keys, every leaf laid out by ``sharding``."""
+    shapes = jax.eval_shape(init, seed_keys(cfg.seed, cfg.train.num_seeds))
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=sharding), shapes)
+
+
 def state_template(cfg: Config):
-    """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on the first device (init's, kept by all)."""
-    d = cfg.train.num_devices
+    """ShapeDtypeStructs of a run's TrainState, (S, ...) or (D, S, ...), on the first device (init's, kept by all):
+    the run's own init, traced over an AbstractMesh of its train.num_devices (they need not be here)."""
+    d, first = cfg.train.num_devices, jax.devices()[0]
     if d == 0:
         raise ValueError(
             "train.num_devices=0 is not allowed here: the state's layout needs the device count the "
             "run trained with (runs store it in config.json)"
         )
-    mode = resolve_evaluation(cfg, jax.devices()[0].platform)
-    trainer = make_train(local_train(cfg), make_env(cfg.env), make_agent(cfg.agent), mode)
-    init = seed_verbs(trainer, lambda ts: apply_sweep(ts, cfg)).init
-    shapes = jax.eval_shape(init, seed_keys(cfg.seed, cfg.train.num_seeds))
-    dev = jax.sharding.SingleDeviceSharding(jax.devices()[0])
-    lead = () if d == 1 else (d,)  # a device's share of a data-parallel run has the shapes of one device's state
-    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(lead + x.shape, x.dtype, sharding=dev), shapes)
+    mode = resolve_evaluation(cfg, first.platform)
+    cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, evaluation=mode))
+    _, _, verbs = run_verbs(cfg, make_env(cfg.env), AbstractMesh((d,), (AXIS,)))
+    return init_shapes(verbs.init, cfg, SingleDeviceSharding(first))
 
 
 def build_program(cfg: Config, env=None, devices: list | None = None) -> Program:
-    """The jitted pieces of a run on ``devices`` (default: ``resolve_devices(cfg)``); its ``cfg`` is ``resolved``.
-    ``env``: the single-instance env, where the caller built it."""
+    """The run's verbs on ``devices`` (default: ``resolve_devices(cfg)``), built once and jitted; its ``cfg`` is
+    ``resolved``. ``env``: the single-instance env, where the caller built it."""
     env = env if env is not None else make_env(cfg.env)
     devices = devices if devices is not None else resolve_devices(cfg)
     cfg = resolved(cfg, devices)
-    mode, platform = cfg.train.evaluation, devices[0].platform
-    merge = merges_lanes(platform)
+    platform, mesh = devices[0].platform, Mesh(list(devices), (AXIS,))
+    agent, trainer, v = run_verbs(cfg, env, mesh, merges_lanes(platform))
 
     def jit(name, fn, **kw):
         return jax.jit(fn, compiler_options=compiler_options(platform, name), **kw)
 
-    agent = make_agent(cfg.agent, axis_name=None if len(devices) == 1 else AXIS)
-    trainer = make_train(local_train(cfg), env, agent, mode, merge)
-    prepare = lambda ts: apply_sweep(ts, cfg)  # noqa: E731
-    if len(devices) == 1:
-        v, sharding = seed_verbs(trainer, prepare), jax.sharding.SingleDeviceSharding(devices[0])
-    else:
-        v, sharding = sharded_verbs(trainer, devices, prepare)
     return Program(
         cfg,
         devices,
         env,
         agent,
         trainer,
-        trainer.spec,
         init=jit("init", v.init),
         prefill=jit("prefill", v.prefill, donate_argnums=0),
         train_chunk=jit("train_chunk", v.train_chunk, donate_argnums=0),
         drain=None if v.drain is None else jit("evaluate", v.drain),
         evaluate=jit("evaluate", v.evaluate),
         confirm=jit("evaluate", v.confirm),
-        state_sharding=sharding,
-        evaluation=mode,
+        state_shapes=functools.partial(init_shapes, v.init, cfg, state_sharding(mesh)),
     )

@@ -13,7 +13,7 @@ import jax
 import numpy as np
 
 from agents.config import Config, run_dict
-from agents.host.compile import Compiled, Compiles, matmul_precision
+from agents.host.compile import Compiles, matmul_precision
 from agents.host.memory import check_fits
 from agents.host.program import Program, build_program, local_train
 from agents.host.report import (
@@ -37,12 +37,12 @@ from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
 
 @dataclasses.dataclass(frozen=True)
 class _Loop:
-    """What the chunk loop reads; to ``first`` (when success first reached each level), ``confirmation`` (the
-    last stop check's evaluation), ``pending`` (chunk -> its training metrics, rate and wall-clock, while its
-    evaluation is in flight) and ``last`` (the newest record and the streak above stop_at_success) it adds."""
+    """What the chunk loop reads (``program`` compiled); to ``first`` (when success first reached each level),
+    ``confirmation`` (the last stop check's evaluation), ``pending`` (chunk -> its training metrics, rate and
+    wall-clock, while its evaluation is in flight) and ``last`` (the newest record and the streak above
+    stop_at_success) it adds."""
 
     program: Program
-    compiled: Compiled
     ckpt: Checkpointer
     log: RunLogger
     first: Dict[str, Any]
@@ -77,7 +77,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
     with matmul_precision(cfg.train.matmul_precision):
         program = build_program(cfg, devices=devices)
         cfg = program.cfg  # resolved: train.num_devices and train.evaluation as they are here
-        check_fits(dataclasses.replace(cfg, train=local_train(cfg)), program.trainer.venv, program.spec)
+        check_fits(dataclasses.replace(cfg, train=local_train(cfg)), program.trainer.venv, program.trainer.spec)
         os.makedirs(run_dir, exist_ok=True)
         if not (resume and holds_run(run_dir)):
             write_run_config(cfg, run_dir)
@@ -92,7 +92,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         t0 = time.time()
         with CompileInterrupts() as interrupt:
             log.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
-            compiled, ts, meta = _start(program, ckpt, resume, log.say, interrupt.raise_if_hit)
+            program, ts, meta = _start(program, ckpt, resume, log.say, interrupt.raise_if_hit)
         start, offset = (int(meta["chunk"]), float(meta["wall_s"])) if meta else (0, 0.0)
         pending = pending_from_json(meta.get("pending", {})) if meta else {}
         if meta or resume:
@@ -106,7 +106,6 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         compile_s = time.time() - t0
         loop = _Loop(
             program,
-            compiled,
             ckpt,
             log,
             dict(meta["first"]) if meta else {},
@@ -140,7 +139,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
 
 
 def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
-    """(compiled programs, first state, its checkpoint's host record or None); a whole-state checkpoint is read
+    """(the program compiled, first state, its checkpoint's host record or None); a whole-state checkpoint is read
     while the programs compile, so a damaged one is found at once."""
     compiles = Compiles(program)
     saved = resume and ckpt.latest() is not None
@@ -148,7 +147,7 @@ def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
     restored = ckpt.restore(compiles.shapes, warn=say) if whole else None
     compiled = compiles.wait(poll)
     if restored is None:
-        ts = compiled.prefill(compiled.init(program.seed_keys()))
+        ts = compiled.prefill(compiled.init(compiled.seed_keys()))
         if saved:  # the saved agent into a freshly prefilled state
             restored = ckpt.restore(ts, warn=say)
     ts, meta = restored or (ts, None)
@@ -164,7 +163,7 @@ def _confirmed(loop: _Loop, ts, i: int, env_steps: int) -> bool:
     if tc.stop_confirm_episodes <= tc.eval_episodes and loop.program.eval_lag() == 0:
         return True
     episodes = max(tc.stop_confirm_episodes, tc.eval_episodes)
-    confirm = loop.compiled.confirm if tc.stop_confirm_episodes > tc.eval_episodes else loop.compiled.evaluate
+    confirm = loop.program.confirm if tc.stop_confirm_episodes > tc.eval_episodes else loop.program.evaluate
     ev = jax.device_get(confirm(ts.agent, loop.program.confirm_keys(i)))
     success = float(np.mean(ev["eval_success"]))
     held = bool(reached(success, tc.stop_at_success))  # 2 of 200 is 0.00999999978 in float32, and holds 0.01
@@ -234,7 +233,7 @@ def _chunk(loop: _Loop, ts, i: int):
     """(ts, training metrics, whether an evaluation was reported) of chunk ``i``: its record waits for its
     evaluation; FloatingPointError or RuntimeError, before the chunk is saved, where it went wrong."""
     t, cfg = time.time(), loop.program.cfg
-    ts, m, ev = loop.compiled.train_chunk(ts, loop.program.eval_keys(i), np.int32(i))
+    ts, m, ev = loop.program.train_chunk(ts, loop.program.eval_keys(i), np.int32(i))
     wait_ready((m, ev))  # a signal's handler speaks while the chunk runs
     m, ev = jax.device_get((m, ev))
     rate = loop.program.chunk_env_steps() * cfg.train.num_seeds / max(time.time() - t, 1e-9)
@@ -291,8 +290,8 @@ def _report(loop: _Loop, ev, strict: bool = True) -> bool:
 
 def _drain(loop: _Loop, ts, strict: bool = True) -> None:
     """Report the evaluations still in flight (their lanes run whole again), oldest first."""
-    if not loop.pending or loop.compiled.drain is None:
+    if not loop.pending or loop.program.drain is None:
         return
-    evs = jax.device_get(loop.compiled.drain(ts))  # (S, L) leaves
+    evs = jax.device_get(loop.program.drain(ts))  # (S, L) leaves
     for j in np.argsort(np.asarray(evs["eval_chunk"])[0]):
         _report(loop, {k: np.asarray(v)[:, j] for k, v in evs.items()}, strict)

@@ -106,7 +106,7 @@ def profile_one(
 ):
     cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
     program = build_program(cfg)
-    tc, env, agent, spec = cfg.train, program.env, program.agent, program.spec
+    tc, env, agent, spec = cfg.train, program.env, program.agent, program.trainer.spec
     update = make_update(tc, env, agent, steps, ahead, metrics)
 
     keys = seed_keys(0, num_seeds)

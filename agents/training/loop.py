@@ -1,6 +1,6 @@
 """One training loop for every algorithm: rollouts, buffer, HER, gradient steps and the evaluation in one compiled
-chunk. ``make_train(cfg, env, agent, evaluation)`` returns a ``Trainer`` of pure functions; the caller jits (and vmaps
-over seeds)."""
+chunk. ``make_train(cfg, env, agent, evaluation)`` returns a ``Trainer`` of one seed's pure functions;
+``agents.training.parallel.over_devices`` takes it over seeds and devices, the caller jits."""
 
 from __future__ import annotations
 
@@ -62,6 +62,10 @@ def set_hparams(ts: TrainState, values) -> TrainState:
 
 
 class Trainer(NamedTuple):
+    """The loop's pure functions, before ``jax.jit``: one seed's on one device (``make_train``), or the same calls
+    over (S,) seeds on a device set (``agents.training.parallel.over_devices``: every state, key and metric with a
+    leading seed axis, the chunk index shared)."""
+
     init: Callable  # key -> TrainState
     prefill: Callable  # TrainState -> TrainState: random actions until learning_starts transitions
     # (TrainState, eval key, chunk index) -> (TrainState, metrics, evaluation metrics or None): chunk_steps vector
@@ -69,34 +73,9 @@ class Trainer(NamedTuple):
     train_chunk: Callable
     evaluate: Callable  # (agent state, key) -> metrics: eval_episodes deterministic episodes
     confirm: Callable  # (agent state, key) -> metrics: stop_confirm_episodes deterministic episodes
-    drain: Callable  # TrainState -> metrics (L,): the evaluations in flight run whole (None unless overlap)
-    venv: Any  # the VecEnv of train.num_envs slots
+    drain: Callable | None  # TrainState -> metrics (L,): the evaluations in flight run whole; None unless overlap
+    venv: Any  # the VecEnv of train.num_envs slots (one device's)
     spec: Spec  # the agent's input and action sizes
-    evaluation: str  # overlap | after | none (no evaluation: for tools that time the training alone)
-
-
-class Verbs(NamedTuple):
-    """A run's pure functions over (S,) seeds, on one device (``seed_verbs``) or sharded over several
-    (``agents.training.parallel.sharded_verbs``), before ``jax.jit``: the same calls and shapes either way."""
-
-    init: Callable  # seed keys (S, 2) -> TrainState
-    prefill: Callable  # TrainState -> TrainState
-    train_chunk: Callable  # (TrainState, eval keys (S, 2), chunk) -> (TrainState, metrics (S,), evaluation or None)
-    drain: Callable | None  # TrainState -> evaluation (S, L) of the lanes in flight; None unless overlap
-    evaluate: Callable  # (agent states, eval keys (S, 2)) -> metrics (S,)
-    confirm: Callable  # the same with train.stop_confirm_episodes episodes
-
-
-def seed_verbs(trainer: Trainer, prepare: Callable = lambda ts: ts) -> Verbs:
-    """``trainer`` vmapped over seeds on one device; ``prepare`` edits the state init makes (the per-seed sweeps)."""
-    return Verbs(
-        init=lambda keys: prepare(jax.vmap(trainer.init)(keys)),
-        prefill=jax.vmap(trainer.prefill),
-        train_chunk=jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)),
-        drain=None if trainer.drain is None else jax.vmap(trainer.drain),
-        evaluate=jax.vmap(trainer.evaluate),
-        confirm=jax.vmap(trainer.confirm),
-    )
 
 
 def param_health(agent_state) -> dict:
@@ -182,9 +161,10 @@ def make_update(
 
 
 def make_train(cfg: TrainConfig, env, agent, evaluation: str = "after", merge_lanes: bool = True) -> Trainer:
-    """The pure functions of one seed's training on one device (the caller jits and vmaps them); ``evaluation``:
-    overlap | after | none (agents.training.evaluation); ``merge_lanes``: overlap's lanes step in the training
-    envs' physics batch (``VecEnv.step``'s merge: for an accelerator), else in a batch of their own."""
+    """The pure functions of one seed's training on one device (``over_devices`` takes them over seeds, the caller
+    jits them); ``evaluation``: overlap | after | none (agents.training.evaluation); ``merge_lanes``: overlap's
+    lanes step in the training envs' physics batch (``VecEnv.step``'s merge: for an accelerator), else in a batch
+    of their own."""
     if evaluation not in ev.MODES + ("none",):
         raise ValueError(f"evaluation={evaluation!r} is not allowed; choose one of {ev.MODES + ('none',)}")
     venv = VecEnv(env, cfg.num_envs)
@@ -295,7 +275,7 @@ def make_train(cfg: TrainConfig, env, agent, evaluation: str = "after", merge_la
     if evaluation == "overlap":
         run_lanes = ev.make_drain(env, agent, episodes)
         drain = lambda ts: run_lanes(ts.lanes)
-    return Trainer(init, prefill, train_chunk, evaluate, confirm, drain, venv, spec, evaluation)
+    return Trainer(init, prefill, train_chunk, evaluate, confirm, drain, venv, spec)
 
 
 LANE_FOLD = 104729  # the placeholder lanes' resets: the seed key folded with this (no training key is used)

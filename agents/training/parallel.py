@@ -1,20 +1,21 @@
-"""Data-parallel training over local devices with ``jax.shard_map`` (``sharded_verbs``): each device its share of
-the envs and the buffer (``per_device``), parameters replicated; gradients averaged (``pmean`` over ``"dp"``) and
-the global batch (``batch_size``) merged into the normaliser, so parameters stay identical."""
+"""The loop's functions over seeds on a device set (``over_devices``): on one device vmapped (``seed_verbs``), on
+several data-parallel with ``jax.shard_map`` (``sharded_verbs``): each device its share of the envs and the buffer
+(``per_device``), parameters replicated; gradients averaged (``pmean`` over ``"dp"``) and the global batch
+(``batch_size``) merged into the normaliser, so parameters stay identical."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable, Sequence
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
-from jax.sharding import Mesh, NamedSharding
+from jax.sharding import NamedSharding, SingleDeviceSharding
 from jax.sharding import PartitionSpec as P
 
 from agents.config import TrainConfig
-from agents.training.loop import Trainer, Verbs
+from agents.training.loop import Trainer
 from fieldcheck import fail
 
 AXIS = "dp"
@@ -57,14 +58,38 @@ def _expand(tree):
     return jax.tree.map(lambda x: x[None], tree)
 
 
-def sharded_verbs(trainer: Trainer, devices: Sequence[Any], prepare: Callable = lambda ts: ts):
-    """(Verbs, state sharding): ``trainer`` (one device's loop, ``per_device`` settings, an agent with
-    ``axis_name=AXIS``) sharded over ``devices``, vmapped over seeds, metrics combined over the devices (``(S,)`` as
-    on one device); ``prepare`` edits the state init makes (the per-seed sweeps). Each device evaluates its share of
-    the episodes from the evaluation key folded with its index."""
-    n = len(devices)
-    mesh = Mesh(list(devices), (AXIS,))
-    by_device = NamedSharding(mesh, P(AXIS))
+def over_devices(trainer: Trainer, mesh, prepare: Callable = lambda ts: ts) -> Trainer:
+    """``trainer`` (one seed's loop on one device: ``per_device`` settings, and on several devices an agent with
+    ``axis_name=AXIS``) over (S,) seeds on ``mesh``'s devices (axis ``AXIS``; an AbstractMesh, of their count
+    alone, for shapes): the same calls and shapes on one device or many; ``prepare`` edits the state init makes
+    (the per-seed sweeps)."""
+    return seed_verbs(trainer, prepare) if mesh.size == 1 else sharded_verbs(trainer, mesh, prepare)
+
+
+def state_sharding(mesh):
+    """How ``over_devices``' init lays out every TrainState leaf on ``mesh``: on its one device, or each leaf's
+    leading (D,) axis over the devices."""
+    return SingleDeviceSharding(mesh.devices.flat[0]) if mesh.size == 1 else NamedSharding(mesh, P(AXIS))
+
+
+def seed_verbs(trainer: Trainer, prepare: Callable) -> Trainer:
+    """``trainer`` vmapped over seeds on one device: keys (S, 2), TrainState and metrics (S, ...), the chunk index
+    shared."""
+    return trainer._replace(
+        init=lambda keys: prepare(jax.vmap(trainer.init)(keys)),
+        prefill=jax.vmap(trainer.prefill),
+        train_chunk=jax.vmap(trainer.train_chunk, in_axes=(0, 0, None)),
+        drain=None if trainer.drain is None else jax.vmap(trainer.drain),
+        evaluate=jax.vmap(trainer.evaluate),
+        confirm=jax.vmap(trainer.confirm),
+    )
+
+
+def sharded_verbs(trainer: Trainer, mesh, prepare: Callable) -> Trainer:
+    """``trainer`` sharded over ``mesh``'s D devices, vmapped over seeds: keys (S, 2), TrainState (D, S, ...),
+    metrics combined over the devices ((S, ...) as on one device). Each device evaluates its share of the episodes
+    from the evaluation key folded with its index."""
+    n, by_device = mesh.size, state_sharding(mesh)
 
     def sharded(f, nargs=1):
         return jax.shard_map(
@@ -104,7 +129,7 @@ def sharded_verbs(trainer: Trainer, devices: Sequence[Any], prepare: Callable = 
         return lambda agent_state, keys: combine_metrics(sharded(jax.vmap(one), nargs=2)(agent_state, spread(keys)))
 
     drain = None if trainer.drain is None else lambda ts: combine_metrics(sharded(jax.vmap(trainer.drain))(ts))
-    verbs = Verbs(
+    return trainer._replace(
         init=init,
         prefill=sharded(jax.vmap(trainer.prefill)),
         train_chunk=train_chunk,
@@ -112,7 +137,6 @@ def sharded_verbs(trainer: Trainer, devices: Sequence[Any], prepare: Callable = 
         evaluate=on_devices(trainer.evaluate),
         confirm=on_devices(trainer.confirm),
     )
-    return verbs, by_device
 
 
 def combine_metrics(m: dict) -> dict:
