@@ -38,31 +38,19 @@ COMMANDS = {
 }
 
 
-def _prog() -> str:
-    return "mjx-push" if os.path.basename(sys.argv[0]).startswith("mjx-push") else "python -m agents"
-
-
-def _help(prog: str, table: dict) -> str:
-    from mjx_push import __version__
-
-    width = max(map(len, table)) + 2
-    lines = [f"usage: {prog} <command> [<args>]", ""]
-    if table is COMMANDS:
-        lines += [
-            f"Goal-conditioned manipulation on MJX: DDPG, SAC and TQC with in-graph HER (mjx-push {__version__}).",
-            "",
-        ]
-    lines += ["commands:"] + [f"  {name:<{width}}{entry[1]}" for name, entry in table.items()]
-    return "\n".join(lines + ["", f"{prog} <command> --help: the command's own arguments."])
-
-
 def _dispatch(prog: str, table: dict, argv: list) -> int:
+    from mjx_push import __version__  # no JAX import
+
     if not argv or argv[0] in ("-h", "--help"):
-        print(_help(prog, table), file=sys.stdout if argv else sys.stderr)
+        about = f"Goal-conditioned manipulation on MJX: DDPG, SAC and TQC with in-graph HER (mjx-push {__version__})."
+        lines = [f"usage: {prog} <command> [<args>]", "", *([about, ""] if table is COMMANDS else []), "commands:"]
+        lines += [f"  {name:<{max(map(len, table)) + 2}}{entry[1]}" for name, entry in table.items()]
+        print(
+            "\n".join(lines + ["", f"{prog} <command> --help: the command's own arguments."]),
+            file=sys.stdout if argv else sys.stderr,
+        )
         return 0 if argv else 2
     if argv[0] == "--version" and table is COMMANDS:
-        from mjx_push import __version__
-
         print(f"mjx-push {__version__}")
         return 0
     name, rest = argv[0], argv[1:]
@@ -70,11 +58,8 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
         from fieldcheck import did_you_mean  # no JAX import
 
         hint = did_you_mean(name, table)
-        print(
-            f"{prog}: {name!r} is not a command; {hint + ' ' if hint else ''}choose one of "
-            f"{', '.join(table)} ({prog} --help)",
-            file=sys.stderr,
-        )
+        choose = f"choose one of {', '.join(table)} ({prog} --help)"
+        print(f"{prog}: {name!r} is not a command; {hint + ' ' if hint else ''}{choose}", file=sys.stderr)
         return 2
     target = table[name][0]
     if isinstance(target, dict):
@@ -91,7 +76,8 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
 def main(argv=None) -> int:
     """``mjx-push <command> <args>``: run the command, return its exit code."""
     try:
-        return _dispatch(_prog(), COMMANDS, list(sys.argv[1:] if argv is None else argv))
+        prog = "mjx-push" if os.path.basename(sys.argv[0]).startswith("mjx-push") else "python -m agents"
+        return _dispatch(prog, COMMANDS, list(sys.argv[1:] if argv is None else argv))
     except BrokenPipeError:  # the reader of the output went (``mjx-push --help | head``)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 1

@@ -1,12 +1,12 @@
-"""Every setting of a run: frozen dataclasses whose fields declare type, default, allowed values and help once,
-checked in one loop, then their relations; its queries ``swept``, ``sweep_groups`` and ``run_dict`` serve several
-layers. A value derived for one reader is a function of that reader's module (agents.algos.common, agents.training.loop
-/ her / parallel), never stored back."""
+"""Every setting of a run: frozen dataclasses (``fieldcheck``) whose fields declare type, default, allowed values
+and help once, and their relations. A field's extra declarations: ``algos``, the algorithms that read it (default
+all); ``sweep``, the ``Traced`` form per-seed values of it take (``sweep.<name>``); ``host``, a setting of the
+process, not of the run (not in config.json). Other values derived from settings are functions of their readers."""
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, List, Mapping, Optional, Tuple
+from typing import Any, Callable, List, Mapping, NamedTuple, Optional, Tuple
 
 import fieldcheck as fc
 from fieldcheck import message, setting
@@ -17,41 +17,43 @@ SAC_TQC = ("sac", "tqc")
 HER_STRATEGIES = ("future", "final", "episode", "none")
 HER_TERMINALS = ("relabeled", "stored")
 MAX_SEED = 2**32 - 1 - 1_000_003  # evaluation keys use seed + 1000003, and PRNGKey(seed) wraps at 2**32
-# a field's extra declarations: algos (the algorithms that read it; default all), sweep (per-seed values may
-# replace it: sweep.<name>), host (how this process runs, not in config.json)
+
+
+class Traced(NamedTuple):
+    """Where a sweepable setting's per-seed values go in the vmapped TrainState: its field ``into`` ("agent": the
+    agent's state, under the setting's name) holds ``convert(value)`` of each seed's value, as f32."""
+
+    into: str
+    convert: Callable = lambda v: v
+
+
+AGENT = Traced("agent")
+
+
+def relabel_prob(n_sampled_goal):
+    """HER's relabel probability for k sampled goals per real transition: k / (k + 1)."""
+    return n_sampled_goal / (n_sampled_goal + 1.0)
 
 
 def readers(f: dataclasses.Field) -> tuple:
-    """The algorithms that read a field."""
     return f.metadata.get("algos") or ALGOS
-
-
-def unknown(key: str) -> str:
-    """The message for a key that names no setting, with the nearest ones."""
-    section, _, name = key.partition(".")
-    cls = SECTIONS.get(section) if name else None
-    names = [f.name for f in dataclasses.fields(cls or Config)]
-    prefix = f"{section}." if cls else ""
-    hint = fc.did_you_mean(name if cls else section, names, n=3, prefix=prefix)
-    hint = f"; {hint}" if hint else ""
-    return f"{key} is not a setting{hint} (the {prefix + '*' if cls else 'top-level'} keys are {names})"
 
 
 @dataclasses.dataclass(frozen=True)
 class AgentConfig(fc.Section):
     algo: str = setting("ddpg", "the algorithm (configs/algo/ picks it)", choices=ALGOS)
     hidden_sizes: Tuple[int, ...] = setting((256, 256, 256), "units per hidden layer, actor and critic (ReLU)", ge=1)
-    actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0, sweep=True)
-    critic_lr: float = setting(1e-3, "Adam learning rate of the critic(s)", gt=0, sweep=True)
+    actor_lr: float = setting(1e-3, "Adam learning rate of the actor", gt=0, sweep=AGENT)
+    critic_lr: float = setting(1e-3, "Adam learning rate of the critic(s)", gt=0, sweep=AGENT)
     alpha_lr: float = setting(
-        1e-3, "Adam learning rate of log(alpha), the entropy coefficient", gt=0, algos=SAC_TQC, sweep=True
+        1e-3, "Adam learning rate of log(alpha), the entropy coefficient", gt=0, algos=SAC_TQC, sweep=AGENT
     )
-    gamma: float = setting(0.95, "discount factor per env step", ge=0.0, le=1.0, sweep=True)
+    gamma: float = setting(0.95, "discount factor per env step", ge=0.0, le=1.0, sweep=AGENT)
     tau: float = setting(
-        0.05, "Polyak step size: target <- tau * online + (1 - tau) * target", gt=0.0, le=1.0, sweep=True
+        0.05, "Polyak step size: target <- tau * online + (1 - tau) * target", gt=0.0, le=1.0, sweep=AGENT
     )
     exploration_noise: Optional[float] = setting(
-        None, "Gaussian action noise std; null: DDPG 0.2, SAC/TQC 0", ge=0, sweep=True
+        None, "Gaussian action noise std; null: DDPG 0.2, SAC/TQC 0", ge=0, sweep=AGENT
     )
     target_entropy: Optional[float] = setting(None, "target entropy, nats; null = -action_size", algos=SAC_TQC)
     init_alpha: float = setting(1.0, "initial entropy coefficient alpha", gt=0, algos=SAC_TQC)
@@ -75,16 +77,10 @@ class AgentConfig(fc.Section):
     log_std_max: float = setting(2.0, "upper clip of the actor's log std", algos=SAC_TQC)
 
     def _relations(self):
-        n, lo = self.n_quantiles, self.log_std_min
+        n, drop, lo, hi = self.n_quantiles, self.top_quantiles_to_drop, self.log_std_min, self.log_std_max
         drop_ok = f"it must be an integer in [0, n_quantiles - 1] = [0, {n - 1}]"
-        yield (
-            self.top_quantiles_to_drop < n,
-            message("agent.top_quantiles_to_drop", self.top_quantiles_to_drop, drop_ok),
-        )
-        yield (
-            self.log_std_max > lo,
-            message("agent.log_std_max", self.log_std_max, f"it must be a finite number > log_std_min={lo}"),
-        )
+        yield drop < n, message("agent.top_quantiles_to_drop", drop, drop_ok)
+        yield hi > lo, message("agent.log_std_max", hi, f"it must be a finite number > log_std_min={lo}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +102,10 @@ class TrainConfig(fc.Section):
     )
     her_strategy: str = setting("future", "where HER takes the goals it relabels with", choices=HER_STRATEGIES)
     n_sampled_goal: int = setting(
-        4, "HER relabels per real transition, k (relabel probability k / (k + 1)); 0: no HER", ge=0, sweep=True
+        4,
+        "HER relabels per real transition, k (relabel probability k / (k + 1)); 0: no HER",
+        ge=0,
+        sweep=Traced("relabel_prob", relabel_prob),
     )
     stop_at_success: Optional[float] = setting(None, "end the run at this eval success; null: never", gt=0.0, le=1.0)
     stop_patience: int = setting(3, "evaluations in a row at or above stop_at_success that end it", ge=1)
@@ -149,25 +148,20 @@ class CheckpointConfig(fc.Section):
     save_buffer: bool = setting(True, "include the replay buffer and env states (an exact resume; larger files)")
 
 
-def _per_seed(*sections) -> list:
-    """SweepConfig's fields: one per field declared ``sweep=True``, of the same name, its per-seed values."""
+def _sweep_config(*sections):
+    """Per-seed values of the settings read from the state (one program's vmapped seeds differ in them): a field
+    for each field declared with ``sweep``, of its name, each value checked as that field (``each``)."""
     out = []
-    for cls in sections:
-        for f in (f for f in dataclasses.fields(cls) if f.metadata.get("sweep")):
-            help = f"{f.metadata['help']}; one value per seed (train.num_seeds of them); null = not swept"
-            out.append((f.name, Values, setting(None, help, algos=f.metadata.get("algos"), of=cls)))
-    return out
+    for hints, fields in map(fc.declared, sections):
+        for n, m in ((n, f.metadata) for n, f in fields.items() if f.metadata.get("sweep")):
+            help = f"{m['help']}; one value per seed (train.num_seeds of them); null = not swept"
+            meta = dict(algos=m.get("algos"), sweep=m["sweep"], each=(fc.base_type(hints[n]), m))
+            out.append((n, Optional[Tuple[float, ...]], setting(None, help, **meta)))
+    ns = {"__module__": __name__}
+    return dataclasses.make_dataclass("SweepConfig", out, bases=(fc.Section,), frozen=True, namespace=ns)
 
 
-Values = Optional[Tuple[float, ...]]
-# per-seed values of the hyperparameters read from the state: one program's vmapped seeds differ in them
-SweepConfig = dataclasses.make_dataclass(
-    "SweepConfig",
-    _per_seed(TrainConfig, AgentConfig),
-    bases=(fc.Section,),
-    frozen=True,
-    namespace={"__module__": __name__},
-)
+SweepConfig = _sweep_config(TrainConfig, AgentConfig)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,31 +202,30 @@ class Config(fc.Section):
                     algo in readers(f) or getattr(section, f.name) == f.default,
                     f"{name}.{f.name} is read only by algo={'|'.join(readers(f))}, not by algo={algo}",
                 )
+        each = {f.name: f.metadata["each"] for f in dataclasses.fields(self.sweep)}
         for name, values in swept(self.sweep):
             per_seed = f"it must have one value per seed: {t.num_seeds} (train.num_seeds), not {len(values)}"
             yield len(values) == t.num_seeds, message(f"sweep.{name}", values, per_seed)
-            owner = fc.declared(SweepConfig)[1][name].metadata["of"]  # the section the swept setting belongs to
-            hints, fields = fc.declared(owner)
             for i, v in enumerate(values):
-                fc.value(f"sweep.{name}[{i}]", fc.base_type(hints[name]), fields[name].metadata, v)
-            no_her = "train.her_strategy is 'none', so no seed relabels: use future"
-            yield name != "n_sampled_goal" or t.her_strategy != "none", message(f"sweep.{name}", values, no_her)
+                fc.value(f"sweep.{name}[{i}]", *each[name], v)
+        no_her = "train.her_strategy is 'none', so no seed relabels: use future"
+        n = self.sweep.n_sampled_goal
+        yield n is None or t.her_strategy != "none", message("sweep.n_sampled_goal", n, no_her)
 
 
-SECTIONS = {f.name: f.default_factory for f in dataclasses.fields(Config) if isinstance(f.default_factory, type)}
 HOST_KEYS = tuple(f.name for f in dataclasses.fields(Config) if f.metadata.get("host"))
 
 
 def build(d: Mapping[str, Any]) -> Config:
-    """The validated, frozen Config of a plain dict; keys left out take their defaults."""
-    if not isinstance(d, Mapping):
-        fc.fail("config", d, "it must be a mapping of settings")
-    top = fc.checked(Config, "", {k: v for k, v in d.items() if k != "hydra"}, unknown)
-    for name, cls in SECTIONS.items():
-        if not isinstance(top.get(name) or {}, Mapping):
-            fc.fail(name, top[name], f"it must be a mapping of {name}.* keys")
-        top[name] = cls(**fc.checked(cls, f"{name}.", top.get(name) or {}, unknown))
-    return Config(**top)
+    """The validated, frozen Config of a plain dict (Hydra's composition, a run's config.json, a test's few keys);
+    keys left out take their defaults."""
+    return fc.make(Config, d)
+
+
+def traced(name: str, values) -> Tuple[str, tuple]:
+    """(where ``sweep.<name>``'s per-seed values go in the vmapped TrainState, those values in the form it holds)."""
+    into, convert = fc.declared(SweepConfig)[1][name].metadata["sweep"]
+    return into, tuple(convert(float(v)) for v in values)
 
 
 def run_dict(cfg: Config) -> dict:
@@ -247,8 +240,7 @@ def swept(s: SweepConfig) -> Tuple[Tuple[str, Tuple[float, ...]], ...]:
 
 def sweep_groups(s: SweepConfig, num_seeds: int) -> List[Tuple[str, List[int]]]:
     """Seeds with the same swept values: [(label like 'n_sampled_goal=0', [seed indices])], in order."""
-    pairs = swept(s)
-    out: dict = {}
+    pairs, out = swept(s), {}
     for i in range(num_seeds):
         out.setdefault(",".join(f"{name}={vals[i]:g}" for name, vals in pairs) or "all", []).append(i)
     return list(out.items())

@@ -1,7 +1,6 @@
-"""Settings declared once, in dataclass fields: a default, a help line and the allowed values (``setting``), typed
-and checked in one loop (``checked``, ``Section``), every refusal one line naming the key, the value as given and
-what is allowed. The env package (``mjx_push.EnvConfig``) and the agents package (``agents.config``) both build on
-it; it imports neither."""
+"""Settings declared once, in dataclass fields (``setting``), typed and checked when a ``Section`` is made; ``make``
+builds nested sections from plain mappings. Every refusal is one line naming the key, the value as given and what
+is allowed. mjx_push and agents both build their settings on it; it imports neither."""
 
 from __future__ import annotations
 
@@ -10,11 +9,12 @@ import difflib
 import functools
 import math
 import typing
-from typing import Any, Callable, Mapping
+from typing import Mapping
 
 
 def setting(default, help: str, *, choices=None, ge=None, gt=None, le=None, **extra):
-    """A field: default, help, allowed values (``choices``; ``ge``/``gt`` <= v <= ``le``), ``extra`` metadata."""
+    """A field: default (a class: its instance), help, allowed values (``choices``; ``ge``/``gt`` <= v <= ``le``),
+    ``extra`` metadata."""
     meta = dict(help=help, choices=choices, ge=ge, gt=gt, le=le, **extra)
     if isinstance(default, type):
         return dataclasses.field(default_factory=default, metadata=meta)
@@ -63,29 +63,23 @@ def _allowed(t, m: Mapping) -> str:
         return f"choose one of {m['choices']}{null}"
     many = typing.get_origin(t) is tuple
     word = f"a non-empty list of {_WORDS[typing.get_args(t)[0]].split(' ', 1)[1]}s" if many else _WORDS[t]
-    n = lambda x: f"{x:g}" if isinstance(x, float) else str(x)  # noqa: E731
+    n = lambda x: f"{x:g}" if isinstance(x, float) else str(x)
     ge, gt, le = m["ge"], m["gt"], m["le"]
-    lo, low = (
-        (f"[{n(ge)}", f" >= {n(ge)}")
-        if ge is not None
-        else (f"({n(gt)}", f" > {n(gt)}")
-        if gt is not None
-        else ("", "")
-    )
-    return f"it must be {word}{f' in {lo}, {n(le)}]' if lo and le is not None else low}{null}"
+    lo = (f"[{n(ge)}", f" >= {n(ge)}") if ge is not None else (f"({n(gt)}", f" > {n(gt)}") if gt is not None else None
+    if lo and le is not None:
+        return f"it must be {word} in {lo[0]}, {n(le)}]{null}"
+    return f"it must be {word}{lo[1] if lo else f' <= {n(le)}' if le is not None else ''}{null}"
 
 
 def _ok(v, m: Mapping) -> bool:
     ge, gt, le, choices = m["ge"], m["gt"], m["le"], m["choices"]
-    return (
-        v is not _BAD
-        and (not choices or v in choices)
-        and not ((ge is not None and v < ge) or (gt is not None and v <= gt) or (le is not None and v > le))
-    )
+    if v is _BAD or (choices and v not in choices):
+        return False
+    return not ((ge is not None and v < ge) or (gt is not None and v <= gt) or (le is not None and v > le))
 
 
 def value(key: str, t, m: Mapping, v):
-    """``v`` as the field (type ``t``, declaration ``m``) holds it, or the config error naming ``key``."""
+    """``v`` as a field of type ``t`` and declaration ``m`` holds it, or the config error naming ``key``."""
     base = base_type(t)
     if v is None and base is not t:
         return None
@@ -105,25 +99,44 @@ def declared(cls):
     return typing.get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls)}
 
 
-def checked(cls, prefix: str, values: Mapping[str, Any], unknown: Callable[[str], str] | None = None) -> dict:
-    """A section's settings typed and checked by its fields; ``unknown(key)`` words the error for a non-field."""
-    hints, fields = declared(cls)
-    out = {}
-    for k, v in values.items():
+def _prefix(cls) -> str:
+    """'<name>.' of a section's keys, the name its class's without "Config"; '' for the root ``Config``."""
+    name = cls.__name__[: -len("Config")].lower()
+    return f"{name}." if name else ""
+
+
+def unknown(root, key: str) -> str:
+    """The error for a key that names no setting of ``root`` or of its sections, with the nearest ones."""
+    section, _, name = key.partition(".")
+    cls = declared(root)[0].get(section) if name else None
+    cls, name, where = (cls, name, f"{section}.") if dataclasses.is_dataclass(cls) else (root, section, "")
+    names = list(declared(cls)[1])
+    hint, keys = did_you_mean(name, names, n=3, prefix=where), f"{where}*" if where else "top-level"
+    return f"{key} is not a setting{'; ' + hint if hint else ''} (the {keys} keys are {names})"
+
+
+def make(cls, values, root=None):
+    """A ``cls`` of a mapping of its settings, each section of its own mapping (null: its defaults); a key that
+    names no setting of ``root`` (default ``cls``) is refused with the nearest ones."""
+    root, at, (hints, fields) = root or cls, _prefix(cls), declared(cls)
+    if not isinstance(values, Mapping):
+        fail(at[:-1] or "config", values, f"it must be a mapping of {f'{at}* keys' if at else 'settings'}")
+    for k in values:
         if k not in fields:
-            raise ValueError(unknown(prefix + k) if unknown else f"{prefix + k} is not a setting")
-        out[k] = v if dataclasses.is_dataclass(hints[k]) else value(prefix + k, hints[k], fields[k].metadata, v)
-    return out
+            raise ValueError(unknown(root, at + k))
+    sections = {k: make(t, values.get(k) or {}, root) for k, t in hints.items() if dataclasses.is_dataclass(t)}
+    return cls(**{**values, **sections})
 
 
 class Section:
-    """A frozen dataclass that checks its fields when made, then its relations: ``_relations`` yields (holds,
-    message) pairs. Its keys are named ``<name>.<field>``, the name being the class's without "Config"."""
+    """A frozen dataclass that types and checks its fields when made, then its relations: ``_relations`` yields
+    (holds, message) pairs. Its keys are named ``_prefix(cls) + field``."""
 
     def __post_init__(self):
-        key = type(self).__name__[: -len("Config")].lower()
-        for k, v in checked(type(self), f"{key}." if key else "", self.__dict__).items():
-            object.__setattr__(self, k, v)
+        (hints, fields), at = declared(type(self)), _prefix(type(self))
+        for k, f in fields.items():
+            if not dataclasses.is_dataclass(hints[k]):
+                object.__setattr__(self, k, value(at + k, hints[k], f.metadata, getattr(self, k)))
         for holds, msg in self._relations():
             if not holds:
                 raise ValueError(msg)

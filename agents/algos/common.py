@@ -31,7 +31,7 @@ METRIC_KEYS = (
 
 
 HPARAMS = {  # the agent's sweepable settings, read from its state: traced per seed
-    a: tuple(f.name for f in dataclasses.fields(SweepConfig) if f.metadata["of"] is AgentConfig and a in readers(f))
+    a: tuple(f.name for f in dataclasses.fields(SweepConfig) if f.metadata["sweep"].into == "agent" and a in readers(f))
     for a in ALGOS
 }
 

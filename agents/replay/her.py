@@ -19,12 +19,8 @@ import jax.numpy as jnp
 from agents.algos.types import Transition
 from agents.config import HER_STRATEGIES as STRATEGIES
 from agents.config import HER_TERMINALS
+from agents.config import relabel_prob as relabel_prob  # k / (k + 1), the traced form of train.n_sampled_goal
 from agents.replay import buffer as rb
-
-
-def relabel_prob(n_sampled_goal) -> float:
-    """Fraction of relabeled transitions for k sampled goals per real one: k / (k + 1)."""
-    return n_sampled_goal / (n_sampled_goal + 1.0)
 
 
 def her_goal_index(key: jax.Array, t: jax.Array, length: jax.Array, strategy: str) -> jax.Array:

@@ -8,12 +8,11 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from flax import struct
 
 from agents.algos import common
 from agents.algos.types import Spec
-from agents.config import TrainConfig
+from agents.config import TrainConfig, traced
 from agents.replay import buffer as rb
 from agents.replay import her
 from agents.training import evaluation as ev
@@ -50,15 +49,15 @@ class TrainState:
 
 
 def set_hparams(ts: TrainState, values) -> TrainState:
-    """A vmapped TrainState ((S, ...) or (D, S, ...)) with per-seed values in place ({name: (S,) values}): HER's
-    ``n_sampled_goal`` as the loop's relabel probability, the others the agent's (``common.set_hparams``)."""
-    values = dict(values)
-    relabel = ts.relabel_prob
-    if "n_sampled_goal" in values:
-        p = her.relabel_prob(np.asarray(values.pop("n_sampled_goal"), np.float64))
-        relabel = jnp.broadcast_to(jnp.asarray(p, jnp.float32), relabel.shape)
-    agent = common.set_hparams(ts.agent, {k: jnp.asarray(v, jnp.float32) for k, v in values.items()})
-    return ts.replace(agent=agent, relabel_prob=relabel)
+    """A vmapped TrainState, (S, ...) or (D, S, ...), with per-seed values {name: (S,)} where ``traced`` puts them."""
+    agent, own = {}, {}
+    for name, v in dict(values).items():
+        into, x = traced(name, v)
+        if into == "agent":
+            agent[name] = jnp.asarray(x, jnp.float32)
+        else:
+            own[into] = jnp.broadcast_to(jnp.asarray(x, jnp.float32), getattr(ts, into).shape)
+    return ts.replace(agent=common.set_hparams(ts.agent, agent), **own)
 
 
 class Trainer(NamedTuple):
