@@ -61,9 +61,9 @@ def exit_config_error(message: str):
     sys.exit(2)
 
 
-def _refuse_if_bad(compose, job: str = "") -> None:
+def _refuse_if_bad(load, job: str = "") -> None:
     try:
-        from_hydra(compose())
+        from_hydra(load())
     except Exception as e:  # noqa: BLE001 - a bad config exits here; anything else is Hydra's to report
         message = hydra_error(e) or (str(e) if isinstance(e, ValueError) else None)
         if message is None:
