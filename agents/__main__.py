@@ -39,9 +39,12 @@ COMMANDS = {
 
 
 def _dispatch(prog: str, table: dict, argv: list) -> int:
-    from mjx_push import __version__  # no JAX import
+    if not argv or argv[0] in ("-h", "--help") or (argv[0] == "--version" and table is COMMANDS):
+        from mjx_push import __version__  # no JAX import
 
-    if not argv or argv[0] in ("-h", "--help"):
+        if argv[:1] == ["--version"]:
+            print(f"mjx-push {__version__}")
+            return 0
         about = f"Goal-conditioned manipulation on MJX: DDPG, SAC and TQC with in-graph HER (mjx-push {__version__})."
         lines = [f"usage: {prog} <command> [<args>]", "", *([about, ""] if table is COMMANDS else []), "commands:"]
         lines += [f"  {name:<{max(map(len, table)) + 2}}{entry[1]}" for name, entry in table.items()]
@@ -50,9 +53,6 @@ def _dispatch(prog: str, table: dict, argv: list) -> int:
             file=sys.stdout if argv else sys.stderr,
         )
         return 0 if argv else 2
-    if argv[0] == "--version" and table is COMMANDS:
-        print(f"mjx-push {__version__}")
-        return 0
     name, rest = argv[0], argv[1:]
     if name not in table:
         from fieldcheck import did_you_mean  # no JAX import
