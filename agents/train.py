@@ -85,6 +85,10 @@ def _train(run_cfg, run_dir: str, resuming: bool, stream, devices) -> None:
         sys.exit(128 + signal.Signals[summary["stopped_by"]])
 
 
+# a run directory that cannot be made or locked: a full disk, a read-only directory, no permission
+WRITE_ERRNOS = (errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM)
+
+
 def main(argv=None) -> None:
     """The train command on ``argv`` (default: sys.argv[1:]); a bad one is one ``config error:`` line, exit code 2."""
     if argv is not None:
@@ -92,13 +96,11 @@ def main(argv=None) -> None:
     os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra's own composition errors reach the except below
     try:
         _main()
-    except OSError as e:  # Hydra's job directory (or the run's lock) on a full disk or a read-only directory
-        if e.filename is None or e.errno not in (errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM):
-            raise
-        print(f"error: {e.filename}: {e.strerror}", file=sys.stderr, flush=True)
-        sys.exit(2)
     except Exception as e:  # noqa: BLE001 - only Hydra's and OmegaConf's errors are told as config errors
-        message = settings.hydra_error(e)
-        if message is None:
-            raise
-        settings.exit_config_error(message)
+        message = settings.hydra_error(e)  # first: a missing group choice is an OSError too
+        if message is not None:
+            settings.exit_config_error(message)
+        if isinstance(e, OSError) and e.filename is not None and e.errno in WRITE_ERRNOS:
+            print(f"error: {e.filename}: {e.strerror}", file=sys.stderr, flush=True)  # Hydra's job directory, the lock
+            sys.exit(2)
+        raise

@@ -178,6 +178,7 @@ def test_every_setting_is_a_key_with_its_declared_default_and_unread_ones_are_re
         (["train.buffer_size=100", "train.batch_size=512"], "train.buffer_size=100 is not allowed"),
         (["agent.gamma=1.5"], "agent.gamma=1.5 is not allowed"),
         (["train.num_env=4"], "did you mean train.num_envs"),
+        (["algo=foo"], "algo='foo' is not allowed; choose one of ['ddpg', 'sac', 'tqc']"),  # Hydra's OSError
         (
             ["-m", "algo=tqc,ddpg", "agent.alpha_lr=0.1"],
             "agent.alpha_lr is read only by algo=sac|tqc, not by algo=ddpg",
