@@ -202,11 +202,11 @@ def test_bad_ids_and_settings_are_refused_before_anything_is_built(make, error, 
 def test_single_env_renders_its_state(push_env, push_reset, push_step):
     import os
 
-    from mjx_push import render
+    from mjx_push import gl
 
     try:
-        render.ensure_backend()
-    except render.RenderBackendError as e:
+        gl.ensure_backend()
+    except gl.RenderBackendError as e:
         if os.environ.get("MJX_PUSH_REQUIRE_RENDER") == "1":
             raise
         pytest.skip(str(e))

@@ -21,7 +21,7 @@ LAYERS = {
         ["agents.train", "agents.__main__"],
     ],
     "mjx_push": [
-        ["mjx_push.xla_flags"],
+        ["mjx_push.xla_flags", "mjx_push.gl"],
         ["mjx_push.tasks"],  # the registry (no JAX)
         ["mjx_push.config"],
         ["mjx_push.goals", "mjx_push.types", "mjx_push.interop.registration"],

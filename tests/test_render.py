@@ -6,15 +6,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjx_push import render
+from mjx_push import gl, render
 
 W, H = 160, 120
 
 
 try:
-    _BACKEND = render.ensure_backend()  # EGL, else OSMesa (or the MUJOCO_GL you set)
+    _BACKEND = gl.ensure_backend()  # EGL, else OSMesa (or the MUJOCO_GL you set)
     _WHY = ""
-except render.RenderBackendError as e:
+except gl.RenderBackendError as e:
     _BACKEND, _WHY = "", str(e)
 if _WHY:
     if os.environ.get("MJX_PUSH_REQUIRE_RENDER") == "1":  # CI: a broken render stack must fail, not skip
@@ -42,13 +42,13 @@ def renderer(scene):
 
 
 def test_backend_chosen():
-    assert _BACKEND == os.environ["MUJOCO_GL"] == render.ensure_backend()
+    assert _BACKEND == os.environ["MUJOCO_GL"] == gl.ensure_backend()
     assert _BACKEND in ("egl", "osmesa", "glfw", "glx")
 
 
 def test_backend_falls_back_in_order(monkeypatch):
     """The first candidate that works is used; the ones before it are only tried."""
-    monkeypatch.setattr(render, "_CHOSEN", None)
+    monkeypatch.setattr(gl, "_CHOSEN", None)
     monkeypatch.setenv("MUJOCO_GL", "")
     tried = []
 
@@ -56,23 +56,23 @@ def test_backend_falls_back_in_order(monkeypatch):
         tried.append(b)
         return "" if b == "second" else f"{b} is broken"
 
-    assert render.ensure_backend(("first", "second", "third"), probe=probe) == "second"
+    assert gl.ensure_backend(("first", "second", "third"), probe=probe) == "second"
     assert tried == ["first", "second"]
     assert os.environ["MUJOCO_GL"] == "second"
 
 
 def test_no_backend_is_one_line_with_the_fix(monkeypatch):
-    monkeypatch.setattr(render, "_CHOSEN", None)
+    monkeypatch.setattr(gl, "_CHOSEN", None)
     monkeypatch.delenv("MUJOCO_GL", raising=False)
-    with pytest.raises(render.RenderBackendError) as e:
-        render.ensure_backend(probe=lambda b: f"ImportError: no {b} here")
+    with pytest.raises(gl.RenderBackendError) as e:
+        gl.ensure_backend(probe=lambda b: f"ImportError: no {b} here")
     msg = str(e.value)
     assert "\n" not in msg
     assert "MUJOCO_GL=egl: ImportError: no egl here" in msg and "MUJOCO_GL=osmesa: ImportError: no osmesa here" in msg
     assert "libosmesa6" in msg and "libegl-mesa0" in msg
     monkeypatch.setenv("MUJOCO_GL", "osmesa")  # a backend the user set is the only one tried
-    with pytest.raises(render.RenderBackendError, match="the MUJOCO_GL you set does not work"):
-        render.ensure_backend(probe=lambda b: "broken")
+    with pytest.raises(gl.RenderBackendError, match="the MUJOCO_GL you set does not work"):
+        gl.ensure_backend(probe=lambda b: "broken")
 
 
 _NO_EGL = {"__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/egl_vendor.json"}  # hides every EGL driver
@@ -80,7 +80,7 @@ _NO_EGL = {"__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/egl_vendor.json"}  # 
 
 def test_probe_reports_a_broken_backend():
     """A real probe (fresh interpreter) of EGL with every EGL driver hidden fails with a reason."""
-    why = render.probe_backend("egl", env={**os.environ, **_NO_EGL})
+    why = gl.probe_backend("egl", env={**os.environ, **_NO_EGL})
     assert why and "\n" not in why
 
 

@@ -15,6 +15,7 @@ import os
 
 from agents.errors import UsageError
 from agents.training.loop import policy_input
+from mjx_push import gl
 from mjx_push import render as _render
 
 
@@ -127,8 +128,8 @@ def main(argv=None):
     if not a.out.lower().endswith((".mp4", ".gif")):
         p.error(f"--out={a.out} is not allowed; use a .mp4 or .gif file name")
     try:  # a host that cannot render says so now, not after the episodes compile
-        _render.ensure_backend()
-    except _render.RenderBackendError as e:
+        gl.ensure_backend()
+    except gl.RenderBackendError as e:
         raise UsageError(str(e)) from None
     written = make_video(
         a.run_dir, a.out, a.episodes, a.seed, a.policy, a.seed_index, a.cols, a.width, a.height, a.camera, a.fps, a.gif
