@@ -25,7 +25,7 @@ class EnvConfig(Section):
     action_scale: float = setting(0.05, "m of mocap displacement per unit action", gt=0)
     dynamics: Optional[str] = setting(
         None,
-        "report (servo-held arm: push 40 x 0.008 s per control step, slide 125 x 0.004 s, "
+        "report (servo-held arm: push 40 x 0.008 s per control step, slide 250 x 0.002 s, "
         "pick_and_place 80 x 0.004 s; every task's default) | fast (gravity-compensated arm, 4 x 0.01 s); "
         "null = the task's own (docs/ENV.md)",
         choices=DYNAMICS,

@@ -409,7 +409,7 @@ def test_pick_and_place_needs_the_gripper(pnp):
 def test_the_report_envs_scripted_policies_solve_here(task, at_least):
     """The report env's own scripted slide and pick-and-place (scripts/interop/report_scripts.py: 24 % and 100 % of
     its episodes there) through this package's Gymnasium id on MuJoCo C, 30 episodes (reset seeds 1000-1029): slide
-    6 of 30 and pick-and-place 30 of 30 at the shipped physics. With the servos' velocity gain in the joints' damping
+    7 of 30 and pick-and-place 30 of 30 at the shipped physics. With the servos' velocity gain in the joints' damping
     (push's arrangement) a strike sent the puck 0.65x as far and the scripted slide solved 1 of 30 (docs/ENV.md)."""
     import os
     import sys
