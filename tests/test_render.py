@@ -237,3 +237,26 @@ def test_a_task_that_cannot_render_is_refused_by_name(monkeypatch):
     with pytest.raises(ValueError, match=r"env.task='slide' cannot be rendered; the tasks that render: \('push',"):
         tasks.check_renders("slide")
     assert "slide" not in tasks.rendered()
+
+
+def test_video_steps_the_engine_asked_for(monkeypatch, tmp_path):
+    """`mjx-push video --env.backend X` steps the policy's episodes on X; without it, on its env config's."""
+    from conftest import ROOT
+
+    from agents.tools import video
+
+    class Stop(Exception):
+        pass
+
+    seen = []
+
+    def stop(env, *args):
+        seen.append(env.backend)
+        raise Stop
+
+    monkeypatch.setattr(video, "episode_frames", stop)
+    path = os.path.join(ROOT, "policies", "sac_push_gpu_fast", "policy.msgpack")
+    for backend in ("mjx", None):
+        with pytest.raises(Stop):
+            video.make_video(None, str(tmp_path / "v.gif"), episodes=1, policy_path=path, backend=backend)
+    assert seen == ["mjx", "mujoco"]  # the file's env says auto: MuJoCo C on this CPU

@@ -11,12 +11,14 @@ Episodes run in one jitted scan on the JAX device; MuJoCo renders them offscreen
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 
 from agents.errors import UsageError
 from agents.training.loop import policy_input
 from mjx_push import gl
 from mjx_push import render as _render
+from mjx_push.config import BACKENDS
 
 
 def episode_frames(env, policy, episodes: int, seed: int = 0):
@@ -62,8 +64,10 @@ def make_video(
     camera: str = "front",
     fps: int = 25,
     gif: bool = False,
+    backend: str | None = None,
 ) -> list:
-    """Render ``episodes`` episodes to ``out`` (.mp4 or .gif; with ``gif`` also a .gif beside it)."""
+    """Render ``episodes`` episodes to ``out`` (.mp4 or .gif; with ``gif`` also a .gif beside it), stepped on
+    ``backend`` (default: the engine the policy's or run's env config names)."""
     import math
 
     from mjx_push import make_env
@@ -72,12 +76,13 @@ def make_video(
     if policy_path:
         from agents.host.policy import resolve_policy
 
-        env_cfg, env, loaded = resolve_policy(policy_path, run_dir)
+        env_cfg, env, loaded = resolve_policy(policy_path, run_dir, backend)
         policy = loaded.policy
     else:
         from agents.host.policy import checkpoint_policy
 
         env_cfg, policy = checkpoint_policy(run_dir, seed_index)
+        env_cfg = dataclasses.replace(env_cfg, backend=backend or env_cfg.backend)
         env = None
     from mjx_push.tasks import check_renders
 
@@ -114,6 +119,13 @@ def main(argv=None):
     p.add_argument("--height", type=int, default=240, help="tile height, px")
     p.add_argument("--camera", default="front", choices=list(_render.CAMERAS))
     p.add_argument(
+        "--env.backend",
+        dest="backend",
+        choices=BACKENDS,
+        default=None,
+        help="physics engine to step the episodes on (default: the one the env config names)",
+    )
+    p.add_argument(
         "--fps",
         type=int,
         default=25,
@@ -132,6 +144,18 @@ def main(argv=None):
     except gl.RenderBackendError as e:
         raise UsageError(str(e)) from None
     written = make_video(
-        a.run_dir, a.out, a.episodes, a.seed, a.policy, a.seed_index, a.cols, a.width, a.height, a.camera, a.fps, a.gif
+        a.run_dir,
+        a.out,
+        a.episodes,
+        a.seed,
+        a.policy,
+        a.seed_index,
+        a.cols,
+        a.width,
+        a.height,
+        a.camera,
+        a.fps,
+        a.gif,
+        a.backend,
     )
     print("wrote " + ", ".join(written))
