@@ -115,6 +115,25 @@ def test_every_franka_task_has_reference_transitions_in_one_layout():
         fidelity.load_transitions(task="point")
 
 
+def test_another_recording_loads_from_its_path(tmp_path):
+    """``--reference PATH``: a recording in the shipped layout (here a copy of slide's first rows) loads as the
+    task's does, and the replay figures count its tipped objects; a missing file is refused by name."""
+    from mjx_push.tools.reference import transitions_path
+
+    z = np.load(transitions_path("slide"))
+    path = tmp_path / "strikes.npz"
+    np.savez(path, **{k: z[k][:200] for k in z.files})
+    ref = fidelity.load_transitions(every=10, task="slide", path=str(path))
+    ship = fidelity.load_transitions(every=10, task="slide")
+    assert all(np.array_equal(ref[k], ship[k][:20]) for k in ref)
+    ours = {"ee": ref["next_ee_pos"], "cube_pos": ref["next_cube_pos"], "cube_speed": np.zeros(20)}
+    ours["cube_quat"] = np.tile([np.cos(np.radians(15)), np.sin(np.radians(15)), 0.0, 0.0], (20, 1))  # 30 deg tilt
+    m = fidelity.transition_metrics(ref, ours)
+    assert m["tipped_share"] == 1.0 and m["ref_tipped_share"] == 0.0
+    with pytest.raises(ValueError, match="no reference transitions at"):
+        fidelity.load_transitions(task="slide", path=str(tmp_path / "none.npz"))
+
+
 def test_pick_and_place_replays_its_fingers():
     """The replay's state carries the report state's finger joints and their commands into our env."""
     import jax

@@ -20,6 +20,7 @@ CONTACT_MIN = 0.002  # m, reference cube displacement that makes a contact step
 FREE_MAX = 0.0005  # m, reference cube displacement below which a step is a free move
 MISSED_RATIO = 0.25  # our displacement / the reference's below which a push counts as missed
 TILT_LIMIT = 57.0  # deg, a cube tilted past this is falling onto a side face
+TIPPED = 20.0  # deg, an object tilted past this at a step's end counts as tipped (the replay's tipped shares)
 
 
 def quat_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -68,6 +69,7 @@ def transition_metrics(ref: dict, ours: dict) -> dict:
     ori = quat_angle_deg(ours["cube_quat"], ref["next_cube_quat"])[contact]
     ratio = (od / np.maximum(rd, 1e-9))[contact]
     ee = np.linalg.norm(ours["ee"] - ref["next_ee_pos"], axis=1)[free] * 1e3
+    tipped, ref_tipped = tilt_deg(ours["cube_quat"]) > TIPPED, tilt_deg(ref["next_cube_quat"]) > TIPPED
     return {
         "transitions": int(len(rd)),
         "contact_steps": int(contact.sum()),
@@ -81,6 +83,10 @@ def transition_metrics(ref: dict, ours: dict) -> dict:
         "free_ee_err_mm_p50": float(np.median(ee)),
         "free_ee_err_mm_p90": float(np.percentile(ee, 90)),
         "cube_speed_end_contact_mean": float(ours["cube_speed"][contact].mean()),
+        "tipped_share": float(tipped.mean()),
+        "ref_tipped_share": float(ref_tipped.mean()),
+        "tipped_share_contact": float(tipped[contact].mean()),
+        "ref_tipped_share_contact": float(ref_tipped[contact].mean()),
     }
 
 
@@ -170,8 +176,9 @@ def policies(env) -> dict:
     }
 
 
-def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
-    """Replay every ``every``-th transition and run ``n_episodes`` per policy in the env of ``cfg``."""
+def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0, reference: str | None = None) -> dict:
+    """Replay every ``every``-th transition (of the recording at ``reference``, default the task's shipped one)
+    and run ``n_episodes`` per policy in the env of ``cfg``."""
     import jax
 
     from mjx_push import make_env
@@ -179,7 +186,7 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
 
     env = make_env(cfg)
     t0 = time.time()
-    ref = load_transitions(every, cfg.task)
+    ref = load_transitions(every, cfg.task, reference)
     result = {
         "env": {
             "task": cfg.task,
@@ -189,7 +196,8 @@ def measure(cfg, every: int = 1, n_episodes: int = 100, seed: int = 0) -> dict:
             "n_substeps": env.n_substeps,
             "solver_iterations": cfg.solver_iterations,
             "ls_iterations": cfg.ls_iterations,
-        }
+        },
+        "reference": reference,
     }
     result["transitions"] = transition_metrics(ref, replay(env, ref))
     keys = jax.random.split(jax.random.PRNGKey(seed), 3)
@@ -230,6 +238,10 @@ def report(result: dict) -> str:
         b = f"{bound[0]}-{bound[1]}" if op == "in" else f"{op} {bound}"
         lines.append(f"| {key} | {tr[key]:.3g} {'ok' if meets(tr[key], bound, op) else 'MISSED'} | {b} |")
     lines.append(f"| contact / free steps | {tr['contact_steps']} / {tr['free_moves']} | |")
+    lines.append(
+        f"| tipped > {TIPPED:g} deg, all / contact steps: ours vs reference | {tr['tipped_share']:.3g} / "
+        f"{tr['tipped_share_contact']:.3g} vs {tr['ref_tipped_share']:.3g} / {tr['ref_tipped_share_contact']:.3g} | |"
+    )
     if not result["episodes"]:
         return "\n".join(lines + ["", "episode figures: only for a task with a scripted policy (push)"])
     ref = reference_episode_figures()
@@ -251,12 +263,13 @@ def main(argv=None) -> None:
     p.add_argument("--every", type=int, default=1, help="replay every N-th reference transition")
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--reference", default=None, help="replay this recording of the task (default: the shipped one)")
     add_env_options(p, ("task",) + PHYSICS)
     p.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     if args.every < 1 or args.episodes < 1:
         p.error("--every and --episodes must be >= 1")
-    result = measure(env_config(args), args.every, args.episodes, args.seed)
+    result = measure(env_config(args), args.every, args.episodes, args.seed, args.reference)
     print(report(result))
     print(f"({result['seconds']:.0f} s)")
     if args.json:
@@ -279,6 +292,7 @@ __all__ = [  # what mjx_push.fidelity, the documented name, exports
     "FREE_MAX",
     "TRANSITIONS",
     "FIGURES",
+    "TIPPED",
 ]
 
 

@@ -20,10 +20,15 @@ def transitions_path(task: str = "push") -> str:
     return os.path.join(REFERENCE_DIR, f"franka_{task}_transitions.npz")
 
 
-def load_transitions(every: int = 1, task: str = "push") -> dict:
+def load_transitions(every: int = 1, task: str = "push", path: str | None = None) -> dict:
     """Every ``every``-th reference transition of ``task``, as numpy arrays under ``KEYS`` (the object's as
-    ``cube_*``), and ``finger_ctrl`` (N, 2) where the gripper moves (pick-and-place); ValueError without data."""
-    path = transitions_path(task)
+    ``cube_*``), and ``finger_ctrl`` (N, 2) where the gripper moves (pick-and-place); ValueError without data.
+    ``path``: another recording of ``task`` in the same layout (``scripts/interop/record_report_env.py --policy``)."""
+    if path is not None:
+        if not os.path.exists(path):
+            raise ValueError(f"no reference transitions at {path!r}")
+    else:
+        path = transitions_path(task)
     if not os.path.exists(path):
         have = sorted(
             f[len("franka_") : -len("_transitions.npz")] for f in os.listdir(REFERENCE_DIR) if f.endswith(".npz")

@@ -5,11 +5,16 @@ Run (in a venv of the report env's own versions, mjx_push/reference/README.md):
     PYTHONPATH=<panda_mujoco_gym checkout> python scripts/interop/record_report_env.py [OUT_DIR]
 Outputs (in OUT_DIR, default the current directory): franka_slide_transitions.npz,
 franka_pick_and_place_transitions.npz, slide_pick_and_place_figures.json
+
+Or episodes of an exported ONNX policy (input "obs" = [observation, desired_goal], output "action"),
+deterministic, seeds SEED.. SEED + EPISODES - 1, with the same per-step rows (``policy`` = 3) into OUT_DIR/NAME:
+    ... record_report_env.py OUT_DIR --policy policy.onnx --task slide --episodes 30 [--seed 0] [--name X.npz]
+(needs onnxruntime; default NAME franka_<task>_<policy file stem>_transitions.npz). Prints one JSON line.
 """
 
+import argparse
 import json
 import os
-import sys
 
 import gymnasium as gym
 import mujoco
@@ -17,15 +22,31 @@ import numpy as np
 import panda_mujoco_gym  # noqa: F401  (registers the Franka* ids)
 from report_scripts import SCRIPTS  # this directory's: the scripted policies
 
-OUT = sys.argv[1] if len(sys.argv) > 1 else "."
-
 TASKS = {
     "slide": "FrankaSlideSparse-v0",
     "pick_and_place": "FrankaPickAndPlaceSparse-v0",
 }
 
 
+POLICY_IDS = {"scripted": 0, "random": 1, "scripted_noisy": 2, "onnx": 3}
+
+
+def onnx_policy(path):
+    """An exported policy as ``pol(u, obs)``: deterministic, input [observation, desired_goal]."""
+    import onnxruntime as ort
+
+    sess = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
+
+    def pol(u, obs):
+        x = np.concatenate([obs["observation"], obs["desired_goal"]]).astype(np.float32)[None]
+        return sess.run(["action"], {"obs": x})[0][0]
+
+    return pol
+
+
 def make_policy(task, kind, env, rng):
+    if callable(kind):
+        return kind
     if kind == "random":
         return lambda u, obs: env.action_space.sample()
     script = SCRIPTS[task]()
@@ -46,6 +67,7 @@ def obj_pos(u):
 
 
 def run_episode(env, task, kind, seed, rng, rec=None, ep_id=0):
+    """One episode of ``kind`` (a name, or ``pol(u, obs)`` for an ONNX policy), rows appended to ``rec``."""
     u = env.unwrapped
     env.action_space.seed(seed)
     obs, _ = env.reset(seed=seed)
@@ -84,7 +106,7 @@ def run_episode(env, task, kind, seed, rng, rec=None, ep_id=0):
                 truncated=float(trunc),
                 episode=ep_id,
                 t=t - 1,
-                policy={"scripted": 0, "random": 1, "scripted_noisy": 2}[kind],
+                policy=POLICY_IDS["onnx" if callable(kind) else kind],
             )
             for k, v in pre.items():
                 rec.setdefault(k, []).append(v)
@@ -93,7 +115,57 @@ def run_episode(env, task, kind, seed, rng, rec=None, ep_id=0):
             return bool(info["is_success"]), t
 
 
-def main():
+def save(rec, path):
+    arrs = {}
+    for k, v in rec.items():
+        dt = np.int64 if k in ("episode", "t", "policy") else np.float64
+        arrs[k] = np.asarray(v, dtype=dt)
+    np.savez_compressed(path, **arrs)
+    return arrs
+
+
+def record_policy(out, path, task, episodes, seed, name=None):
+    """``episodes`` deterministic episodes of the ONNX policy at ``path`` in ``task``'s env, saved under ``out``."""
+    env = gym.make(TASKS[task])
+    pol = onnx_policy(path)
+    rec, wins, lengths = {}, 0, []
+    for i in range(episodes):
+        s, n = run_episode(env, task, pol, seed + i, None, rec, i)
+        wins += s
+        lengths.append(n)
+    env.close()
+    stem = os.path.splitext(os.path.basename(path))[0]
+    file = os.path.join(out, name or f"franka_{task}_{stem}_transitions.npz")
+    arrs = save(rec, file)
+    print(
+        json.dumps(
+            dict(
+                file=file,
+                env_id=TASKS[task],
+                policy=path,
+                episodes=episodes,
+                seeds=f"{seed}-{seed + episodes - 1}",
+                transitions=len(arrs["action"]),
+                success=wins / episodes,
+                mean_length=float(np.mean(lengths)),
+                mujoco=mujoco.__version__,
+            )
+        )
+    )
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("out", nargs="?", default=".")
+    p.add_argument("--policy", default=None, help="record episodes of this ONNX policy (nothing else)")
+    p.add_argument("--task", choices=sorted(TASKS), default="slide")
+    p.add_argument("--episodes", type=int, default=30)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--name", default=None, help="the policy recording's file name")
+    a = p.parse_args(argv)
+    if a.policy:
+        return record_policy(a.out, a.policy, a.task, a.episodes, a.seed, a.name)
+    out = a.out
     figures = {
         "note": "100 episodes each; success = env terminated (is_success) before the "
         "50-step TimeLimit; length = steps taken (50 if never successful)"
@@ -109,11 +181,7 @@ def main():
             for i in range(30):
                 run_episode(env, task, kind, base + i, rng, rec, ep)
                 ep += 1
-        arrs = {}
-        for k, v in rec.items():
-            dt = np.int64 if k in ("episode", "t", "policy") else np.float64
-            arrs[k] = np.asarray(v, dtype=dt)
-        np.savez_compressed(os.path.join(OUT, f"franka_{task}_transitions.npz"), **arrs)
+        arrs = save(rec, os.path.join(out, f"franka_{task}_transitions.npz"))
         print(task, "transitions", len(arrs["action"]))
         # (b) figures: scripted seeds 1000-1099, random seeds 2000-2099
         figures[task] = {}
@@ -132,7 +200,7 @@ def main():
             print(task, kind, figures[task][kind])
         env.close()
     figures["versions"] = dict(mujoco=mujoco.__version__, gymnasium=gym.__version__, numpy=np.__version__)
-    with open(os.path.join(OUT, "slide_pick_and_place_figures.json"), "w") as f:
+    with open(os.path.join(out, "slide_pick_and_place_figures.json"), "w") as f:
         json.dump(figures, f, indent=2)
 
 
