@@ -31,19 +31,6 @@ TASKS = {
 POLICY_IDS = {"scripted": 0, "random": 1, "scripted_noisy": 2, "onnx": 3}
 
 
-def onnx_policy(path):
-    """An exported policy as ``pol(u, obs)``: deterministic, input [observation, desired_goal]."""
-    import onnxruntime as ort
-
-    sess = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
-
-    def pol(u, obs):
-        x = np.concatenate([obs["observation"], obs["desired_goal"]]).astype(np.float32)[None]
-        return sess.run(["action"], {"obs": x})[0][0]
-
-    return pol
-
-
 def make_policy(task, kind, env, rng):
     if callable(kind):
         return kind
@@ -127,7 +114,10 @@ def save(rec, path):
 def record_policy(out, path, task, episodes, seed, name=None):
     """``episodes`` deterministic episodes of the ONNX policy at ``path`` in ``task``'s env, saved under ``out``."""
     env = gym.make(TASKS[task])
-    pol = onnx_policy(path)
+    from report_env_eval import onnx_policy  # this directory's (needs onnxruntime)
+
+    act = onnx_policy(path)
+    pol = lambda u, obs: act(obs)  # run_episode's policy signature
     rec, wins, lengths = {}, 0, []
     for i in range(episodes):
         s, n = run_episode(env, task, pol, seed + i, None, rec, i)

@@ -35,6 +35,18 @@ def session(path: str, relabel: bool):
     return ort.InferenceSession(path, providers=["CPUExecutionProvider"])
 
 
+def onnx_policy(path: str, relabel: bool = False):
+    """The exported policy at ``path`` as ``act(obs) -> action``: deterministic, its input [observation,
+    desired_goal] of the env's goal dict."""
+    sess = session(path, relabel)
+
+    def act(obs):
+        x = np.concatenate([obs["observation"], obs["desired_goal"]]).astype(np.float32)[None]
+        return sess.run(["action"], {"obs": x})[0][0]
+
+    return act
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("policy")
@@ -45,16 +57,14 @@ def main(argv=None):
     a = p.parse_args(argv)
     import panda_mujoco_gym  # noqa: F401  (registers the env ids)
 
-    sess = session(a.policy, a.relabel)
+    act = onnx_policy(a.policy, a.relabel)
     env = gym.make(a.env_id)
     wins, lengths = 0, []
     for i in range(a.episodes):
         obs, info = env.reset(seed=a.seed + i)
         success, t = False, 0
         while True:
-            x = np.concatenate([obs["observation"], obs["desired_goal"]]).astype(np.float32)[None]
-            action = sess.run(["action"], {"obs": x})[0][0]
-            obs, _, term, trunc, info = env.step(action)
+            obs, _, term, trunc, info = env.step(act(obs))
             t += 1
             success |= bool(info["is_success"])
             if term or trunc:
