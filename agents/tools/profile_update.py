@@ -102,7 +102,17 @@ def body_op_counts(hlo: str) -> collections.Counter:
 
 
 def profile_one(
-    algo: str, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra, ahead=None, metrics="sampled"
+    algo: str,
+    num_seeds: int,
+    unroll: int,
+    steps: int,
+    reps: int,
+    trace: bool,
+    extra,
+    ahead=None,
+    metrics="sampled",
+    kernels: int = 8,
+    hlo_dir=None,
 ):
     cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
     program = build_program(cfg)
@@ -123,7 +133,8 @@ def profile_one(
     t = time.perf_counter()
     compiled = f.lower(agents_, bufs, keys, relabel).compile()
     compile_s = time.perf_counter() - t
-    ops = body_op_counts(compiled.as_text())
+    hlo = compiled.as_text()
+    ops = body_op_counts(hlo)
     per_iter = max(1, min(unroll, steps))
     agents_, _ = compiled(agents_, bufs, keys, relabel)
     jax.block_until_ready(agents_)
@@ -148,7 +159,7 @@ def profile_one(
         "ops": {k: v / per_iter for k, v in ops.most_common()},
     }
     if trace:
-        (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel)
+        (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel, top=kernels)
         res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
         if k is not None:
             res.update(
@@ -157,8 +168,15 @@ def profile_one(
                     "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
                     "busy_fraction": k["busy_fraction"],
                     "top_kernels_ms": k["top"],
+                    "top_kernels_count": k["top_counts"],
                 }
             )
+    if hlo_dir:
+        os.makedirs(hlo_dir, exist_ok=True)
+        name = f"{algo}_s{num_seeds}_u{unroll}_{'_'.join(x.replace('=', '-') for x in extra) or 'default'}"
+        res["hlo"] = os.path.join(hlo_dir, re.sub(r"[^\w.\-]", "_", name) + ".hlo.txt")
+        with open(res["hlo"], "w") as f:
+            f.write(hlo)
     return res
 
 
@@ -194,6 +212,8 @@ def main(argv=None):
         choices=["sampled", "all"],
         help="the loop's metrics from each unrolled group's last step (the loop's) or from every step",
     )
+    p.add_argument("--kernels", type=int, default=8, help="with --trace: the kernels kept, by total time")
+    p.add_argument("--hlo-dir", default=None, help="write each compiled program's optimised HLO text here")
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
@@ -215,7 +235,9 @@ def main(argv=None):
             for u in a.unroll:
                 with matmul_precision(a.matmul_precision):
                     ahead = None if a.sample is None else a.sample == "ahead"
-                    r = profile_one(algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead, a.metrics)
+                    r = profile_one(
+                        algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead, a.metrics, a.kernels, a.hlo_dir
+                    )
                 r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = (
                     a.label,

@@ -35,15 +35,17 @@ def kernel_stats(trace_dir: str, wall_s: float, top: int = 8):
         if e > end:
             busy += e - max(s, end)
             end = e
-    by_name = collections.Counter()
+    by_name, count = collections.Counter(), collections.Counter()
     for n, _, d in events:
         by_name[n] += d
+        count[n] += 1
     return {
         "kernels": len(events),
         "kernel_s": sum(e[2] for e in events) * 1e-9,
         "busy_s": busy * 1e-9,
         "busy_fraction": busy * 1e-9 / wall_s,
         "top": [(n[:80], round(t * 1e-6, 3)) for n, t in by_name.most_common(top)],
+        "top_counts": [count[n] for n, _ in by_name.most_common(top)],
     }
 
 

@@ -17,6 +17,10 @@
 #   flags     mjx-push benchmark update (5 seeds, Table 1, unroll 4, agent.update=fused): DDPG, SAC, TQC with the loop's
 #             metrics from every gradient step and from each unrolled group's last (--metrics), then SAC under each
 #             XLA_FLAGS of FLAGS (a ';'-separated list) and a kernel trace of SAC (JAX only: no Warp)
+#   kernels   mjx-push benchmark update (5 seeds, Table 1, unroll 4, agent.update=fused): every kernel of a SAC, TQC and
+#             DDPG step (and SAC's sequential step) with its time, the compiled HLO of each (gzipped under $OUT/hlo);
+#             SAC at batch 256 and 1,024 and at 15 seeds; SAC under XLA_FLAGS=--xla_gpu_autotune_level=0; SAC compiled
+#             twice with a persistent compilation cache (JAX only: no Warp)
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
 # Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
@@ -86,6 +90,21 @@ for part in $PARTS; do
       XLA_FLAGS="$f" timeout "$(cap 60)" $U --algos sac --label "flags $f" || echo "XLA_FLAGS=$f: failed"
     done
     timeout "$(cap 60)" $U --algos sac --trace --label sampled_trace ;;
+  kernels)
+    U="python3 -m agents benchmark update --unroll 4 --steps 512 --json $OUT/kernels.jsonl env.backend=mjx"
+    K="--trace --kernels 400 --hlo-dir $OUT/hlo"
+    timeout "$(cap 200)" $U --seeds 5 --algos sac tqc ddpg $K --label kernels_fused agent.update=fused
+    timeout "$(cap 70)" $U --seeds 5 --algos sac $K --label kernels_sequential agent.update=sequential
+    for b in 256 1024; do
+      timeout "$(cap 60)" $U --seeds 5 --algos sac --label "batch_$b" agent.update=fused train.batch_size=$b
+    done
+    timeout "$(cap 60)" $U --seeds 15 --algos sac --label seeds_15 agent.update=fused
+    XLA_FLAGS=--xla_gpu_autotune_level=0 timeout "$(cap 60)" $U --seeds 5 --algos sac --label autotune_0 agent.update=fused
+    for i in 1 2; do
+      JAX_COMPILATION_CACHE_DIR=$RUNS/jax_cache timeout "$(cap 60)" $U --seeds 5 --algos sac --label "cache_$i" \
+        agent.update=fused
+    done
+    gzip -f "$OUT"/hlo/*.txt 2>/dev/null ;;
   esac
 done
 tar czf "$OUT/artifacts.tgz" -C "$ART" . 2>/dev/null
