@@ -21,6 +21,14 @@
 #             DDPG step (and SAC's sequential step) with its time, the compiled HLO of each (gzipped under $OUT/hlo);
 #             SAC at batch 256 and 1,024 and at 15 seeds; SAC under XLA_FLAGS=--xla_gpu_autotune_level=0; SAC compiled
 #             twice with a persistent compilation cache (JAX only: no Warp)
+#   flagsweep mjx-push benchmark update (5 seeds, Table 1, unroll 4, agent.update=fused) under each XLA_FLAGS of SWEEP
+#             (a ';'-separated list; "none" is the default flags) for each algorithm of SWEEP_ALGOS (default sac); every
+#             result also goes to $RUNS/flagsweep.jsonl, which later calls on the same warm machine add to, and the
+#             fastest flag that beats the default by 3 % on every algorithm measured is written to $RUNS/best_xla_flags
+#             (SAC's alone: $RUNS/best_xla_flags_sac)
+#   gpu_fast3 python train.py algo=sac preset=gpu_fast three times: on a machine whose Warp kernels and compilation
+#             cache are cold (to 95 %), with Warp's kernels built but compile_cache=null (compile and prefill only), and
+#             with both caches warm (to 95 %)
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
 # Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
@@ -90,6 +98,48 @@ for part in $PARTS; do
       XLA_FLAGS="$f" timeout "$(cap 60)" $U --algos sac --label "flags $f" || echo "XLA_FLAGS=$f: failed"
     done
     timeout "$(cap 60)" $U --algos sac --trace --label sampled_trace ;;
+  flagsweep)
+    U="python3 -m agents benchmark update --seeds 5 --unroll 4 --steps 512 --json $OUT/flagsweep.jsonl env.backend=mjx"
+    IFS=';' read -r -a flags <<< "${SWEEP:-none}"
+    for f in "${flags[@]}"; do
+      [ "$f" = none ] && f=""
+      XLA_FLAGS="$f" timeout "$(cap 90)" $U --algos ${SWEEP_ALGOS:-sac} --label "flags=$f" agent.update=fused $EXTRA \
+        || echo "XLA_FLAGS=$f: failed"
+    done
+    cat "$OUT/flagsweep.jsonl" >> "$RUNS/flagsweep.jsonl" 2>/dev/null
+    python3 - "$RUNS/flagsweep.jsonl" "$RUNS/best_xla_flags" <<'PY'
+import collections, json, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if '"flags=' in l]
+best = collections.defaultdict(dict)  # flags -> algo -> fastest ms/step
+for r in rows:
+    f, a = r["label"][len("flags="):], r["algo"]
+    best[f][a] = min(best[f].get(a, 1e9), r["ms_per_step"])
+base = best.get("", {})
+print("| XLA_FLAGS | " + " | ".join(f"{a} ms/step (vs default)" for a in sorted(base)) + " |")
+win = None
+for f, by in sorted(best.items(), key=lambda kv: kv[1].get("sac", 1e9)):
+    cells = [f"{by[a]:.3f} ({by[a] / base[a] - 1:+.1%})" if a in by else "" for a in sorted(base)]
+    print(f"| {f or '(default)'} | " + " | ".join(cells) + " |")
+    if f and base and all(a in by and by[a] < 0.97 * base[a] for a in base) and win is None:
+        win = f
+open(sys.argv[2], "w").write(win or "")
+sac = sorted((by["sac"], f) for f, by in best.items() if f and "sac" in by and by["sac"] < 0.97 * base.get("sac", 0))
+open(sys.argv[2] + "_sac", "w").write(sac[0][1] if sac else "")
+print("fastest flags beating the default by 3 % on every algorithm:", win or "none")
+PY
+    ;;
+  gpu_fast3)
+    G="python3 train.py algo=sac preset=gpu_fast train.stop_at_success=0.95"
+    for run in cold nocache warm; do
+      rm -rf "$RUNS/gpu_fast_$run"; x=""; t=180
+      [ $run = nocache ] && { x="compile_cache=null train.total_env_steps=102400"; t=120; }
+      timeout -s INT -k 30 "$(cap $t)" $G $x hydra.run.dir="$RUNS/gpu_fast_$run" $EXTRA 2>&1 | grep -v "^\[#" | tail -3
+      python3 -c "import json; s=json.load(open('$RUNS/gpu_fast_$run/summary.json')); \
+print('$run', 'compile_s', round(s['compile_s'], 1), 'first_95', s['first_reached'].get('first_95'), 'env_steps', s['env_steps'])" \
+        2>/dev/null || echo "$run: no summary"
+      mkdir -p "$ART/gpu_fast_$run"
+      cp "$RUNS/gpu_fast_$run"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/gpu_fast_$run/" 2>/dev/null
+    done ;;
   kernels)
     U="python3 -m agents benchmark update --unroll 4 --steps 512 --json $OUT/kernels.jsonl env.backend=mjx"
     K="--trace --kernels 400 --hlo-dir $OUT/hlo"
