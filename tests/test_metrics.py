@@ -54,8 +54,8 @@ def test_truncate_purges_tensorboard_steps_past_the_checkpoint(tmp_path):
 
 
 def test_tensorboard_is_imported_while_the_programs_compile(tmp_path):
-    """tensorboardX imports PyTorch where it is installed: a RunLogger with TensorBoard imports it in a thread from
-    the start (the runner makes it before compiling), none without; records write as before."""
+    """Where PyTorch is not installed a RunLogger with TensorBoard imports tensorboardX in a thread from the start
+    (the runner makes it before compiling), none without; records write as before."""
     log = RunLogger(str(tmp_path / "a"), tensorboard=True)
     assert log._tb_import.ident is not None
     log._tb_import.join(60)
@@ -63,3 +63,39 @@ def test_tensorboard_is_imported_while_the_programs_compile(tmp_path):
     log.close()
     assert sorted(t for _, t in _visible(str(tmp_path / "a"))) == ["chunk", "eval_success_mean"]
     assert RunLogger(str(tmp_path / "b"), tensorboard=False)._tb_import is None
+
+
+_FAKE_TORCH_RUN = """
+import os, sys
+from agents.host.rundir.metrics import RunLogger
+log = RunLogger(sys.argv[1], tensorboard=True)
+assert log._tb_import is None  # imported at once, PyTorch hidden
+log.write({"chunk": 1, "env_steps": 100, "eval_success_mean": 0.5})
+log.close()
+print("torch imported:", "torch" in sys.modules, os.path.exists(os.environ["FAKE_TORCH_MARK"]))
+"""
+
+
+def test_tensorboard_is_imported_without_pytorch_where_it_is_installed(tmp_path):
+    """tensorboardX's writer imports PyTorch where it is installed (5-6 s on the GPU image, for torch tensors the
+    logger never passes): with a stand-in ``torch`` package on the path, a RunLogger's TensorBoard records write and
+    that package is never imported; an import of it after the logger's still works."""
+    import os
+    import subprocess
+    import sys
+
+    fake = tmp_path / "site" / "torch"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text(
+        "import os\nopen(os.environ['FAKE_TORCH_MARK'], 'w').write('imported')\nTensor = type('Tensor', (), {})\n"
+    )
+    env = dict(os.environ, FAKE_TORCH_MARK=str(tmp_path / "mark"))
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path / "site"), env.get("PYTHONPATH", "")])
+    code = _FAKE_TORCH_RUN + "import torch; print('later import:', torch.Tensor.__name__)\n"
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "run")], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert "torch imported: False False" in out.stdout, out.stdout
+    assert "later import: Tensor" in out.stdout, out.stdout
+    assert sorted(t for _, t in _visible(str(tmp_path / "run"))) == ["chunk", "eval_success_mean"]

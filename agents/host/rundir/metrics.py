@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import gzip
+import importlib.util
 import io
 import json
 import math
@@ -124,6 +125,28 @@ def _csv_text(fields: List[str], rows, header: bool = False) -> str:
     return buf.getvalue()
 
 
+def _import_hiding(name: str, hidden: str) -> None:
+    """Import ``name`` while ``hidden`` cannot be imported (its ``import hidden`` takes the ImportError path)."""
+    sys.modules[hidden] = None  # type: ignore[assignment]
+    try:
+        __import__(name)
+    except Exception:  # noqa: BLE001 - told by the import that needs it
+        pass
+    finally:
+        if sys.modules.get(hidden, 0) is None:
+            del sys.modules[hidden]
+
+
+def _import_tensorboardx() -> threading.Thread | None:
+    """Start importing tensorboardX. Its writer imports PyTorch where it is installed (5-6 s, for torch tensors this
+    logger never passes): there, tensorboardX is imported here at once with PyTorch hidden (under a second), unless
+    PyTorch is already loaded; elsewhere in a thread, while the programs compile."""
+    if "torch" not in sys.modules and importlib.util.find_spec("torch") is not None:
+        _import_hiding("tensorboardX", "torch")
+        return None
+    return _import_in_thread("tensorboardX")
+
+
 def _import_in_thread(name: str) -> threading.Thread:
     """A started daemon thread importing ``name``; a failure is told by the import that needs it."""
 
@@ -153,9 +176,8 @@ class RunLogger:
         self._tb = None
         self._tensorboard = tensorboard
         self._purge_step = None
-        # tensorboardX imports PyTorch where it is installed (seconds): import it while the programs compile, not at
-        # the first record in the middle of training
-        self._tb_import = _import_in_thread("tensorboardX") if tensorboard else None
+        # imported now, not at the first record in the middle of training
+        self._tb_import = _import_tensorboardx() if tensorboard else None
         self._wandb = _start_wandb(run_dir, wandb, config) if wandb and wandb.get("enabled") else None
 
     def truncate(self, chunk: int) -> None:
