@@ -92,3 +92,45 @@ def test_auto_picks_warp_on_a_gpu_where_it_imports(monkeypatch):
     monkeypatch.setattr(jax, "default_backend", lambda: "tpu")
     assert resolve_backend(cfg.backend) == "mjx"
     assert resolve_backend("warp") == "warp"
+
+
+_BUILD_THEN_STEP = """
+import sys
+import jax, jax.numpy as jnp
+import mjx_push
+from mjx_push.physics import start_kernel_build
+from warp._src import context as wctx
+
+env = mjx_push.make_env(mjx_push.EnvConfig(task=sys.argv[1], backend="warp"))
+loaded = lambda: {m.name for m in wctx.user_modules.values() if m.execs}
+build = start_kernel_build(env.backend, env.mj_model)
+build.wait()
+assert build.error is None, build.error
+before = loaded()
+s = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
+jax.block_until_ready(jax.jit(jax.vmap(env.step))(s, jnp.zeros((2, env.action_size))))
+print("built", len(before), "loaded by the step", sorted(loaded() - before))
+"""
+
+
+def test_the_kernel_build_builds_the_modules_the_traced_step_runs(tmp_path):
+    """``start_kernel_build`` (the runner starts it before the programs compile) steps one world with MuJoCo Warp
+    directly: in a fresh process with an empty Warp kernel cache the traced step afterwards loads no module of
+    MuJoCo Warp's it did not build (only MJX's own FFI module), so none is built inside the first program; other
+    engines get none."""
+    import os
+    import subprocess
+    import sys
+
+    from mjx_push.physics import start_kernel_build
+
+    assert start_kernel_build("mjx", None) is None and start_kernel_build("mujoco", object()) is None
+    env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / "warp_cache"))
+    out = subprocess.run(
+        [sys.executable, "-c", _BUILD_THEN_STEP, "push"], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    line = [l for l in out.stdout.splitlines() if l.startswith("built")][-1]
+    built, step_loaded = line.split(" loaded by the step ")
+    assert int(built.split()[1]) >= 20, line  # MuJoCo Warp's modules of a push step
+    assert step_loaded == "['mujoco.mjx.warp.ffi']", line

@@ -33,6 +33,7 @@ from agents.host.rundir.config import holds_run, write_run_config
 from agents.host.rundir.files import RunWriteError, write_file
 from agents.host.rundir.metrics import RunLogger, reached, read_metrics
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
+from mjx_push.physics import start_kernel_build
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,11 +142,14 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
 def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
     """(the program compiled, first state, its checkpoint's host record or None); a whole-state checkpoint is read
     while the programs compile, so a damaged one is found at once."""
+    kernels = start_kernel_build(getattr(program.env, "backend", ""), getattr(program.env, "mj_model", None))
     compiles = Compiles(program)
     saved = resume and ckpt.latest() is not None
     whole = saved and program.cfg.checkpoint.save_buffer
     restored = ckpt.restore(compiles.shapes, warn=say) if whole else None
     compiled = compiles.wait(poll)
+    if kernels is not None:
+        kernels.wait(poll)
     if restored is None:
         ts = compiled.prefill(compiled.init(compiled.seed_keys()))
         if saved:  # the saved agent into a freshly prefilled state

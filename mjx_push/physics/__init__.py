@@ -41,3 +41,13 @@ def make_engine(backend: str, model: mujoco.MjModel, n_substeps: int, **options)
 def _no_overflow(physics):
     """An engine that always holds the step: ``physics(data)`` with overflow False."""
     return lambda data: (physics(data), jnp.bool_(False))
+
+
+def start_kernel_build(backend: str, model: mujoco.MjModel | None):
+    """For ``env.backend`` warp: Warp's kernels for ``model`` building on the first JAX device while the programs
+    compile (``mjx_warp.KernelBuild``; its ``wait()`` before the first program runs); None for every other engine."""
+    if backend != "warp" or model is None:
+        return None
+    from mjx_push.physics.mjx_warp import KernelBuild, available, warp_device
+
+    return KernelBuild(model, warp_device(jax.devices()[0])) if available() else None

@@ -11,6 +11,8 @@ bits): its step is not the model's physics."""
 
 from __future__ import annotations
 
+import threading
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -36,6 +38,51 @@ def capacity(m: mujoco.MjModel) -> tuple[int, int]:
     which hold every contact its collision functions can make for the scene's pairs, and every row for them."""
     d = mjx.make_data(m, impl="jax")
     return int(d._impl.contact.dist.shape[0]), int(d._impl.efc_J.shape[0])
+
+
+def build_kernels(model: mujoco.MjModel, device: str) -> None:
+    """Build (or load from Warp's kernel cache) the Warp kernels a step of ``model`` runs on Warp device ``device``
+    (``cuda:0``, ``cpu``), by stepping one world with MuJoCo Warp directly: the same modules the traced step loads
+    at its first call, where it builds them one after another inside the first program that runs."""
+    import warp as wp
+    from mujoco.mjx.warp import mujoco_warp as mjw
+
+    contacts, rows = capacity(model)
+    with wp.ScopedDevice(device):
+        m = mjw.put_model(model)
+        if hasattr(m.opt, "warn_overflow"):
+            m.opt.warn_overflow = 0  # as WarpPhysics runs it
+        d = mjw.make_data(model, nworld=1, naconmax=contacts, njmax=rows)
+        mjw.step(m, d)
+        wp.synchronize_device(device)
+
+
+class KernelBuild:
+    """``build_kernels`` in a daemon thread, started before the run's programs compile (XLA's compiler and Warp's
+    run side by side); ``wait()`` before the first of them runs, so no module is built by two threads at once. A
+    failed build is left to the traced step, which builds what it needs itself."""
+
+    def __init__(self, model: mujoco.MjModel, device: str):
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, args=(model, device), daemon=True, name="warp-kernels")
+        self._thread.start()
+
+    def _run(self, model, device):
+        try:
+            build_kernels(model, device)
+        except BaseException as e:  # noqa: BLE001 - the traced step builds its kernels itself
+            self.error = e
+
+    def wait(self, poll=lambda: None) -> None:
+        """Until the build ends, calling ``poll`` (it may raise) while waiting."""
+        while self._thread.is_alive():
+            self._thread.join(0.1)
+            poll()
+
+
+def warp_device(device: jax.Device) -> str:
+    """The Warp device of a JAX device: ``cuda:<n>`` for a GPU, ``cpu`` for the CPU."""
+    return f"cuda:{device.local_hardware_id}" if device.platform == "gpu" else "cpu"
 
 
 class WarpPhysics:
