@@ -109,6 +109,7 @@ assert build.error is None, build.error
 before = loaded()
 s = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
 jax.block_until_ready(jax.jit(jax.vmap(env.step))(s, jnp.zeros((2, env.action_size))))
+print("note:", build.note())
 print("built", len(before), "loaded by the step", sorted(loaded() - before))
 """
 
@@ -116,8 +117,8 @@ print("built", len(before), "loaded by the step", sorted(loaded() - before))
 def test_the_kernel_build_builds_the_modules_the_traced_step_runs(tmp_path):
     """``start_kernel_build`` (the runner starts it before the programs compile) steps one world with MuJoCo Warp
     directly: in a fresh process with an empty Warp kernel cache the traced step afterwards loads no module of
-    MuJoCo Warp's it did not build (only MJX's own FFI module), so none is built inside the first program; other
-    engines get none."""
+    MuJoCo Warp's it did not build (only MJX's own FFI module), so none is built inside the first program, and the
+    build's line for the log names the kernel cache; other engines get none."""
     import os
     import subprocess
     import sys
@@ -134,3 +135,6 @@ def test_the_kernel_build_builds_the_modules_the_traced_step_runs(tmp_path):
     built, step_loaded = line.split(" loaded by the step ")
     assert int(built.split()[1]) >= 20, line  # MuJoCo Warp's modules of a push step
     assert step_loaded == "['mujoco.mjx.warp.ffi']", line
+    # a build that compiled says so once in the run's log, naming where Warp keeps what it built
+    note = [l for l in out.stdout.splitlines() if l.startswith("note:")][-1]
+    assert "built MuJoCo Warp's kernels in" in note and str(tmp_path / "warp_cache") in note, note

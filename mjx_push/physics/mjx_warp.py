@@ -12,6 +12,7 @@ bits): its step is not the model's physics."""
 from __future__ import annotations
 
 import threading
+import time
 
 import jax
 import jax.numpy as jnp
@@ -64,14 +65,29 @@ class KernelBuild:
 
     def __init__(self, model: mujoco.MjModel, device: str):
         self.error: BaseException | None = None
+        self.seconds: float | None = None  # the build's, once it ended
         self._thread = threading.Thread(target=self._run, args=(model, device), daemon=True, name="warp-kernels")
         self._thread.start()
 
     def _run(self, model, device):
+        t0 = time.perf_counter()
         try:
             build_kernels(model, device)
         except BaseException as e:  # noqa: BLE001 - the traced step builds its kernels itself
             self.error = e
+        self.seconds = time.perf_counter() - t0
+
+    def note(self, slow_s: float = 10.0) -> str | None:
+        """A line for the run's log where the build took ``slow_s`` or more (Warp compiled its kernels: once per
+        machine and Warp version), else None."""
+        if self.seconds is None or self.seconds < slow_s or self.error is not None:
+            return None
+        import warp as wp
+
+        return (
+            f"built MuJoCo Warp's kernels in {self.seconds:.0f} s (once per machine and warp-lang version; "
+            f"kept in {wp.config.kernel_cache_dir})"
+        )
 
     def wait(self, poll=lambda: None) -> None:
         """Until the build ends, calling ``poll`` (it may raise) while waiting."""
