@@ -107,13 +107,23 @@ def test_report_env_tasks_on_the_report_dynamics():
     m = push.mj_model  # push's report env: implicitfast, the kv in the joints' damping (docs/ENV.md)
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and np.all(m.actuator_biasprm[:7, 2] == 0)
     np.testing.assert_allclose(m.dof_damping[:7], 1 + m.actuator_gainprm[:7, 0] / 10)
-    m = slide.mj_model
-    assert m.geom("object").type[0] == mujoco.mjtGeom.mjGEOM_MESH and m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
-    (floor,) = [
-        i for i in range(m.npair) if m.pair_geom2[i] == m.geom("object").id and m.geom(m.pair_geom1[i]).name == "floor"
-    ]
-    assert m.pair_dim[floor] == 4 and np.allclose(m.pair_solimp[floor, :3], [0.0, 0.95, 0.001])
-    assert np.isclose(m.pair_friction[floor, 0], 0.04) and m.dof_damping[slide._obj_vadr] == 0.0
+    # slide: the report env's cylinder puck and floor contact, collided with MuJoCo 2.3.3's MPR, on MuJoCo C; MJX's
+    # engines step a prism with condim 4 in its place, in the same Data layout
+    m, mx = slide.mj_model, slide.mjx_model
+    assert m.geom("object").type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_NATIVECCD and slide.engine_model is m
+    assert mx.geom("object").type[0] == mujoco.mjtGeom.mjGEOM_MESH and (mx.nq, mx.nv, mx.ngeom) == (m.nq, m.nv, m.ngeom)
+    assert not mx.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_NATIVECCD
+    for model, condim in ((m, 6), (mx, 4)):
+        (floor,) = [
+            i
+            for i in range(model.npair)
+            if model.pair_geom2[i] == model.geom("object").id and model.geom(model.pair_geom1[i]).name == "floor"
+        ]
+        assert model.pair_dim[floor] == condim and np.allclose(model.pair_solimp[floor, :3], [0.0, 0.95, 0.001])
+        assert np.isclose(model.pair_friction[floor, 0], 0.04) and model.dof_damping[slide._obj_vadr] == 0.0
+    assert mjx_push.make_env(EnvConfig(task="slide", backend="mjx")).engine_model.geom("object").type[0] == 7
+    assert pnp.mjx_model is pnp.mj_model and push.mjx_model is push.mj_model  # no stand-in where MJX collides all
     m = pnp.mj_model
     assert np.isclose(m.body("object").mass[0], 0.1)
     for side in ("left", "right"):

@@ -160,3 +160,22 @@ def test_report_env_tasks_replay_on_the_report_dynamics(task):
             m["cube_disp_err_mm_p50"] < 4.0 and 0.85 <= m["disp_ratio_p50"] <= 1.15 and m["free_ee_err_mm_p50"] < 2.0
         )
         assert holds == meets and m["contact_steps"] >= 40, (dynamics, m)
+
+
+def test_slide_on_mujoco_c_strikes_as_the_report_env():
+    """Slide's shipped strikes (every 2nd transition) on MuJoCo C: the report env's cylinder puck collided with
+    libccd's MPR (the report env's MuJoCo 2.3.3's convex collision) moves as it moved there (p50 under 1 mm); MJX's
+    prism stand-in, or the cylinder under MuJoCo 3's native convex collision, does not (p50 over 1.5 mm or a
+    quarter more missed strikes)."""
+    import mujoco
+
+    ref = fidelity.load_transitions(2, "slide")
+    env = make_env(EnvConfig(task="slide", backend="mujoco"))
+    native = env.spec().compile()
+    native.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+    shipped = fidelity.transition_metrics(ref, fidelity.replay(env, ref))
+    assert shipped["cube_disp_err_mm_p50"] < 1.0 and shipped["missed_push_share"] < 0.03, shipped
+    for model in (env.mjx_model, native):
+        m = fidelity.transition_metrics(ref, fidelity.replay(env.with_engine(model), ref))
+        worse = m["cube_disp_err_mm_p50"] > 1.5 or m["missed_push_share"] > 1.25 * shipped["missed_push_share"]
+        assert worse and m["contact_steps"] == shipped["contact_steps"], m

@@ -142,7 +142,7 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
 def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
     """(the program compiled, first state, its checkpoint's host record or None); a whole-state checkpoint is read
     while the programs compile, so a damaged one is found at once."""
-    kernels = start_kernel_build(getattr(program.env, "backend", ""), getattr(program.env, "mj_model", None))
+    kernels = start_kernel_build(getattr(program.env, "backend", ""), getattr(program.env, "engine_model", None))
     compiles = Compiles(program)
     saved = resume and ckpt.latest() is not None
     whole = saved and program.cfg.checkpoint.save_buffer

@@ -66,7 +66,8 @@ class FrankaEnv(GoalTask):
         self.episode_length = cfg.episode_length
         self.dt = self.timestep * self.n_substeps  # control period, s
         m = self.load_model()
-        self.mj_model = m
+        self.mj_model = m  # the task's model: MuJoCo C steps it, the renderer draws it
+        self.mjx_model = self.load_mjx_model()  # the MJX engines' (JAX, Warp): the task's or its stand-in
         self._ee_site = int(m.site("ee").id)
         self._ee_body = int(m.body("ee").id)
         self._hand_body = int(m.body("hand").id)
@@ -82,9 +83,11 @@ class FrankaEnv(GoalTask):
         d = self._settled_data(m)
         self.mj_data0 = d
         self.ee0 = np.array(d.site_xpos[self._ee_site])  # neutral ee centre, m
-        self._data0 = mjx.put_data(m, d, impl="jax")  # the reset template, in the JAX layout every engine takes
+        mx = self.mjx_model
+        # the reset template, in the JAX layout of the MJX engines' model that every engine takes
+        self._data0 = mjx.put_data(mx, d if mx is m else self._settled_data(mx), impl="jax")
         self.backend = resolve_backend(cfg.backend)
-        self._engine = make_engine(self.backend, m, self.n_substeps)
+        self._engine = make_engine(self.backend, self.engine_model, self.n_substeps)
 
     @functools.cached_property
     def observation_size(self) -> int:
@@ -94,6 +97,21 @@ class FrankaEnv(GoalTask):
 
     def load_model(self) -> mujoco.MjModel:
         return self.spec().compile()
+
+    def load_mjx_model(self) -> mujoco.MjModel:
+        """The model MJX's engines (JAX, Warp) step: the task's, or where it has a contact MJX's JAX implementation
+        cannot collide, the stand-in ``mjx_stand_in`` makes of it (same bodies, joints and geoms: one Data layout)."""
+        spec = self.spec()
+        return spec.compile() if self.mjx_stand_in(spec) else self.mj_model
+
+    def mjx_stand_in(self, spec: mujoco.MjSpec) -> bool:
+        """Edit ``spec`` into the MJX engines' stand-in for the task's model; False where none is needed."""
+        return False
+
+    @property
+    def engine_model(self) -> mujoco.MjModel:
+        """The model ``env.backend``'s engine steps: the task's on MuJoCo C, ``mjx_model`` on MJX's engines."""
+        return self.mj_model if self.backend == "mujoco" else self.mjx_model
 
     def spec(self) -> mujoco.MjSpec:
         """A fresh ``MjSpec`` of this env's model (``mjx_push.render`` dresses one for the camera)."""
@@ -126,10 +144,11 @@ class FrankaEnv(GoalTask):
         mujoco.mj_forward(m, d)
         return d
 
-    def with_engine(self, **options) -> FrankaEnv:
-        """This env with its engine rebuilt with ``options`` (e.g. the Warp engine's ``graph_mode``)."""
+    def with_engine(self, model: mujoco.MjModel | None = None, **options) -> FrankaEnv:
+        """This env with its engine rebuilt on ``model`` (default ``engine_model``; one of this env's Data layout)
+        with ``options`` (e.g. the Warp engine's ``graph_mode``)."""
         env = copy.copy(self)
-        env._engine = make_engine(self.backend, self.mj_model, self.n_substeps, **options)
+        env._engine = make_engine(self.backend, model or self.engine_model, self.n_substeps, **options)
         return env
 
     def data_at(self, arm_qpos, arm_qvel, object_qpos, object_qvel, target):

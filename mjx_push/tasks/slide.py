@@ -1,7 +1,8 @@
 """FrankaSlide: strike a 6 cm puck over a low-friction floor to a goal beyond the arm's reach (the report's
 ``FrankaSlideSparse-v0``): the report dynamics at the report env's 0.5 s control period as its 250 x 2 ms steps,
-with its puck-floor contact, its Euler integration and its servos' velocity gains, no reach guard.
-``env.dynamics=fast`` gives the fast scene's slide (docs/ENV.md)."""
+with its cylinder puck and puck-floor contact, its Euler integration and its servos' velocity gains, no reach guard.
+MuJoCo C steps that model; MJX's engines, which cannot collide the cylinder with the hand, step a prism in its place
+(``SlideEnv.mjx_stand_in``). ``env.dynamics=fast`` gives the fast scene's slide (docs/ENV.md)."""
 
 from __future__ import annotations
 
@@ -15,10 +16,12 @@ from mjx_push.tasks.scene import REACH_R_MAX, REACH_Z_MAX, TaskSpec, pair, to_re
 
 PUCK_RADIUS = 0.03  # m
 PUCK_HALF_HEIGHT = 0.03  # m
-PUCK_SIDES = 24  # the puck as a convex prism: MJX collides no cylinder with a mesh (push's finger hull)
-# the report env's puck-floor solimp (its slide.xml, on puck and floor); condim 4 where its puck has 6: rolling
-# friction at the prism's edges tips it under wild strikes (docs/ENV.md, "Slide under random actions")
+# the report env's puck-floor contact (its slide.xml, on puck and floor): condim 6 and this solimp
 REPORT_PUCK_SOLIMP = (0.0, 0.95, 0.001, 0.5, 2.0)
+REPORT_PUCK_CONDIM = 6
+# MJX's stand-in puck: a convex prism (MJX's JAX implementation collides no cylinder with push's finger hull), condim
+# 4: rolling friction at the prism's edges tips it under wild strikes (docs/ENV.md, "Slide under random actions")
+PUCK_SIDES = 24
 PUCK_FLOOR_CONDIM = 4
 
 SLIDE_FAST = TaskSpec(
@@ -49,14 +52,24 @@ def prism(sides: int = PUCK_SIDES, radius: float = PUCK_RADIUS, half_height: flo
 
 
 def report_puck(spec: mujoco.MjSpec) -> None:
-    """The report env's puck on push's scene: a prism, undamped, with the report env's floor contact (condim 4)."""
+    """The report env's puck on push's scene: a cylinder, undamped, with the report env's floor contact, collided
+    as the report env's MuJoCo 2.3.3 collides convex pairs (libccd's MPR: MuJoCo's native CCD off), where the hand
+    strikes it (docs/ENV.md, "Slide's learned strikes replayed")."""
+    spec.joint("object").damping = [0.0, 0.0, 0.0]
+    p = pair(spec, "object_floor")
+    p.condim = REPORT_PUCK_CONDIM
+    p.solimp = list(REPORT_PUCK_SOLIMP)
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+
+
+def prism_puck(spec: mujoco.MjSpec) -> None:
+    """MJX's stand-in for ``report_puck``: the prism ``prism()`` in the cylinder's place, condim 4, the native CCD
+    flag cleared (MJX-Warp reads it: it would collide box pairs another way)."""
     spec.add_mesh(name="puck", uservert=prism())
     g = spec.geom("object")
     g.type, g.meshname = mujoco.mjtGeom.mjGEOM_MESH, "puck"
-    spec.joint("object").damping = [0.0, 0.0, 0.0]
-    p = pair(spec, "object_floor")
-    p.condim = PUCK_FLOOR_CONDIM
-    p.solimp = list(REPORT_PUCK_SOLIMP)
+    pair(spec, "object_floor").condim = PUCK_FLOOR_CONDIM
+    spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
 
 
 class SlideEnv(FrankaEnv):
@@ -68,3 +81,9 @@ class SlideEnv(FrankaEnv):
         if self.dynamics.name == "report":
             report_puck(spec)
             to_report_euler(spec)
+
+    def mjx_stand_in(self, spec: mujoco.MjSpec) -> bool:
+        if self.dynamics.name != "report":
+            return False
+        prism_puck(spec)
+        return True

@@ -78,7 +78,7 @@ def main(argv=None) -> None:
     from mjx_push.tasks.push import PushEnv
 
     env = PushEnv(env_config(args, task="push", backend="mjx"))
-    m = mjx.put_model(env.mj_model, impl="jax")
+    m = mjx.put_model(env.mjx_model, impl="jax")
     data = pushing_data(env, args.batch, jax.random.PRNGKey(0))
     dev = jax.devices()[0]
     print(

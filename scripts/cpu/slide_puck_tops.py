@@ -1,11 +1,12 @@
-"""FrankaSlide's puck with a top that turns a press into a sideways push, replayed on MuJoCo C against the slide
-SAC policy's own report-env episodes and against the shipped slide reference (docs/ENV.md, "Slide's learned
-strikes replayed"):
+"""FrankaSlide's prism puck (MJX's stand-in for the report env's cylinder) with a top that turns a press into a
+sideways push, replayed on MuJoCo C (its native convex collision) against the slide SAC policy's own report-env
+episodes and against the shipped slide reference (docs/ENV.md, "Slide's learned strikes replayed"):
 
     python scripts/cpu/slide_puck_tops.py                    # every variant
     python scripts/cpu/slide_puck_tops.py flat cone_10mm
 
-Variants: ``flat`` (the shipped prism), ``cone_<d>mm`` (the prism's side ``d`` below a centre apex), ``chamfer_10mm``.
+Variants: ``flat`` (MJX's stand-in prism), ``cone_<d>mm`` (the prism's side ``d`` below a centre apex),
+``chamfer_10mm``.
 One JSON line per variant: contact steps, object displacement error p50 / p90, missed strikes, tipped contact steps.
 """
 
@@ -57,6 +58,7 @@ def main(names) -> None:
     for name in names or list(VARIANTS):
         slide.prism = VARIANTS[name]
         env = make_env(EnvConfig(task="slide", backend="mujoco"))
+        env = env.with_engine(env.mjx_model)  # the prism on MuJoCo C
         out = {}
         for tag, path, every in (("learned", LEARNED, 1), ("shipped", None, 2)):
             ref = load_transitions(every, "slide", path)

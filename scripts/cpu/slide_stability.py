@@ -2,10 +2,12 @@
 C a state MuJoCo reset for a bad acceleration) and how often the puck is off the floor, for variants of the report
 dynamics' step and the puck-floor contact (docs/ENV.md, "Slide under random actions"):
 
-    python scripts/cpu/slide_stability.py                                   # the shipped slide (4 ms x 125, condim 6)
-    python scripts/cpu/slide_stability.py --timestep 0.002 --substeps 250 --condim 4
+    python scripts/cpu/slide_stability.py                                   # the shipped slide on MuJoCo C
+    python scripts/cpu/slide_stability.py --puck prism --condim 6 --timestep 0.004 --substeps 125
 
-64 envs, uniform random actions in [-1, 1], ``--episodes`` batches of 50-step episodes, PRNG seed 0. Prints one line.
+``--puck prism`` steps MJX's stand-in (the 24-sided prism, condim 4, native convex collision) on MuJoCo C as well;
+``--condim`` and ``--sides`` edit the puck stepped. 64 envs, uniform random actions in [-1, 1], ``--episodes``
+batches of 50-step episodes, PRNG seed 0. Prints one line.
 """
 
 from __future__ import annotations
@@ -25,22 +27,28 @@ def main(argv=None) -> None:
     p.add_argument("--timestep", type=float, default=None, help="physics step, s (default: the task's)")
     p.add_argument("--substeps", type=int, default=None, help="physics steps per control step")
     p.add_argument("--condim", type=int, default=None, choices=[1, 3, 4, 6], help="puck-floor contact dimension")
-    p.add_argument("--sides", type=int, default=None, help="the prism puck's sides (default 24)")
+    p.add_argument("--sides", type=int, default=None, help="the prism puck's sides (default 24; --puck prism)")
+    p.add_argument("--puck", default="shipped", choices=["shipped", "prism"], help="the engine's model or the prism")
     p.add_argument("--backend", default="mujoco", choices=["mujoco", "mjx", "warp"])
     p.add_argument("--episodes", type=int, default=6, help="batches of 64 episodes")
     a = p.parse_args(argv)
 
-    shipped = slide.report_puck
-
-    def puck(spec):
-        shipped(spec)
+    def edit(spec):
         if a.sides:
             spec.mesh("puck").uservert = slide.prism(a.sides)
         if a.condim:
             slide.pair(spec, "object_floor").condim = a.condim
 
-    slide.report_puck = puck
     env = slide.SlideEnv(EnvConfig(task="slide", backend=a.backend, timestep=a.timestep, n_substeps=a.substeps))
+    spec = env.spec()
+    prism = a.puck == "prism" or env.backend != "mujoco"  # MJX's engines step the stand-in: the edits go on it
+    if prism:
+        env.mjx_stand_in(spec)
+    edit(spec)
+    model = spec.compile()
+    env = env.with_engine(model)
+    floor = [i for i in range(model.npair) if model.pair_geom2[i] == model.geom("object").id][0]
+    puck = f"{a.sides or slide.PUCK_SIDES}-sided prism" if prism else "cylinder"
     reset, step = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
     key, batch, t = jax.random.PRNGKey(0), 64, time.time()
     steps = faults = lifted = 0
@@ -57,8 +65,8 @@ def main(argv=None) -> None:
             alive &= ~np.asarray(s.terminated)
     eps = a.episodes * batch
     print(
-        f"slide {a.backend} {env.timestep * 1e3:g} ms x {env.n_substeps}, condim {a.condim or 6}, "
-        f"{a.sides or slide.PUCK_SIDES} sides: {eps} episodes of random actions, {steps} control steps; episodes "
+        f"slide {a.backend} {env.timestep * 1e3:g} ms x {env.n_substeps}, {puck}, condim "
+        f"{model.pair_dim[floor]}: {eps} episodes of random actions, {steps} control steps; episodes "
         f"ended by a physics fault {faults} ({100 * faults / eps:.1f} %), steps with the puck > 2 cm off its resting "
         f"height {lifted} ({100 * lifted / steps:.2f} %), {time.time() - t:.0f} s"
     )
