@@ -3,7 +3,7 @@
 # steps, [128, 128] networks, 32 evaluation episodes every 4,000 env steps, and the run ends once
 # evaluation success holds at 92 % (two evaluations in a row, then train.stop_confirm_episodes=200
 # other episodes). On 2 idle cores (the env on MuJoCo C, env.backend=auto) that is after 130-160k env
-# steps, in about 4 minutes, with a policy at 95-99 % of 200 other episodes: docs/RESULTS.md.
+# steps, in 3-4.5 minutes, with a policy at 90.5-99 % of 200 other episodes: docs/RESULTS.md.
 agent:
   hidden_sizes: [128, 128]
 train:
