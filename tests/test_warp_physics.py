@@ -103,7 +103,7 @@ from warp._src import context as wctx
 
 env = mjx_push.make_env(mjx_push.EnvConfig(task=sys.argv[1], backend="warp"))
 loaded = lambda: {m.name for m in wctx.user_modules.values() if m.execs}
-build = start_kernel_build(env.backend, env.mj_model)
+build = start_kernel_build(env.backend, env.engine_model)
 build.wait()
 assert build.error is None, build.error
 before = loaded()

@@ -150,8 +150,9 @@ def _start(program: Program, ckpt: Checkpointer, resume: bool, say, poll):
     compiled = compiles.wait(poll)
     if kernels is not None:
         kernels.wait(poll)
-        if kernels.note():
-            say(kernels.note())
+        note = kernels.note()
+        if note:
+            say(note)
     if restored is None:
         ts = compiled.prefill(compiled.init(compiled.seed_keys()))
         if saved:  # the saved agent into a freshly prefilled state

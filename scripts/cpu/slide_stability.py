@@ -47,7 +47,6 @@ def main(argv=None) -> None:
     edit(spec)
     model = spec.compile()
     env = env.with_engine(model)
-    floor = [i for i in range(model.npair) if model.pair_geom2[i] == model.geom("object").id][0]
     puck = f"{a.sides or slide.PUCK_SIDES}-sided prism" if prism else "cylinder"
     reset, step = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
     key, batch, t = jax.random.PRNGKey(0), 64, time.time()
@@ -66,7 +65,7 @@ def main(argv=None) -> None:
     eps = a.episodes * batch
     print(
         f"slide {a.backend} {env.timestep * 1e3:g} ms x {env.n_substeps}, {puck}, condim "
-        f"{model.pair_dim[floor]}: {eps} episodes of random actions, {steps} control steps; episodes "
+        f"{model.pair('object_floor').dim[0]}: {eps} episodes of random actions, {steps} control steps; episodes "
         f"ended by a physics fault {faults} ({100 * faults / eps:.1f} %), steps with the puck > 2 cm off its resting "
         f"height {lifted} ({100 * lifted / steps:.2f} %), {time.time() - t:.0f} s"
     )
