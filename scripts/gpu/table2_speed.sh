@@ -28,7 +28,11 @@
 #             (SAC's alone: $RUNS/best_xla_flags_sac)
 #   gpu_fast3 python train.py algo=sac preset=gpu_fast three times: on a machine whose Warp kernels and compilation
 #             cache are cold (to 95 %), with Warp's kernels built but compile_cache=null (compile and prefill only), and
-#             with both caches warm (to 95 %)
+#             with both caches warm (to 95 %); GF_RUNS="cold warm" picks among cold, nocache and warm
+#   gpu_fast_variants  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95 <variant> for each variant
+#             of GF_VARIANTS (a ';'-separated list of override strings), each to its stop or GF_SECONDS
+#   mainjob   python train.py algo=sac as a user runs it (Table 1 defaults, one seed, to 5e5 env steps), stopped with
+#             SIGINT after MAIN_SECONDS where it has not ended: first 90 / 95 %, env steps/s, wall-clock
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
 # Needs the project's wheels installed, gymnasium (1.2.2) and farama-notifications among them. Warp's
 # kernels build in the first Warp program of a fresh machine (80-140 s): the train part's cap allows for it.
@@ -48,6 +52,22 @@ python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco._
 python3 -c "import warp; print('warp', warp.__version__)" 2>/dev/null || echo "warp: not installed"
 git log -1 --format='commit %h' 2>/dev/null || true
 T2="algo=sac train.num_envs=64 train.num_seeds=5 train.update_unroll=4"
+summ() {  # one line from a run directory: compile, rate, first 90 / 95 %, end
+  python3 - "$1" "$2" <<'PY'
+import json, statistics, sys
+d, label = sys.argv[1], sys.argv[2]
+try:
+    s = json.load(open(f"{d}/summary.json"))
+    recs = [json.loads(l) for l in open(f"{d}/metrics.jsonl")]
+except (OSError, ValueError) as e:
+    print(f"| {label} | no summary ({e}) |"); sys.exit()
+rate = statistics.median(r["env_steps_per_s"] for r in recs[3:]) if len(recs) > 4 else float("nan")
+f = s.get("first_reached", {})
+cell = lambda k: f"{f[k]['env_steps']:,} env steps, {f[k]['wall_s']:.1f} s" if k in f else "not reached"
+print(f"| {label} | {s['compile_s']:.1f} s | {rate:,.0f} | {cell('first_90')} | {cell('first_95')} | "
+      f"{s['env_steps']:,} env steps, {s['wall_s']:.1f} s, stopped_by {s['stopped_by']} | {s.get('device_kind')} |")
+PY
+}
 for part in $PARTS; do
   [ "$(left)" -lt 40 ] && { echo "skipped $part: $(left) s left"; continue; }
   echo "== $part ($(left) s left)"
@@ -130,16 +150,32 @@ PY
     ;;
   gpu_fast3)
     G="python3 train.py algo=sac preset=gpu_fast train.stop_at_success=0.95"
-    for run in cold nocache warm; do
+    for run in ${GF_RUNS:-cold nocache warm}; do
       rm -rf "$RUNS/gpu_fast_$run"; x=""; t=180
       [ $run = nocache ] && { x="compile_cache=null train.total_env_steps=102400"; t=120; }
       timeout -s INT -k 30 "$(cap $t)" $G $x hydra.run.dir="$RUNS/gpu_fast_$run" $EXTRA 2>&1 | grep -v "^\[#" | tail -3
-      python3 -c "import json; s=json.load(open('$RUNS/gpu_fast_$run/summary.json')); \
-print('$run', 'compile_s', round(s['compile_s'], 1), 'first_95', s['first_reached'].get('first_95'), 'env_steps', s['env_steps'])" \
-        2>/dev/null || echo "$run: no summary"
+      summ "$RUNS/gpu_fast_$run" "gpu_fast $run"
       mkdir -p "$ART/gpu_fast_$run"
       cp "$RUNS/gpu_fast_$run"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/gpu_fast_$run/" 2>/dev/null
     done ;;
+  gpu_fast_variants)
+    IFS=';' read -r -a variants <<< "${GF_VARIANTS:-train.num_envs=2048}"
+    i=0
+    for v in "${variants[@]}"; do
+      i=$((i + 1)); [ "$(left)" -lt 60 ] && { echo "skipped variant $v: $(left) s left"; continue; }
+      rm -rf "$RUNS/gf_variant_$i"
+      timeout -s INT -k 30 "$(cap "${GF_SECONDS:-120}")" python3 train.py algo=sac preset=gpu_fast \
+        train.stop_at_success=0.95 $v hydra.run.dir="$RUNS/gf_variant_$i" $EXTRA 2>&1 | grep -v "^\[#" | tail -2
+      summ "$RUNS/gf_variant_$i" "gpu_fast $v"
+      mkdir -p "$ART/gf_variant_$i"
+      cp "$RUNS/gf_variant_$i"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/gf_variant_$i/" 2>/dev/null
+    done ;;
+  mainjob)
+    rm -rf "$RUNS/mainjob"
+    timeout -s INT -k 30 "$(cap "$MAIN_SECONDS")" python3 train.py algo=sac hydra.run.dir="$RUNS/mainjob" $EXTRA \
+      2>&1 | grep -v "^\[#" | tail -4
+    summ "$RUNS/mainjob" "python train.py algo=sac"
+    mkdir -p "$ART/mainjob"; cp "$RUNS/mainjob"/{metrics.jsonl,config.json,summary.json,train.log} "$ART/mainjob/" 2>/dev/null ;;
   kernels)
     U="python3 -m agents benchmark update --unroll 4 --steps 512 --json $OUT/kernels.jsonl env.backend=mjx"
     K="--trace --kernels 400 --hlo-dir $OUT/hlo"
