@@ -42,7 +42,7 @@ def _main(cfg) -> None:
     from agents.host.rundir.metrics import is_complete, tee
 
     try:
-        if resuming and is_complete(run_dir):
+        if resuming and is_complete(run_dir, run_cfg.train.total_env_steps):
             with tee(sys.stdout, os.path.join(run_dir, "train.log")) as stream:
                 print(
                     f"done: {run_dir} is already complete; nothing to train (summary in {run_dir}/summary.json)",

@@ -81,6 +81,35 @@ def test_resume_is_exact(tmp_path, save_buffer):
     assert sorted(os.listdir(os.path.join(a, "checkpoints"))) == ["2", "3"]
 
 
+def test_a_finished_run_trained_on_equals_one_trained_straight(tmp_path):
+    """resume=<dir> with a larger train.total_env_steps trains a finished run on: its records and parameters
+    are those of a run started with that many env steps; its config.json keeps the new total; fewer is refused."""
+    import dataclasses
+
+    from agents.host.rundir.config import choose_run
+    from agents.host.rundir.metrics import is_complete
+
+    three = build_config(CFG)
+    total = three.train.total_env_steps + three.train.eval_every  # one chunk more
+    four = dataclasses.replace(three, train=dataclasses.replace(three.train, total_env_steps=total))
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    straight = run(four, a)
+    assert run(three, b)["complete"] and is_complete(b) and not is_complete(b, total)
+    cfg, run_dir, resuming = choose_run(dataclasses.replace(four, resume=b), str(tmp_path / "job"), {"train.total_env_steps"})
+    assert (run_dir, resuming, cfg.train.total_env_steps) == (b, True, total)
+    on = run(cfg, b, resume=True)
+    assert on["complete"] and on["env_steps"] == straight["env_steps"] and is_complete(b, total)
+    assert load_run_config(b).train.total_env_steps == total
+    ra, rb = _records(a), _records(b)
+    assert [r["chunk"] for r in rb] == [1, 2, 3, 4]
+    for x, y in zip(ra, rb):
+        for k in ("env_steps", "grad_steps", "eval_success", "critic_loss", "actor_loss", "train_success"):
+            assert x[k] == y[k], (k, x[k], y[k])
+    fewer = dataclasses.replace(three, resume=b)
+    with pytest.raises(ValueError, match="fewer than the run's own"):
+        choose_run(fewer, str(tmp_path / "job"), {"train.total_env_steps"})
+
+
 def test_bad_checkpoint_config():
     with pytest.raises(ValueError, match="checkpoint.keep"):
         build_config({**CFG, "checkpoint": {"keep": 0}})

@@ -346,9 +346,11 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
     # the stored ones are fine. Hydra's own time-stamped
     # directory under out_dir is removed, since the run's records go to <dir>.
     out = str(tmp_path / "out")
-    p = train_py(f"resume={d}", "train.total_env_steps=2000", f"out_dir={out}")
+    p = train_py(f"resume={d}", "train.batch_size=16", f"out_dir={out}")
     assert p.returncode == 2, p.stdout + p.stderr
-    assert "train.total_env_steps: stored 800, given 2000" in p.stderr and "drop them" in p.stderr
+    assert "train.batch_size: stored 32, given 16" in p.stderr and "drop them" in p.stderr
+    p = train_py(f"resume={d}", "train.total_env_steps=400", f"out_dir={out}")  # fewer: refused
+    assert p.returncode == 2 and "fewer than the run's own 800" in p.stderr, p.stdout + p.stderr
     p = train_py(f"resume={d}", "env=point", "train.total_env_steps=800", f"out_dir={out}")
     assert p.returncode == 0 and "already complete" in p.stdout, p.stdout + p.stderr
     assert not os.path.exists(out) or os.listdir(out) == [], os.listdir(out)

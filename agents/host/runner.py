@@ -29,7 +29,7 @@ from agents.host.report import (
     summary,
 )
 from agents.host.rundir.checkpoint import Checkpointer, last_complete
-from agents.host.rundir.config import holds_run, write_run_config
+from agents.host.rundir.config import holds_run, record_extension, write_run_config
 from agents.host.rundir.files import RunWriteError, write_file
 from agents.host.rundir.metrics import RunLogger, reached, read_metrics
 from agents.host.signals import CompileInterrupts, StopRequest, wait_ready
@@ -80,7 +80,9 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         cfg = program.cfg  # resolved: train.num_devices and train.evaluation as they are here
         check_fits(dataclasses.replace(cfg, train=local_train(cfg)), program.trainer.venv, program.trainer.spec)
         os.makedirs(run_dir, exist_ok=True)
-        if not (resume and holds_run(run_dir)):
+        if resume and holds_run(run_dir):
+            record_extension(cfg, run_dir)
+        else:
             write_run_config(cfg, run_dir)
         log = RunLogger(
             run_dir,

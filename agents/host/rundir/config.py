@@ -39,6 +39,13 @@ def write_run_config(cfg: Config, run_dir: str) -> None:
     write_file(os.path.join(run_dir, "config.json"), json.dumps(run_dict(cfg), indent=2))
 
 
+def record_extension(cfg: Config, run_dir: str) -> None:
+    """Store a resumed run's larger train.total_env_steps (``choose_run``) in its config.json, so that later
+    resumes continue to it."""
+    if load_run_config(run_dir).train.total_env_steps != cfg.train.total_env_steps:
+        write_run_config(cfg, run_dir)
+
+
 def flat(d: Mapping[str, Any], prefix: str = "") -> dict:
     """{dotted key: value} of a nested mapping."""
     out = {}
@@ -58,10 +65,14 @@ def config_differences(given: Config, stored: Config, only=None) -> list:
     return [f"{k}: stored {b.get(k)!r}, given {a.get(k)!r}" for k in keys if a.get(k) != b.get(k)]
 
 
+EXTENDS = "train.total_env_steps"  # the one setting a resume=<dir> may change: a larger value trains the run on
+
+
 def choose_run(given: Config, job_dir: str, named: set):
     """(settings, run dir, resuming) of a train command, or ValueError. resume=null: a new run in
-    ``job_dir``; resume=<dir>: that run, if the keys the command names (``named``) are as stored;
-    resume=auto: the run in ``job_dir`` if all settings are as stored, else a new one there."""
+    ``job_dir``; resume=<dir>: that run, if the keys the command names (``named``) are as stored, except a
+    larger train.total_env_steps, which trains it on to that many env steps; resume=auto: the run in
+    ``job_dir`` if all settings are as stored, else a new one there."""
     resume = given.resume
     run_dir = job_dir if resume in (None, "auto") else resume
     if resume is None or (resume == "auto" and not holds_run(run_dir)):
@@ -74,6 +85,15 @@ def choose_run(given: Config, job_dir: str, named: set):
         return given, run_dir, False
     stored = dataclasses.replace(load_run_config(run_dir, key="resume"), **{k: getattr(given, k) for k in HOST_KEYS})
     diff = config_differences(given, stored, only=named if resume != "auto" else None)
+    more, was = given.train.total_env_steps, stored.train.total_env_steps
+    if resume != "auto" and EXTENDS in named and more != was:
+        if more < was:
+            raise ValueError(
+                f"resume={resume}: train.total_env_steps={more} is fewer than the run's own {was}; a resume may "
+                f"only train a run on (a larger train.total_env_steps), or drop the setting to continue it as it was"
+            )
+        diff = [d for d in diff if not d.startswith(EXTENDS + ":")]
+        stored = dataclasses.replace(stored, train=dataclasses.replace(stored.train, total_env_steps=more))
     if diff and resume == "auto":
         raise ValueError(
             f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "

@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 import uuid
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from agents.host.rundir.files import RunWriteError, append_text, os_reason, write_file
 
@@ -36,13 +36,16 @@ def complete_lines(f) -> List[str]:
     return [l for l in lines if l.strip()]
 
 
-def is_complete(run_dir: str) -> bool:
-    """Whether a run's summary.json says it trained to the end."""
+def is_complete(run_dir: str, total_env_steps: Optional[int] = None) -> bool:
+    """Whether a run's summary.json says it trained to the end (of ``total_env_steps``, where given: a resume
+    that raises it trains a complete run on)."""
     try:
         with open(os.path.join(run_dir, "summary.json")) as f:
-            return bool(json.load(f).get("complete"))
+            s = json.load(f)
     except (OSError, ValueError):
         return False
+    reached = total_env_steps is None or int(s.get("env_steps", 0)) >= total_env_steps
+    return bool(s.get("complete")) and reached
 
 
 @contextlib.contextmanager
