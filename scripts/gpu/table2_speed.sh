@@ -151,7 +151,7 @@ PY
   gpu_fast3)
     G="python3 train.py algo=sac preset=gpu_fast train.stop_at_success=0.95"
     for run in ${GF_RUNS:-cold nocache warm}; do
-      rm -rf "$RUNS/gpu_fast_$run"; x=""; t=180
+      rm -rf "$RUNS/gpu_fast_$run"; x=""; t=180; [ $run = cold ] && t=${GF_COLD_SECONDS:-180}
       [ $run = nocache ] && { x="compile_cache=null train.total_env_steps=102400"; t=120; }
       timeout -s INT -k 30 "$(cap $t)" $G $x hydra.run.dir="$RUNS/gpu_fast_$run" $EXTRA 2>&1 | grep -v "^\[#" | tail -3
       summ "$RUNS/gpu_fast_$run" "gpu_fast $run"
