@@ -95,7 +95,9 @@ def test_a_finished_run_trained_on_equals_one_trained_straight(tmp_path):
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     straight = run(four, a)
     assert run(three, b)["complete"] and is_complete(b) and not is_complete(b, total)
-    cfg, run_dir, resuming = choose_run(dataclasses.replace(four, resume=b), str(tmp_path / "job"), {"train.total_env_steps"})
+    cfg, run_dir, resuming = choose_run(
+        dataclasses.replace(four, resume=b), str(tmp_path / "job"), {"train.total_env_steps"}
+    )
     assert (run_dir, resuming, cfg.train.total_env_steps) == (b, True, total)
     on = run(cfg, b, resume=True)
     assert on["complete"] and on["env_steps"] == straight["env_steps"] and is_complete(b, total)
