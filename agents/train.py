@@ -26,8 +26,9 @@ def _main(cfg) -> None:
 
     job_dir = HydraConfig.get().runtime.output_dir
     try:
-        named = settings.named_keys(HydraConfig.get().overrides.task)
-        run_cfg, run_dir, resuming = choose_run(settings.from_hydra(cfg), job_dir, named)
+        overrides = HydraConfig.get().overrides.task
+        named, explicit = settings.named_keys(overrides), settings.explicit_keys(overrides)
+        run_cfg, run_dir, resuming = choose_run(settings.from_hydra(cfg), job_dir, named, explicit)
         from agents.host.program import resolve_devices
 
         devices = resolve_devices(run_cfg)  # once per command: a setting that cannot be split is told here

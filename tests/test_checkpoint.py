@@ -95,9 +95,10 @@ def test_a_finished_run_trained_on_equals_one_trained_straight(tmp_path):
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     straight = run(four, a)
     assert run(three, b)["complete"] and is_complete(b) and not is_complete(b, total)
-    cfg, run_dir, resuming = choose_run(
-        dataclasses.replace(four, resume=b), str(tmp_path / "job"), {"train.total_env_steps"}
-    )
+    key, job = {"train.total_env_steps"}, str(tmp_path / "job")
+    with pytest.raises(ValueError, match="train.total_env_steps: stored"):  # set through a preset: refused
+        choose_run(dataclasses.replace(four, resume=b), job, key)
+    cfg, run_dir, resuming = choose_run(dataclasses.replace(four, resume=b), job, key, key)
     assert (run_dir, resuming, cfg.train.total_env_steps) == (b, True, total)
     on = run(cfg, b, resume=True)
     assert on["complete"] and on["env_steps"] == straight["env_steps"] and is_complete(b, total)
@@ -109,7 +110,7 @@ def test_a_finished_run_trained_on_equals_one_trained_straight(tmp_path):
             assert x[k] == y[k], (k, x[k], y[k])
     fewer = dataclasses.replace(three, resume=b)
     with pytest.raises(ValueError, match="fewer than the run's own"):
-        choose_run(fewer, str(tmp_path / "job"), {"train.total_env_steps"})
+        choose_run(fewer, job, key, key)
 
 
 def test_bad_checkpoint_config():

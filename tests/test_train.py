@@ -355,6 +355,11 @@ def test_a_run_directory_is_never_overwritten_and_resume_auto_continues_it(tmp_p
     assert p.returncode == 0 and "already complete" in p.stdout, p.stdout + p.stderr
     assert not os.path.exists(out) or os.listdir(out) == [], os.listdir(out)
     assert open(os.path.join(d, "metrics.jsonl")).read() == metrics
+    p = train_py(f"resume={d}", "train.total_env_steps=1000", f"out_dir={out}")  # more: trains it on, a chunk
+    assert p.returncode == 0 and "resumed" in p.stdout, p.stdout + p.stderr
+    assert open(os.path.join(d, "metrics.jsonl")).read().startswith(metrics)
+    assert json.load(open(os.path.join(d, "summary.json")))["env_steps"] == 1000
+    assert json.load(open(os.path.join(d, "config.json")))["train"]["total_env_steps"] == 1000
 
 
 def test_train_py_sweep_through_the_submitit_launcher(tmp_path):

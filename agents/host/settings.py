@@ -113,6 +113,11 @@ def compose_config(overrides, config_dir: str = CONFIG_DIR) -> Config:
         raise UsageError(str(e)) from e
 
 
+def explicit_keys(overrides) -> set:
+    """The dotted keys the overrides set themselves (``train.total_env_steps=...``), not through a group choice."""
+    return {o.lstrip("+~").partition("=")[0] for o in overrides} - set(PACKAGES)
+
+
 def named_keys(overrides, config_dir: str = CONFIG_DIR) -> set:
     """The dotted keys the overrides set: their own, and for a group choice (algo=, env=, preset=) its file's."""
     named = set()

@@ -68,11 +68,12 @@ def config_differences(given: Config, stored: Config, only=None) -> list:
 EXTENDS = "train.total_env_steps"  # the one setting a resume=<dir> may change: a larger value trains the run on
 
 
-def choose_run(given: Config, job_dir: str, named: set):
+def choose_run(given: Config, job_dir: str, named: set, explicit: frozenset = frozenset()):
     """(settings, run dir, resuming) of a train command, or ValueError. resume=null: a new run in
     ``job_dir``; resume=<dir>: that run, if the keys the command names (``named``) are as stored, except a
-    larger train.total_env_steps, which trains it on to that many env steps; resume=auto: the run in
-    ``job_dir`` if all settings are as stored, else a new one there."""
+    larger train.total_env_steps set on the command line itself (``explicit``, not through a preset), which
+    trains it on to that many env steps; resume=auto: the run in ``job_dir`` if all settings are as stored,
+    else a new one there."""
     resume = given.resume
     run_dir = job_dir if resume in (None, "auto") else resume
     if resume is None or (resume == "auto" and not holds_run(run_dir)):
@@ -86,7 +87,7 @@ def choose_run(given: Config, job_dir: str, named: set):
     stored = dataclasses.replace(load_run_config(run_dir, key="resume"), **{k: getattr(given, k) for k in HOST_KEYS})
     diff = config_differences(given, stored, only=named if resume != "auto" else None)
     more, was = given.train.total_env_steps, stored.train.total_env_steps
-    if resume != "auto" and EXTENDS in named and more != was:
+    if resume != "auto" and EXTENDS in explicit and more != was:
         if more < was:
             raise ValueError(
                 f"resume={resume}: train.total_env_steps={more} is fewer than the run's own {was}; a resume may "
