@@ -82,8 +82,9 @@ def test_resume_is_exact(tmp_path, save_buffer):
 
 
 def test_a_finished_run_trained_on_equals_one_trained_straight(tmp_path):
-    """resume=<dir> with a larger train.total_env_steps trains a finished run on: its records and parameters
-    are those of a run started with that many env steps; its config.json keeps the new total; fewer is refused."""
+    """resume=<dir> with a larger train.total_env_steps trains a finished run on: its records are those of a run
+    started with that many env steps; its config.json keeps the new total; fewer is refused, and so is more set
+    through a preset; resume=auto with the run's former total continues it as it now is."""
     import dataclasses
 
     from agents.host.rundir.config import choose_run
@@ -111,6 +112,8 @@ def test_a_finished_run_trained_on_equals_one_trained_straight(tmp_path):
     fewer = dataclasses.replace(three, resume=b)
     with pytest.raises(ValueError, match="fewer than the run's own"):
         choose_run(fewer, job, key, key)
+    again, _, resuming = choose_run(dataclasses.replace(three, resume="auto"), b, set(), set())  # a requeue
+    assert resuming and again.train.total_env_steps == total
 
 
 def test_bad_checkpoint_config():

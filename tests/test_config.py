@@ -209,3 +209,13 @@ def test_a_multiruns_jobs_are_the_product_of_its_sweeps_in_hydras_order():
     ]
     assert sweep_jobs(["agent.hidden_sizes=[8,8]"]) == [["agent.hidden_sizes=[8,8]"]]  # a list is one value
     assert sweep_jobs(["algo=choice(tqc,ddpg)", "seed=3"]) == [["algo=tqc", "seed=3"], ["algo=ddpg", "seed=3"]]
+
+
+def test_explicit_keys_are_the_command_lines_own():
+    """Only keys set on the command line itself count as explicit (a resume trains a run on only by those), not
+    the keys a group choice's file sets."""
+    from agents.host.settings import explicit_keys, named_keys
+
+    overrides = ["preset=cpu", "train.total_env_steps=5", "+x.y=1", "algo=sac"]
+    assert explicit_keys(overrides) == {"train.total_env_steps", "x.y"}
+    assert "train.total_env_steps" in named_keys(["preset=cpu"]) and not explicit_keys(["preset=cpu"])

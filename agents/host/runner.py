@@ -80,9 +80,8 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         cfg = program.cfg  # resolved: train.num_devices and train.evaluation as they are here
         check_fits(dataclasses.replace(cfg, train=local_train(cfg)), program.trainer.venv, program.trainer.spec)
         os.makedirs(run_dir, exist_ok=True)
-        if resume and holds_run(run_dir):
-            record_extension(cfg, run_dir)
-        else:
+        extends = resume and holds_run(run_dir)  # its larger total is stored once compiled and restored
+        if not extends:
             write_run_config(cfg, run_dir)
         log = RunLogger(
             run_dir,
@@ -96,6 +95,8 @@ def _run(cfg: Config, run_dir: str, resume: bool, stream, stop_after_chunks: Opt
         with CompileInterrupts() as interrupt:
             log.say(f"compiling and prefilling ({jax.devices()[0].platform}; about a minute on a laptop CPU) ...")
             program, ts, meta = _start(program, ckpt, resume, log.say, interrupt.raise_if_hit)
+        if extends:
+            record_extension(cfg, run_dir)
         start, offset = (int(meta["chunk"]), float(meta["wall_s"])) if meta else (0, 0.0)
         pending = pending_from_json(meta.get("pending", {})) if meta else {}
         if meta or resume:

@@ -40,10 +40,12 @@ def write_run_config(cfg: Config, run_dir: str) -> None:
 
 
 def record_extension(cfg: Config, run_dir: str) -> None:
-    """Store a resumed run's larger train.total_env_steps (``choose_run``) in its config.json, so that later
-    resumes continue to it."""
-    if load_run_config(run_dir).train.total_env_steps != cfg.train.total_env_steps:
-        write_run_config(cfg, run_dir)
+    """Store a resumed run's larger train.total_env_steps (``choose_run``) in its config.json, its other stored
+    settings as they are, so that later resumes continue to it."""
+    stored = load_run_config(run_dir)
+    if cfg.train.total_env_steps > stored.train.total_env_steps:
+        train = dataclasses.replace(stored.train, total_env_steps=cfg.train.total_env_steps)
+        write_run_config(dataclasses.replace(stored, train=train), run_dir)
 
 
 def flat(d: Mapping[str, Any], prefix: str = "") -> dict:
@@ -95,15 +97,18 @@ def choose_run(given: Config, job_dir: str, named: set, explicit: frozenset = fr
             )
         diff = [d for d in diff if not d.startswith(EXTENDS + ":")]
         stored = dataclasses.replace(stored, train=dataclasses.replace(stored.train, total_env_steps=more))
+    if resume == "auto" and more < was:  # the same job again after its run was trained on: that run, as it is now
+        diff = [d for d in diff if not d.startswith(EXTENDS + ":")]
     if diff and resume == "auto":
         raise ValueError(
             f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
             f"pass the same overrides, or continue that run as it was with resume={run_dir}"
         )
     if diff:
+        on = f" (to train it on, give {EXTENDS}=<more> on the command line itself)" if EXTENDS in named else ""
         raise ValueError(
             f"resume={resume} continues that run with its stored settings, but the command line also "
-            f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them elsewhere"
+            f"gives other ones ({'; '.join(diff)}); drop them, or start a new run with them elsewhere{on}"
         )
     return stored, run_dir, True
 

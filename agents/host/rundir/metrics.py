@@ -44,8 +44,10 @@ def is_complete(run_dir: str, total_env_steps: Optional[int] = None) -> bool:
             s = json.load(f)
     except (OSError, ValueError):
         return False
-    reached = total_env_steps is None or int(s.get("env_steps", 0)) >= total_env_steps
-    return bool(s.get("complete")) and reached
+    if not s.get("complete"):
+        return False
+    steps = s.get("env_steps")
+    return total_env_steps is None or (isinstance(steps, int) and steps >= total_env_steps)
 
 
 @contextlib.contextmanager
