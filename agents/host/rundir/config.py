@@ -89,16 +89,18 @@ def choose_run(given: Config, job_dir: str, named: set, explicit: frozenset = fr
     stored = dataclasses.replace(load_run_config(run_dir, key="resume"), **{k: getattr(given, k) for k in HOST_KEYS})
     diff = config_differences(given, stored, only=named if resume != "auto" else None)
     more, was = given.train.total_env_steps, stored.train.total_env_steps
-    if resume != "auto" and EXTENDS in explicit and more != was:
-        if more < was:
-            raise ValueError(
-                f"resume={resume}: train.total_env_steps={more} is fewer than the run's own {was}; a resume may "
-                f"only train a run on (a larger train.total_env_steps), or drop the setting to continue it as it was"
-            )
+    trains_on = resume != "auto" and EXTENDS in explicit
+    if trains_on and more < was:
+        raise ValueError(
+            f"resume={resume}: train.total_env_steps={more} is fewer than the run's own {was}; a resume may "
+            f"only train a run on (a larger train.total_env_steps), or drop the setting to continue it as it was"
+        )
+    extends = trains_on and more > was
+    # resume=auto with less: the same job again after its run was trained on, which continues that run as it is now
+    if extends or (resume == "auto" and more < was):
         diff = [d for d in diff if not d.startswith(EXTENDS + ":")]
+    if extends:
         stored = dataclasses.replace(stored, train=dataclasses.replace(stored.train, total_env_steps=more))
-    if resume == "auto" and more < was:  # the same job again after its run was trained on: that run, as it is now
-        diff = [d for d in diff if not d.startswith(EXTENDS + ":")]
     if diff and resume == "auto":
         raise ValueError(
             f"resume=auto: {run_dir} holds a run started with other settings ({'; '.join(diff)}); "
