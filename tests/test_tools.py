@@ -256,3 +256,32 @@ def test_benchmark_times_every_piece_and_its_rates_follow_from_the_times(tmp_pat
     assert r["overlap_training_identical"] is True  # the same training to the bit, evaluating after or overlapping
     assert r["training_rel_diff_vs_none"] == {"after": 0.0, "overlap": 0.0}  # and as without evaluation
     assert r["training_rel_diff_none_again"] == 0.0  # the CPU repeats itself to the bit
+
+
+def test_algorithms_trained_together_in_one_program_take_their_own_gradient_steps():
+    """mjx-push benchmark update --together: SAC and DDPG in one program (one loop of both algorithms' steps, or
+    their update loops in turn) end where each ends in a program of its own, to the bit on the CPU; the digest
+    tells states apart."""
+    from agents.tools import profile_update as pu
+    from agents.training.loop import make_update
+
+    extra = ["env=point", "preset=cpu_smoke", "agent.hidden_sizes=[8]"]
+    setups = {a: pu._setup(a, 2, 2, extra) for a in ("sac", "ddpg")}
+
+    def run(algos, how):
+        s = [setups[a] for a in algos]
+        args = [tuple(x[i] for x in s) for i in range(3, 7)]
+        states, _ = jax.jit(pu.make_together([x[:3] for x in s], 4, 2, how))(*args)
+        return [pu.params_sha(st) for st in states]
+
+    both = run(["sac", "ddpg"], "steps")
+    assert both == run(["sac"], "steps") + run(["ddpg"], "steps")
+    loops = run(["sac", "ddpg"], "loops")
+    tc, env, agent, states, bufs, keys, relabel = setups["sac"]
+    alone, _ = jax.jit(jax.vmap(make_update(tc, env, agent, 4)))(states, bufs, keys, relabel)
+    assert loops[0] == pu.params_sha(alone)
+    assert len(set(both + loops)) == 4  # other keys or steps: other states
+    with pytest.raises(ValueError, match="multiple of --unroll"):
+        pu.make_together([], 5, 2, "steps")
+    with pytest.raises(ValueError, match="choose one of"):
+        pu.make_together([], 4, 2, "threads")

@@ -1,16 +1,26 @@
 """Gradient-step microbenchmark and kernel profile of the update loop (not a test).
 
     mjx-push benchmark update --algos sac tqc --seeds 5 10 --unroll 1 4 --steps 512 [--trace]
+    mjx-push benchmark update --algos ddpg sac tqc --together steps --seeds 5 --unroll 4 --steps 512
 
 For each (algo, seeds, unroll): the loop's update (``--steps`` steps in one scan, vmapped over seeds) on a
 synthetic full buffer; grad steps/s summed over seeds, ms and work-launching ops per step; ``--trace`` adds GPU
-kernels and kernel time per step, busy fraction and top kernels. XLA flags apply per process (set XLA_FLAGS and
-run again); the matmul precision is ``--matmul-precision``, not ``train.matmul_precision``."""
+kernels and kernel time per step, busy fraction and top kernels. ``params_sha`` is a digest of the agent states
+after the first call: two runs (say under other XLA flags) that took the same gradient steps to the bit print
+the same. XLA flags apply per process (set XLA_FLAGS and run again); the matmul precision is
+``--matmul-precision``, not ``train.matmul_precision``.
+
+``--together`` puts every algorithm of ``--algos`` (each with its own seeds, networks and buffer) in one program,
+to measure what one process training them side by side would cost: ``loops``, each algorithm's update loop one
+after the other in the program; ``steps``, one loop whose body takes a group of ``--unroll`` gradient steps of
+every algorithm, each group's HER batches drawn at its start. "ms/step" is then a round: one gradient step of
+every algorithm."""
 
 from __future__ import annotations
 
 import argparse
 import collections
+import hashlib
 import json
 import os
 import re
@@ -18,6 +28,7 @@ import time
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from agents.host.compile import matmul_precision
 from agents.host.program import build_program, seed_keys
@@ -101,6 +112,117 @@ def body_op_counts(hlo: str) -> collections.Counter:
     return counts
 
 
+def params_sha(tree) -> str:
+    """A short digest of every leaf's bytes (shapes and dtypes included): equal for bit-identical states."""
+    h = hashlib.sha256()
+    for x in jax.tree.leaves(tree):
+        a = np.asarray(x)
+        h.update(f"{a.dtype}{a.shape}".encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _setup(algo: str, num_seeds: int, unroll: int, extra):
+    """One algorithm's config, env, agent, initial agent states (S, ...), synthetic buffers and relabel probs."""
+    cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
+    program = build_program(cfg)
+    tc, env, agent, spec = cfg.train, program.env, program.agent, program.trainer.spec
+    keys = seed_keys(0, num_seeds)
+    agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)
+    bufs = jax.jit(
+        jax.vmap(
+            lambda k: synthetic_buffer(
+                k, tc.buffer_size, tc.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size
+            )
+        )
+    )(keys)
+    relabel = jnp.full((num_seeds,), relabel_prob(tc.n_sampled_goal), jnp.float32)  # traced, as in the loop
+    return tc, env, agent, agents_, bufs, keys, relabel
+
+
+def make_together(parts, steps: int, unroll: int, how: str, ahead=None, metrics="sampled"):
+    """together(states, bufs, keys, relabels) -> (states, metrics): ``steps`` gradient steps of every algorithm of
+    ``parts`` ((train config, env, agent) each; states, buffers, keys and relabel probs are tuples in that order,
+    each vmapped over its seeds), ``how``: ``loops`` (each algorithm's ``make_update`` loop in turn) or ``steps``
+    (one scan over groups of ``unroll`` steps, each group every algorithm's ``make_update`` of ``unroll`` steps)."""
+    if how not in ("loops", "steps"):
+        raise ValueError(f"together={how!r} is not allowed; choose one of ('loops', 'steps')")
+    if how == "loops":
+        ups = [jax.vmap(make_update(tc, env, agent, steps, ahead, metrics)) for tc, env, agent in parts]
+
+        def together(states, bufs, keys, relabels):
+            out = [u(a, b, k, r) for u, a, b, k, r in zip(ups, states, bufs, keys, relabels)]
+            return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
+        return together
+    if steps % unroll:
+        raise ValueError(f"--steps {steps} must be a multiple of --unroll {unroll} with --together steps")
+    ups = [jax.vmap(make_update(tc, env, agent, unroll, True, metrics)) for tc, env, agent in parts]
+
+    def together(states, bufs, keys, relabels):
+        group_keys = [jax.vmap(lambda k: jax.random.split(k, steps // unroll), out_axes=1)(k) for k in keys]
+
+        def body(states, ks):
+            out = [u(a, b, k, r) for u, a, b, k, r in zip(ups, states, bufs, ks, relabels)]
+            return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
+        states, m = jax.lax.scan(body, tuple(states), tuple(group_keys))
+        return states, jax.tree.map(lambda v: jnp.mean(v, axis=0), m)
+
+    return together
+
+
+def profile_together(
+    algos, num_seeds: int, unroll: int, steps: int, reps: int, trace: bool, extra, how: str, metrics="sampled"
+):
+    """``--together``: every algorithm of ``algos`` in one program (``make_together``), timed as ``profile_one``."""
+    setups = [_setup(a, num_seeds, unroll, extra) for a in algos]
+    parts = [(tc, env, agent) for tc, env, agent, *_ in setups]
+    states, bufs, keys, relabels = (tuple(s[i] for s in setups) for i in range(3, 7))
+    f = jax.jit(make_together(parts, steps, unroll, how, None, metrics), donate_argnums=0)
+    t = time.perf_counter()
+    compiled = f.lower(states, bufs, keys, relabels).compile()
+    compile_s = time.perf_counter() - t
+    ops = body_op_counts(compiled.as_text())
+    states, _ = compiled(states, bufs, keys, relabels)
+    digest, each = params_sha(states), [params_sha(s) for s in states]
+    best = float("inf")
+    for _ in range(reps):
+        t = time.perf_counter()
+        states, m = compiled(states, bufs, keys, relabels)
+        jax.block_until_ready(m)
+        best = min(best, time.perf_counter() - t)
+    per_iter = unroll if how == "steps" else max(1, min(unroll, steps))
+    res = {
+        "algo": "+".join(algos),
+        "together": how,
+        "num_seeds": num_seeds,
+        "batch_size": setups[0][0].batch_size,
+        "unroll": unroll,
+        "steps": steps,
+        "metrics": metrics,
+        "compile_s": round(compile_s, 1),
+        "grad_steps_per_s": len(algos) * num_seeds * steps / best,
+        "ms_per_step": 1e3 * best / steps,
+        "ops_per_step": sum(ops.values()) / per_iter,
+        "ops": {k: v / per_iter for k, v in ops.most_common()},
+        "params_sha": digest,
+        "params_sha_each": each,
+    }
+    if trace:
+        (states, m), k, d = traced(compiled, states, bufs, keys, relabels)
+        res["trace_dir"] = d
+        if k is not None:
+            res.update(
+                {
+                    "kernels_per_step": k["kernels"] / steps,
+                    "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
+                    "busy_fraction": k["busy_fraction"],
+                }
+            )
+    return res
+
+
 def profile_one(
     algo: str,
     num_seeds: int,
@@ -114,21 +236,8 @@ def profile_one(
     kernels: int = 8,
     hlo_dir=None,
 ):
-    cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
-    program = build_program(cfg)
-    tc, env, agent, spec = cfg.train, program.env, program.agent, program.trainer.spec
+    tc, env, agent, agents_, bufs, keys, relabel = _setup(algo, num_seeds, unroll, extra)
     update = make_update(tc, env, agent, steps, ahead, metrics)
-
-    keys = seed_keys(0, num_seeds)
-    agents_ = jax.jit(jax.vmap(lambda k: agent.init(k, spec)))(keys)
-    bufs = jax.jit(
-        jax.vmap(
-            lambda k: synthetic_buffer(
-                k, tc.buffer_size, tc.num_envs, env.episode_length, env.observation_size, env.goal_size, env.action_size
-            )
-        )
-    )(keys)
-    relabel = jnp.full((num_seeds,), relabel_prob(tc.n_sampled_goal), jnp.float32)  # traced, as in the loop
     f = jax.jit(jax.vmap(update), donate_argnums=0)
     t = time.perf_counter()
     compiled = f.lower(agents_, bufs, keys, relabel).compile()
@@ -137,7 +246,7 @@ def profile_one(
     ops = body_op_counts(hlo)
     per_iter = max(1, min(unroll, steps))
     agents_, _ = compiled(agents_, bufs, keys, relabel)
-    jax.block_until_ready(agents_)
+    digest = params_sha(agents_)
     best = float("inf")
     for _ in range(reps):
         t = time.perf_counter()
@@ -157,6 +266,7 @@ def profile_one(
         "ms_per_step": 1e3 * best / steps,
         "ops_per_step": sum(ops.values()) / per_iter,
         "ops": {k: v / per_iter for k, v in ops.most_common()},
+        "params_sha": digest,
     }
     if trace:
         (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel, top=kernels)
@@ -212,6 +322,12 @@ def main(argv=None):
         choices=["sampled", "all"],
         help="the loop's metrics from each unrolled group's last step (the loop's) or from every step",
     )
+    p.add_argument(
+        "--together",
+        default=None,
+        choices=["loops", "steps"],
+        help="every algorithm of --algos in one program: their update loops in turn, or one loop of all their steps",
+    )
     p.add_argument("--kernels", type=int, default=8, help="with --trace: the kernels kept, by total time")
     p.add_argument("--hlo-dir", default=None, help="write each compiled program's optimised HLO text here")
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
@@ -227,17 +343,22 @@ def main(argv=None):
     )
     print(
         "| algo | seeds | batch | unroll | grad steps/s | ms/step | ops/step | kernels/step | kernel us/step "
-        "| GPU busy | compile s |"
+        "| GPU busy | compile s | params_sha |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for algo in a.algos:
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    groups = [a.algos] if a.together else [[algo] for algo in a.algos]
+    for algos in groups:
+        algo = "+".join(algos)
         for s in a.seeds:
             for u in a.unroll:
                 with matmul_precision(a.matmul_precision):
                     ahead = None if a.sample is None else a.sample == "ahead"
-                    r = profile_one(
-                        algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead, a.metrics, a.kernels, a.hlo_dir
-                    )
+                    if a.together:
+                        r = profile_together(algos, s, u, a.steps, a.reps, a.trace, a.overrides, a.together, a.metrics)
+                    else:
+                        r = profile_one(
+                            algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead, a.metrics, a.kernels, a.hlo_dir
+                        )
                 r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = (
                     a.label,
@@ -250,7 +371,7 @@ def main(argv=None):
                     f"{r['ms_per_step']:.3f} | {r['ops_per_step']:.0f} | "
                     f"{r.get('kernels_per_step', float('nan')):.0f} | "
                     f"{r.get('kernel_us_per_step', float('nan')):.0f} | {r.get('busy_fraction', float('nan')):.2f} | "
-                    f"{r['compile_s']} |",
+                    f"{r['compile_s']} | {r['params_sha']} |",
                     flush=True,
                 )
                 if "trace_dir" in r:

@@ -31,6 +31,12 @@
 #             with both caches warm (to 95 %); GF_RUNS="cold warm" picks among cold, nocache and warm
 #   gpu_fast_variants  python train.py algo=sac preset=gpu_fast train.stop_at_success=0.95 <variant> for each variant
 #             of GF_VARIANTS (a ';'-separated list of override strings), each to its stop or GF_SECONDS
+#   concurrent mjx-push benchmark update (5 seeds, Table 1, unroll 4, agent.update=fused, --steps C_STEPS, default 512)
+#             under each XLA_FLAGS of CSWEEP (a ';'-separated list; "none" is the default flags): DDPG, SAC and TQC
+#             each alone, then the three together in one program (--together steps; also --together loops where
+#             CLOOPS is set); a table of ms per step, the three alone summed against together, and whether each
+#             algorithm's params_sha is the default flags' (the same gradient steps to the bit); rows go to
+#             $RUNS/concurrent.jsonl too, which later calls on the same warm machine add to
 #   mainjob   python train.py algo=sac as a user runs it (Table 1 defaults, one seed, to 5e5 env steps), stopped with
 #             SIGINT after MAIN_SECONDS where it has not ended: first 90 / 95 %, env steps/s, wall-clock
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
@@ -86,7 +92,7 @@ for part in $PARTS; do
     timeout "$(cap 420)" $B agent.update=fused $O --evaluations $EVALS 2>&1 | grep -E '^#|chunk_|eval_share|ident|compile'
     [ -n "${SEQ:-}" ] && timeout "$(cap 200)" $B agent.update=sequential $O --evaluations after 2>&1 | grep -E '^#|chunk_|eval_share' ;;
   table2)
-    T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2 timeout "$(cap $((T2_SECONDS + 60)))" \
+    T2_EXTRA="tensorboard=false $EXTRA" OUT=$OUT/t2${T2_TAG:-} timeout "$(cap $((T2_SECONDS + 60)))" \
       bash scripts/gpu/table2_mps_rates.sh "$(cap "$T2_SECONDS")" mps ;;
   gpu_fast)
     rm -rf "$RUNS/gpu_fast"
@@ -146,6 +152,42 @@ open(sys.argv[2], "w").write(win or "")
 sac = sorted((by["sac"], f) for f, by in best.items() if f and "sac" in by and by["sac"] < 0.97 * base.get("sac", 0))
 open(sys.argv[2] + "_sac", "w").write(sac[0][1] if sac else "")
 print("fastest flags beating the default by 3 % on every algorithm:", win or "none")
+PY
+    ;;
+  concurrent)
+    U="python3 -m agents benchmark update --seeds 5 --unroll 4 --steps ${C_STEPS:-512} --json $OUT/concurrent.jsonl"
+    U="$U env.backend=mjx agent.update=fused $EXTRA"
+    IFS=';' read -r -a flags <<< "${CSWEEP:-none;--xla_gpu_command_buffer_scheduling_mode=CONCURRENT}"
+    for f in "${flags[@]}"; do
+      [ "$f" = none ] && f=""
+      XLA_FLAGS="$f" timeout "$(cap 150)" $U --algos ddpg sac tqc --label "flags=$f" || echo "XLA_FLAGS=$f alone: failed"
+      for how in steps ${CLOOPS:+loops}; do
+        XLA_FLAGS="$f" timeout "$(cap 150)" $U --algos ddpg sac tqc --together $how --label "flags=$f" \
+          || echo "XLA_FLAGS=$f together $how: failed"
+      done
+    done
+    cat "$OUT/concurrent.jsonl" >> "$RUNS/concurrent.jsonl" 2>/dev/null
+    python3 - "$RUNS/concurrent.jsonl" <<'PY'
+import collections, json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+by = collections.defaultdict(dict)  # (flags, steps) -> what -> row (the fastest of repeats)
+for r in rows:
+    what = r["algo"] if "together" not in r else f"together {r['together']}"
+    key = (r["label"][len("flags="):], r["steps"])
+    if what not in by[key] or r["ms_per_step"] < by[key][what]["ms_per_step"]:
+        by[key][what] = r
+print("| XLA_FLAGS | steps | DDPG | SAC | TQC | the three alone, summed | together steps | together loops | each algorithm's steps as with the default flags |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+for (f, n), w in sorted(by.items(), key=lambda kv: (kv[0][1], kv[0][0] != "", kv[0][0])):
+    ms = lambda k: f"{w[k]['ms_per_step']:.3f}" if k in w else ""
+    alone = sum(w[a]["ms_per_step"] for a in ("ddpg", "sac", "tqc")) if all(a in w for a in ("ddpg", "sac", "tqc")) else None
+    base = by.get(("", n), {})
+    same = []
+    for k in ("ddpg", "sac", "tqc", "together steps", "together loops"):
+        if k in w and k in base:
+            same.append(f"{k}: {'yes' if w[k]['params_sha'] == base[k]['params_sha'] else 'NO'}")
+    print(f"| {f or '(default)'} | {n} | {ms('ddpg')} | {ms('sac')} | {ms('tqc')} | "
+          f"{'' if alone is None else f'{alone:.3f}'} | {ms('together steps')} | {ms('together loops')} | {'; '.join(same)} |")
 PY
     ;;
   gpu_fast3)
