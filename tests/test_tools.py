@@ -285,3 +285,20 @@ def test_algorithms_trained_together_in_one_program_take_their_own_gradient_step
         pu.make_together([], 5, 2, "steps")
     with pytest.raises(ValueError, match="choose one of"):
         pu.make_together([], 4, 2, "threads")
+
+
+def test_compare_params_measures_how_far_two_saved_states_are_apart(tmp_path):
+    """benchmark update --save-params / --compare: zero for the same states, the largest differences otherwise."""
+    from agents.tools.profile_update import compare_params, save_params
+
+    tree = {"w": np.ones((2, 3), np.float32), "n": np.array(3, np.int32)}
+    save_params(tmp_path / "a.npz", tree)
+    other = np.where(np.arange(6).reshape(2, 3) == 1, 1.5, 1.0).astype(np.float32)
+    save_params(tmp_path / "b.npz", {"w": other, "n": tree["n"]})
+    same = compare_params(tmp_path / "a.npz", tmp_path / "a.npz")
+    assert same == {"max_abs_diff": 0.0, "max_rel_diff": 0.0, "leaves_differ": 0, "leaves": 2, "finite": True}
+    r = compare_params(tmp_path / "a.npz", tmp_path / "b.npz")
+    assert r["max_abs_diff"] == 0.5 and r["max_rel_diff"] == 0.5 and r["leaves_differ"] == 1
+    save_params(tmp_path / "c.npz", {"w": tree["w"]})
+    with pytest.raises(ValueError, match="different trees"):
+        compare_params(tmp_path / "a.npz", tmp_path / "c.npz")

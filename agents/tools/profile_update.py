@@ -122,6 +122,39 @@ def params_sha(tree) -> str:
     return h.hexdigest()[:16]
 
 
+def save_params(path: str, tree) -> None:
+    """Every leaf of ``tree`` to ``path`` (.npz, in ``jax.tree.leaves`` order), for ``compare_params``."""
+    np.savez(path, *[np.asarray(x) for x in jax.tree.leaves(tree)])
+
+
+def compare_params(path_a: str, path_b: str) -> dict:
+    """How far two ``save_params`` files are apart: the largest absolute difference over the float leaves, the
+    largest relative one (|a - b| / max(|a|, 1e-6)), the leaves that differ and whether any value is not finite."""
+    a, b = np.load(path_a), np.load(path_b)
+    if sorted(a.files) != sorted(b.files):
+        raise ValueError(f"{path_a} and {path_b} hold different trees")
+    abs_d, rel_d, differ, finite = 0.0, 0.0, 0, True
+    for k in a.files:
+        x, y = a[k], b[k]
+        if x.shape != y.shape:
+            raise ValueError(f"{path_a} and {path_b} hold different trees")
+        if not np.issubdtype(x.dtype, np.floating):
+            differ += int(np.any(x != y))
+            continue
+        finite &= bool(np.all(np.isfinite(x)) and np.all(np.isfinite(y)))
+        d = np.abs(x.astype(np.float64) - y.astype(np.float64))
+        differ += int(np.any(d > 0))
+        abs_d = max(abs_d, float(d.max(initial=0.0)))
+        rel_d = max(rel_d, float((d / np.maximum(np.abs(x.astype(np.float64)), 1e-6)).max(initial=0.0)))
+    return {
+        "max_abs_diff": abs_d,
+        "max_rel_diff": rel_d,
+        "leaves_differ": differ,
+        "leaves": len(a.files),
+        "finite": finite,
+    }
+
+
 def _setup(algo: str, num_seeds: int, unroll: int, extra):
     """One algorithm's config, env, agent, initial agent states (S, ...), synthetic buffers and relabel probs."""
     cfg = compose_config([f"algo={algo}", f"train.num_seeds={num_seeds}", f"train.update_unroll={unroll}", *extra])
@@ -235,6 +268,7 @@ def profile_one(
     metrics="sampled",
     kernels: int = 8,
     hlo_dir=None,
+    params_dir=None,
 ):
     tc, env, agent, agents_, bufs, keys, relabel = _setup(algo, num_seeds, unroll, extra)
     update = make_update(tc, env, agent, steps, ahead, metrics)
@@ -247,6 +281,9 @@ def profile_one(
     per_iter = max(1, min(unroll, steps))
     agents_, _ = compiled(agents_, bufs, keys, relabel)
     digest = params_sha(agents_)
+    if params_dir:
+        os.makedirs(params_dir, exist_ok=True)
+        save_params(os.path.join(params_dir, f"{algo}.npz"), agents_)
     best = float("inf")
     for _ in range(reps):
         t = time.perf_counter()
@@ -330,10 +367,28 @@ def main(argv=None):
     )
     p.add_argument("--kernels", type=int, default=8, help="with --trace: the kernels kept, by total time")
     p.add_argument("--hlo-dir", default=None, help="write each compiled program's optimised HLO text here")
+    p.add_argument(
+        "--save-params",
+        default=None,
+        metavar="DIR",
+        help="write each algorithm's agent states after the first call to DIR/<algo>.npz (see --compare)",
+    )
+    p.add_argument(
+        "--compare",
+        nargs=2,
+        default=None,
+        metavar=("DIR_A", "DIR_B"),
+        help="only compare two --save-params folders, algorithm by algorithm, and print how far apart they are",
+    )
     p.add_argument("--label", default="", help="free-form label stored with each result (e.g. the XLA flags)")
     p.add_argument("--json", default=None, help="append each result as one JSON line to this file")
     p.add_argument("overrides", nargs="*", help="extra Hydra-style overrides, as for mjx-push train")
     a = p.parse_intermixed_args(argv)  # overrides before, between or after the options
+    if a.compare:
+        for name in sorted(f for f in os.listdir(a.compare[0]) if f.endswith(".npz")):
+            r = compare_params(*(os.path.join(d, name) for d in a.compare))
+            print(json.dumps({"algo": name[: -len(".npz")], "a": a.compare[0], "b": a.compare[1], **r}))
+        return 0
     if a.search_method:
         rb.SEARCH_METHOD = a.search_method
     print(f"# {jax.devices()[0]} jax {jax.__version__} XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r} {a.label}")
@@ -357,7 +412,18 @@ def main(argv=None):
                         r = profile_together(algos, s, u, a.steps, a.reps, a.trace, a.overrides, a.together, a.metrics)
                     else:
                         r = profile_one(
-                            algo, s, u, a.steps, a.reps, a.trace, a.overrides, ahead, a.metrics, a.kernels, a.hlo_dir
+                            algo,
+                            s,
+                            u,
+                            a.steps,
+                            a.reps,
+                            a.trace,
+                            a.overrides,
+                            ahead,
+                            a.metrics,
+                            a.kernels,
+                            a.hlo_dir,
+                            a.save_params,
                         )
                 r["matmul_precision"] = a.matmul_precision
                 r["label"], r["xla_flags"], r["search_method"] = (
