@@ -173,6 +173,12 @@ def _setup(algo: str, num_seeds: int, unroll: int, extra):
     return tc, env, agent, agents_, bufs, keys, relabel
 
 
+def _each(ups, states, bufs, keys, relabels):
+    """Every algorithm's update on its own state, buffer, key and relabel prob: (states, metrics) as tuples."""
+    out = [u(a, b, k, r) for u, a, b, k, r in zip(ups, states, bufs, keys, relabels)]
+    return tuple(o[0] for o in out), tuple(o[1] for o in out)
+
+
 def make_together(parts, steps: int, unroll: int, how: str, ahead=None, metrics="sampled"):
     """together(states, bufs, keys, relabels) -> (states, metrics): ``steps`` gradient steps of every algorithm of
     ``parts`` ((train config, env, agent) each; states, buffers, keys and relabel probs are tuples in that order,
@@ -183,11 +189,7 @@ def make_together(parts, steps: int, unroll: int, how: str, ahead=None, metrics=
     if how == "loops":
         ups = [jax.vmap(make_update(tc, env, agent, steps, ahead, metrics)) for tc, env, agent in parts]
 
-        def together(states, bufs, keys, relabels):
-            out = [u(a, b, k, r) for u, a, b, k, r in zip(ups, states, bufs, keys, relabels)]
-            return tuple(o[0] for o in out), tuple(o[1] for o in out)
-
-        return together
+        return lambda states, bufs, keys, relabels: _each(ups, states, bufs, keys, relabels)
     if steps % unroll:
         raise ValueError(f"--steps {steps} must be a multiple of --unroll {unroll} with --together steps")
     ups = [jax.vmap(make_update(tc, env, agent, unroll, True, metrics)) for tc, env, agent in parts]
@@ -195,14 +197,44 @@ def make_together(parts, steps: int, unroll: int, how: str, ahead=None, metrics=
     def together(states, bufs, keys, relabels):
         group_keys = [jax.vmap(lambda k: jax.random.split(k, steps // unroll), out_axes=1)(k) for k in keys]
 
-        def body(states, ks):
-            out = [u(a, b, k, r) for u, a, b, k, r in zip(ups, states, bufs, ks, relabels)]
-            return tuple(o[0] for o in out), tuple(o[1] for o in out)
-
+        body = lambda states, ks: _each(ups, states, bufs, ks, relabels)
         states, m = jax.lax.scan(body, tuple(states), tuple(group_keys))
         return states, jax.tree.map(lambda v: jnp.mean(v, axis=0), m)
 
     return together
+
+
+def _compile_and_time(f, state, rest, steps: int, reps: int, trace: bool, kernels: int = 8):
+    """Compile the jitted ``f(state, *rest) -> (state, metrics)``, call it once, then time ``reps`` calls of
+    ``steps`` gradient steps each: (fields of the result, the state after the first call on the host, the
+    compiled HLO text, the work-launching ops of its biggest loop body); with ``trace`` also the GPU kernels."""
+    t = time.perf_counter()
+    compiled = f.lower(state, *rest).compile()
+    compile_s = time.perf_counter() - t
+    hlo = compiled.as_text()
+    state, _ = compiled(state, *rest)
+    first = jax.device_get(state)  # a host copy: the next call donates ``state``
+    best = float("inf")
+    for _ in range(reps):
+        t = time.perf_counter()
+        state, m = compiled(state, *rest)
+        jax.block_until_ready(m)
+        best = min(best, time.perf_counter() - t)
+    res = {"compile_s": round(compile_s, 1), "ms_per_step": 1e3 * best / steps}
+    if trace:
+        _, k, d = traced(compiled, state, *rest, top=kernels)
+        res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
+        if k is not None:
+            res.update(
+                {
+                    "kernels_per_step": k["kernels"] / steps,
+                    "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
+                    "busy_fraction": k["busy_fraction"],
+                    "top_kernels_ms": k["top"],
+                    "top_kernels_count": k["top_counts"],
+                }
+            )
+    return res, first, hlo, body_op_counts(hlo), best
 
 
 def profile_together(
@@ -213,18 +245,7 @@ def profile_together(
     parts = [(tc, env, agent) for tc, env, agent, *_ in setups]
     states, bufs, keys, relabels = (tuple(s[i] for s in setups) for i in range(3, 7))
     f = jax.jit(make_together(parts, steps, unroll, how, None, metrics), donate_argnums=0)
-    t = time.perf_counter()
-    compiled = f.lower(states, bufs, keys, relabels).compile()
-    compile_s = time.perf_counter() - t
-    ops = body_op_counts(compiled.as_text())
-    states, _ = compiled(states, bufs, keys, relabels)
-    digest, each = params_sha(states), [params_sha(s) for s in states]
-    best = float("inf")
-    for _ in range(reps):
-        t = time.perf_counter()
-        states, m = compiled(states, bufs, keys, relabels)
-        jax.block_until_ready(m)
-        best = min(best, time.perf_counter() - t)
+    timed, first, _, ops, best = _compile_and_time(f, states, (bufs, keys, relabels), steps, reps, trace)
     per_iter = unroll if how == "steps" else max(1, min(unroll, steps))
     res = {
         "algo": "+".join(algos),
@@ -234,25 +255,15 @@ def profile_together(
         "unroll": unroll,
         "steps": steps,
         "metrics": metrics,
-        "compile_s": round(compile_s, 1),
+        "compile_s": timed.pop("compile_s"),
         "grad_steps_per_s": len(algos) * num_seeds * steps / best,
-        "ms_per_step": 1e3 * best / steps,
+        "ms_per_step": timed.pop("ms_per_step"),
         "ops_per_step": sum(ops.values()) / per_iter,
         "ops": {k: v / per_iter for k, v in ops.most_common()},
-        "params_sha": digest,
-        "params_sha_each": each,
+        "params_sha": params_sha(first),
+        "params_sha_each": [params_sha(x) for x in first],
+        **timed,
     }
-    if trace:
-        (states, m), k, d = traced(compiled, states, bufs, keys, relabels)
-        res["trace_dir"] = d
-        if k is not None:
-            res.update(
-                {
-                    "kernels_per_step": k["kernels"] / steps,
-                    "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
-                    "busy_fraction": k["busy_fraction"],
-                }
-            )
     return res
 
 
@@ -273,23 +284,11 @@ def profile_one(
     tc, env, agent, agents_, bufs, keys, relabel = _setup(algo, num_seeds, unroll, extra)
     update = make_update(tc, env, agent, steps, ahead, metrics)
     f = jax.jit(jax.vmap(update), donate_argnums=0)
-    t = time.perf_counter()
-    compiled = f.lower(agents_, bufs, keys, relabel).compile()
-    compile_s = time.perf_counter() - t
-    hlo = compiled.as_text()
-    ops = body_op_counts(hlo)
-    per_iter = max(1, min(unroll, steps))
-    agents_, _ = compiled(agents_, bufs, keys, relabel)
-    digest = params_sha(agents_)
+    timed, first, hlo, ops, best = _compile_and_time(f, agents_, (bufs, keys, relabel), steps, reps, trace, kernels)
     if params_dir:
         os.makedirs(params_dir, exist_ok=True)
-        save_params(os.path.join(params_dir, f"{algo}.npz"), agents_)
-    best = float("inf")
-    for _ in range(reps):
-        t = time.perf_counter()
-        agents_, m = compiled(agents_, bufs, keys, relabel)
-        jax.block_until_ready(m)
-        best = min(best, time.perf_counter() - t)
+        save_params(os.path.join(params_dir, f"{algo}.npz"), first)
+    per_iter = max(1, min(unroll, steps))
     res = {
         "algo": algo,
         "num_seeds": num_seeds,
@@ -298,26 +297,14 @@ def profile_one(
         "steps": steps,
         "sample": "ahead" if (draws_ahead(tc, steps) if ahead is None else ahead) else "per_step",
         "metrics": metrics,
-        "compile_s": round(compile_s, 1),
+        "compile_s": timed.pop("compile_s"),
         "grad_steps_per_s": num_seeds * steps / best,
-        "ms_per_step": 1e3 * best / steps,
+        "ms_per_step": timed.pop("ms_per_step"),
         "ops_per_step": sum(ops.values()) / per_iter,
         "ops": {k: v / per_iter for k, v in ops.most_common()},
-        "params_sha": digest,
+        "params_sha": params_sha(first),
+        **timed,
     }
-    if trace:
-        (agents_, m), k, d = traced(compiled, agents_, bufs, keys, relabel, top=kernels)
-        res["trace_dir"] = d  # for TensorBoard's profile plugin or Perfetto
-        if k is not None:
-            res.update(
-                {
-                    "kernels_per_step": k["kernels"] / steps,
-                    "kernel_us_per_step": 1e6 * k["kernel_s"] / steps,
-                    "busy_fraction": k["busy_fraction"],
-                    "top_kernels_ms": k["top"],
-                    "top_kernels_count": k["top_counts"],
-                }
-            )
     if hlo_dir:
         os.makedirs(hlo_dir, exist_ok=True)
         name = f"{algo}_s{num_seeds}_u{unroll}_{'_'.join(x.replace('=', '-') for x in extra) or 'default'}"
