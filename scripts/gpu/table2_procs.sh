@@ -9,7 +9,8 @@
 # processes, "3,2" six, "1,1,1,1,1" fifteen. Each process gets XLA_PYTHON_CLIENT_MEM_FRACTION=0.9/processes.
 # Prints, per layout, each algorithm's env steps/s (its processes' median per chunk from the fourth chunk on, summed)
 # and the whole table's: that sum, and the env steps all processes made in the window where every one of them was
-# past its third chunk. Raw metrics go to $OUT/<layout>/<algo>_<i>.jsonl, rows to $OUT/procs.jsonl.
+# past its third chunk. PROCS_EXTRA: overrides for every process; PROCS_TAG: a suffix for the layout's folders. Raw
+# metrics go to $OUT/<envs>x<layout><tag>/<algo>_<i>.jsonl, rows to $OUT/procs.jsonl.
 set -u
 secs=${1:?seconds per layout}; shift
 OUT=${OUT:-/tmp/out}; RUNS=${RUNS:-/tmp/runs}; ENVS=${PROCS_ENVS:-64}
@@ -26,7 +27,7 @@ for layout in "$@"; do
   IFS=',' read -r -a split <<< "$layout"
   n=$(( 3 * ${#split[@]} ))
   export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
-  tag="${ENVS}x${layout//,/-}"; D=$RUNS/procs_$tag; rm -rf "$D"; mkdir -p "$D" "$OUT/$tag"
+  tag="${ENVS}x${layout//,/-}${PROCS_TAG:-}"; D=$RUNS/procs_$tag; rm -rf "$D"; mkdir -p "$D" "$OUT/$tag"
   echo "-- layout $layout: $n processes, $ENVS envs a seed, mem fraction $XLA_PYTHON_CLIENT_MEM_FRACTION, ${secs} s"
   pids=()
   for algo in ddpg sac tqc; do
@@ -40,9 +41,9 @@ for layout in "$@"; do
   done
   wait "${pids[@]}"
   for f in "$D"/*_[0-9]; do cp "$f/metrics.jsonl" "$OUT/$tag/$(basename "$f").jsonl" 2>/dev/null; done
-  python3 - "$D" "$layout" "$ENVS" "$OUT/procs.jsonl" <<'PY'
+  python3 - "$D" "$layout" "$ENVS" "$OUT/procs.jsonl" "${PROCS_EXTRA:-}" <<'PY'
 import glob, json, os, statistics, sys
-d, layout, envs, out = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+d, layout, envs, out, extra = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], sys.argv[5]
 runs = {}
 for m in sorted(glob.glob(f"{d}/*_[0-9]/metrics.jsonl")):
     recs = [json.loads(l) for l in open(m)]
@@ -69,12 +70,12 @@ if starts and len(starts) == len(runs):
             at = lambda t: next(y0 + (y1 - y0) * (t - x0) / (x1 - x0) for (x0, y0), (x1, y1) in zip(pts, pts[1:]) if x0 <= t <= x1)
             total += at(t1) - at(t0)
         window = total / (t1 - t0)
-row = {"layout": layout, "envs": envs, "processes": len(runs), "by_algo": by_algo, "sum_median": sum(by_algo.values()),
+row = {"layout": layout, "envs": envs, "extra": extra, "processes": len(runs), "by_algo": by_algo, "sum_median": sum(by_algo.values()),
        "sum_window": window, "first_chunk_s": max(first) if first else None,
        "chunks": {k: len(v) for k, v in runs.items()}}
 open(out, "a").write(json.dumps(row) + "\n")
 cells = " | ".join(f"{by_algo.get(a, float('nan')):,.0f}" for a in ("ddpg", "sac", "tqc"))
-print(f"| {layout} | {len(runs)} | {envs} | {cells} | {row['sum_median']:,.0f} | {window:,.0f} | "
+print(f"| {layout} {extra} | {len(runs)} | {envs} | {cells} | {row['sum_median']:,.0f} | {window:,.0f} | "
       f"{row['first_chunk_s'] or float('nan'):.0f} s | {min(row['chunks'].values(), default=0)}-{max(row['chunks'].values(), default=0)} |")
 PY
 done
