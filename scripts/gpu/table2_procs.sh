@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# docs/BENCHMARKS.md "Table 2 in more processes": DDPG, SAC and TQC at Table 2's shape (Table 1 settings,
+# docs/BENCHMARKS.md "What the three programs' time under MPS is made of": DDPG, SAC and TQC at Table 2's shape (Table 1 settings,
 # train.update_unroll=4, PROCS_ENVS envs a seed, default 64) with each algorithm's 5 seeds split over several
 # processes, all of them started at once under CUDA MPS and stopped with SIGINT after SECONDS:
 #
