@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# docs/BENCHMARKS.md "What the three programs' time under MPS is made of": DDPG, SAC and TQC at Table 2's shape (Table 1 settings,
-# train.update_unroll=4, PROCS_ENVS envs a seed, default 64) with each algorithm's 5 seeds split over several
-# processes, all of them started at once under CUDA MPS and stopped with SIGINT after SECONDS:
+# docs/BENCHMARKS.md "What the three programs' time under MPS is made of": DDPG, SAC and TQC at Table 2's shape
+# (Table 1 settings, train.update_unroll=4, PROCS_ENVS envs a seed, default 64) with each algorithm's 5 seeds split
+# over several processes, all of them started at once under CUDA MPS and stopped with SIGINT after SECONDS:
 #
 #   OUT=<dir> bash scripts/gpu/table2_procs.sh SECONDS LAYOUT [LAYOUT ...]
 #
@@ -58,25 +58,30 @@ for name, recs in runs.items():
     else:
         print(f"{name}: {len(recs)} chunks, too few; its log's tail:")
         os.system(f"tail -3 {d}/{name}.log")
-# env steps (all seeds) each run made in [t0, t1], every run past its third chunk, by linear interpolation
+
+
+def env_steps_at(recs, t):
+    """A run's env steps (all its seeds; a record's env_steps is per seed) at wall-clock t, linearly between chunks."""
+    seeds = len(recs[-1]["buffer_size"])
+    for a, b in zip(recs, recs[1:]):
+        if a["wall_s"] <= t <= b["wall_s"]:
+            return seeds * (a["env_steps"] + (b["env_steps"] - a["env_steps"]) * (t - a["wall_s"]) / (b["wall_s"] - a["wall_s"]))
+
+
+# env steps all runs made in [t0, t1], every run past its third chunk
 window = float("nan")
 if starts and len(starts) == len(runs):
     t0, t1 = max(starts), min(ends)
     if t1 > t0:
-        total = 0.0
-        for recs in runs.values():
-            seeds = len(recs[-1]["buffer_size"])  # env_steps is per seed
-            pts = [(r["wall_s"], r["env_steps"] * seeds) for r in recs]
-            at = lambda t: next(y0 + (y1 - y0) * (t - x0) / (x1 - x0) for (x0, y0), (x1, y1) in zip(pts, pts[1:]) if x0 <= t <= x1)
-            total += at(t1) - at(t0)
-        window = total / (t1 - t0)
-row = {"layout": layout, "envs": envs, "extra": extra, "processes": len(runs), "by_algo": by_algo, "sum_median": sum(by_algo.values()),
-       "sum_window": window, "first_chunk_s": max(first) if first else None,
-       "chunks": {k: len(v) for k, v in runs.items()}}
+        window = sum(env_steps_at(r, t1) - env_steps_at(r, t0) for r in runs.values()) / (t1 - t0)
+chunks = {k: len(v) for k, v in runs.items()}
+row = {"layout": layout, "envs": envs, "extra": extra, "processes": len(runs), "by_algo": by_algo,
+       "sum_median": sum(by_algo.values()), "sum_window": window, "first_chunk_s": max(first) if first else None,
+       "chunks": chunks}
 open(out, "a").write(json.dumps(row) + "\n")
 cells = " | ".join(f"{by_algo.get(a, float('nan')):,.0f}" for a in ("ddpg", "sac", "tqc"))
 print(f"| {layout} {extra} | {len(runs)} | {envs} | {cells} | {row['sum_median']:,.0f} | {window:,.0f} | "
-      f"{row['first_chunk_s'] or float('nan'):.0f} s | {min(row['chunks'].values(), default=0)}-{max(row['chunks'].values(), default=0)} |")
+      f"{row['first_chunk_s'] or float('nan'):.0f} s | {min(chunks.values(), default=0)}-{max(chunks.values(), default=0)} |")
 PY
 done
 command -v nvidia-cuda-mps-control >/dev/null && echo quit | nvidia-cuda-mps-control
