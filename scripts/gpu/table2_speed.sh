@@ -37,6 +37,11 @@
 #             CLOOPS is set); a table of ms per step, the three alone summed against together, and whether each
 #             algorithm's params_sha is the default flags' (the same gradient steps to the bit); rows go to
 #             $RUNS/concurrent.jsonl too, which later calls on the same warm machine add to
+#   floor     mjx-push benchmark update (5 seeds, Table 1 networks, unroll 4, agent.update=fused): DDPG, SAC and TQC at
+#             each batch of FLOOR_BATCHES (default 32 128 512) under XLA's default command-buffer scheduling and under
+#             CONCURRENT, each with a kernel trace, then bf16_f32 matmuls at batch 512 under CONCURRENT: what a gradient
+#             step costs when its GEMMs have almost no arithmetic (the latency of its chain of kernels), and the
+#             fastest Table 1 step measured (JAX only: no Warp)
 #   mainjob   python train.py algo=sac as a user runs it (Table 1 defaults, one seed, to 5e5 env steps), stopped with
 #             SIGINT after MAIN_SECONDS where it has not ended: first 90 / 95 %, env steps/s, wall-clock
 # Tables go to stdout and $OUT/log.txt, raw lines to $OUT/*.jsonl, small artefacts to $OUT/artifacts.tgz.
@@ -152,6 +157,31 @@ open(sys.argv[2], "w").write(win or "")
 sac = sorted((by["sac"], f) for f, by in best.items() if f and "sac" in by and by["sac"] < 0.97 * base.get("sac", 0))
 open(sys.argv[2] + "_sac", "w").write(sac[0][1] if sac else "")
 print("fastest flags beating the default by 3 % on every algorithm:", win or "none")
+PY
+    ;;
+  floor)
+    U="python3 -m agents benchmark update --seeds 5 --unroll 4 --steps 512 --trace --json $OUT/floor.jsonl"
+    U="$U env.backend=mjx agent.update=fused $EXTRA"
+    C=--xla_gpu_command_buffer_scheduling_mode=CONCURRENT
+    for f in "" "$C"; do
+      for b in ${FLOOR_BATCHES:-32 128 512}; do
+        XLA_FLAGS="$f" timeout "$(cap 150)" $U --algos ddpg sac tqc --label "flags=$f" train.batch_size=$b \
+          2>&1 | grep -E '^\| (ddpg|sac|tqc) ' || echo "XLA_FLAGS=$f batch $b: failed"
+      done
+    done
+    XLA_FLAGS="$C" timeout "$(cap 150)" $U --algos ddpg sac tqc --matmul-precision bf16_f32 --label "flags=$C bf16_f32" \
+      2>&1 | grep -E '^\| (ddpg|sac|tqc) ' || echo "bf16_f32: failed"
+    python3 - "$OUT/floor.jsonl" <<'PY'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+print("| XLA_FLAGS | matmul precision | batch | algo | ms / step | ops / step | GPU kernels / step | kernel us / step | GPU busy |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+for r in rows:
+    flags, _, prec = r["label"][len("flags="):].partition(" ")
+    f = lambda k, fmt: format(r[k], fmt) if isinstance(r.get(k), (int, float)) else ""
+    print(f"| {'CONCURRENT' if 'CONCURRENT' in flags else '(default)'} | {prec or 'default'} | {r.get('batch_size')} | {r['algo']} | "
+          f"{f('ms_per_step', '.3f')} | {f('ops_per_step', '.1f')} | {f('kernels_per_step', '.1f')} | "
+          f"{f('kernel_us_per_step', '.0f')} | {f('busy_fraction', '.0%')} |")
 PY
     ;;
   concurrent)
