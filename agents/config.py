@@ -124,7 +124,7 @@ class TrainConfig(fc.Section):
     matmul_precision: str = setting(
         "default",
         "float32 matmuls: default (TF32 on an NVIDIA GPU) | bf16_f32 (bfloat16 inputs, float32 accumulation) | "
-        "tensorfloat32 | float32 (full precision)",
+        "tensorfloat32 | float32 (full precision); on the CPU every choice computes float32 products",
         choices=("default", "bf16_f32", "tensorfloat32", "float32"),
     )
 
