@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# bfloat16 matmul inputs against learning (docs/RESULTS.md, "Not measured here yet"): each algorithm of PL_ALGOS (default "ddpg sac") at Table
+# docs/RESULTS.md "bfloat16 matmul inputs against learning": each algorithm of PL_ALGOS (default "ddpg sac") at Table
 # 2's shape (Table 1 settings, 5 vmapped seeds x 64 envs, train.update_unroll=4) under each train.matmul_precision of
 # PL_PRECISIONS (default "default bf16_f32"), all the programs started at once under CUDA MPS and stopped with SIGINT
 # after SECONDS:
