@@ -15,13 +15,8 @@ secs=${1:?seconds}
 OUT=${OUT:-/tmp/out}; RUNS=${RUNS:-/tmp/runs}; D=$RUNS/precision
 mkdir -p "$OUT"; rm -rf "$D"; mkdir -p "$D"
 export PYTHONUNBUFFERED=1
-if command -v nvidia-cuda-mps-control >/dev/null; then
-  export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
-  mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
-  nvidia-cuda-mps-control -d || echo "mps: the daemon did not start (time-sliced)"
-else
-  echo "mps: nvidia-cuda-mps-control not found (time-sliced)"
-fi
+source "$(dirname "$0")/mps.sh"
+mps_start
 algos=(${PL_ALGOS:-ddpg sac}); precs=(${PL_PRECISIONS:-default bf16_f32})
 n=$(( ${#algos[@]} * ${#precs[@]} ))
 export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $n, 3))")
@@ -36,6 +31,7 @@ for algo in "${algos[@]}"; do
   done
 done
 wait "${pids[@]}"
+mps_stop
 for f in "$D"/*/; do cp "$f/metrics.jsonl" "$OUT/$(basename "$f").jsonl" 2>/dev/null; done
 python3 - "$D" "$OUT/precision.jsonl" "${PL_EXTRA:-}" <<'PY'
 import glob, json, os, statistics, sys

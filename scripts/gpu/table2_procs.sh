@@ -16,13 +16,8 @@ secs=${1:?seconds per layout}; shift
 OUT=${OUT:-/tmp/out}; RUNS=${RUNS:-/tmp/runs}; ENVS=${PROCS_ENVS:-64}
 mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1
-if command -v nvidia-cuda-mps-control >/dev/null; then
-  export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
-  mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
-  nvidia-cuda-mps-control -d || echo "mps: the daemon did not start (time-sliced)"
-else
-  echo "mps: nvidia-cuda-mps-control not found (time-sliced)"
-fi
+source "$(dirname "$0")/mps.sh"
+mps_start
 for layout in "$@"; do
   IFS=',' read -r -a split <<< "$layout"
   n=$(( 3 * ${#split[@]} ))
@@ -84,5 +79,5 @@ print(f"| {layout} {extra} | {len(runs)} | {envs} | {cells} | {row['sum_median']
       f"{row['first_chunk_s'] or float('nan'):.0f} s | {min(chunks.values(), default=0)}-{max(chunks.values(), default=0)} |")
 PY
 done
-command -v nvidia-cuda-mps-control >/dev/null && echo quit | nvidia-cuda-mps-control
+mps_stop
 true
