@@ -169,7 +169,7 @@ PY
           2>&1 | grep -E '^\| (ddpg|sac|tqc) ' || echo "XLA_FLAGS=$f batch $b: failed"
       done
     done
-    XLA_FLAGS="$C" timeout "$(cap 150)" $U --algos ddpg sac tqc --matmul-precision bf16_f32 --label "flags=$C bf16_f32" \
+    XLA_FLAGS="$C" timeout "$(cap 150)" $U --algos ddpg sac tqc --matmul-precision bf16_f32 --label "flags=$C" \
       2>&1 | grep -E '^\| (ddpg|sac|tqc) ' || echo "bf16_f32: failed"
     python3 - "$OUT/floor.jsonl" <<'PY'
 import json, sys
@@ -177,9 +177,8 @@ rows = [json.loads(l) for l in open(sys.argv[1])]
 print("| XLA_FLAGS | matmul precision | batch | algo | ms / step | ops / step | GPU kernels / step | kernel us / step | GPU busy |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 for r in rows:
-    flags, _, prec = r["label"][len("flags="):].partition(" ")
     f = lambda k, fmt: format(r[k], fmt) if isinstance(r.get(k), (int, float)) else ""
-    print(f"| {'CONCURRENT' if 'CONCURRENT' in flags else '(default)'} | {prec or 'default'} | {r.get('batch_size')} | {r['algo']} | "
+    print(f"| {r['xla_flags'] or '(default)'} | {r['matmul_precision']} | {r['batch_size']} | {r['algo']} | "
           f"{f('ms_per_step', '.3f')} | {f('ops_per_step', '.1f')} | {f('kernels_per_step', '.1f')} | "
           f"{f('kernel_us_per_step', '.0f')} | {f('busy_fraction', '.0%')} |")
 PY
