@@ -35,12 +35,13 @@ mps_stop
 for f in "$D"/*/; do cp "$f/metrics.jsonl" "$OUT/$(basename "$f").jsonl" 2>/dev/null; done
 python3 - "$D" "$OUT/precision.jsonl" "${PL_EXTRA:-}" <<'PY'
 import glob, json, os, statistics, sys
+from agents.host.rundir.metrics import read_metrics, reached
 d, out, extra = sys.argv[1], sys.argv[2], sys.argv[3]
 points = range(20_000, 1_000_001, 20_000)
 rows = []
 for m in sorted(glob.glob(f"{d}/*/metrics.jsonl")):
     name = os.path.basename(os.path.dirname(m))
-    recs = [json.loads(l) for l in open(m)]
+    recs = read_metrics(os.path.dirname(m))
     evals = [r for r in recs if "eval_success" in r]
     if len(recs) < 5 or not evals:
         print(f"{name}: {len(recs)} chunks, too few; its log's tail:")
@@ -60,7 +61,7 @@ for m in sorted(glob.glob(f"{d}/*/metrics.jsonl")):
         curve[p] = (statistics.mean(s), statistics.pstdev(s))
     first = {}
     for q in (0.5, 0.9):
-        hit = next((r for r in evals if statistics.mean(r["eval_success"]) >= q), None)
+        hit = next((r for r in evals if reached(statistics.mean(r["eval_success"]), q)), None)
         first[q] = hit["env_steps"] if hit else None
     row = {"run": name, "extra": extra, "chunks": len(recs), "env_steps": recs[-1]["env_steps"],
            "env_steps_per_s": statistics.median(r["env_steps_per_s"] for r in recs[3:]),

@@ -38,11 +38,11 @@ for layout in "$@"; do
   for f in "$D"/*_[0-9]; do cp "$f/metrics.jsonl" "$OUT/$tag/$(basename "$f").jsonl" 2>/dev/null; done
   python3 - "$D" "$layout" "$ENVS" "$OUT/procs.jsonl" "${PROCS_EXTRA:-}" <<'PY'
 import glob, json, os, statistics, sys
+from agents.host.rundir.metrics import read_metrics
 d, layout, envs, out, extra = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], sys.argv[5]
 runs = {}
 for m in sorted(glob.glob(f"{d}/*_[0-9]/metrics.jsonl")):
-    recs = [json.loads(l) for l in open(m)]
-    runs[os.path.basename(os.path.dirname(m))] = recs
+    runs[os.path.basename(os.path.dirname(m))] = read_metrics(os.path.dirname(m))
 by_algo, starts, ends, first = {}, [], [], []
 for name, recs in runs.items():
     algo = name.split("_")[0]
